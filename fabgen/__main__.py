@@ -1,0 +1,5 @@
+"""``python -m fabgen``."""
+
+from .cli import main
+
+main()

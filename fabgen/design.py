@@ -1,0 +1,389 @@
+"""design.yaml, version 1: read once into frozen, validated records.
+
+This is the only module that parses YAML. Every field is checked on load; a bad
+one raises :class:`~fabgen.errors.DesignError` whose message names the field
+by its path, e.g. ``fingers[0].module.flexure.thickness_mm: must be > 0, got -2``.
+
+The file (lengths in mm, forces in N, angles in rad)::
+
+    fabgen: 1
+    name: soft-sixthfinger
+    module:                        # defaults for every module
+      flexure: {length_mm: 13, thickness_mm: 2.5, width_mm: 21, tab_mm: 4}
+      link:    {length_mm: 14, height_mm: 16, width_mm: 25, pocket_clearance_mm: 0.15}
+      tendon:  {offset_mm: 6, diameter_mm: 1.0, clearance_mm: 0.3, chamfer_mm: 0.4}
+    material:
+      flexure: tpu-table1          # built-in table, or a path to a CSV table
+      mapping: pchip               # pchip | linear | proportional
+      infill_step_pct: 1
+    fingers:
+      - name: sixth
+        modules: 7                 # or a list of per-module overrides: [{}, {link: {length_mm: 16}}, ...]
+        module: {...}              # optional overrides for this finger's modules
+        routing: auto              # auto | straight | switched, or a list per joint
+        tendon_model: exact        # exact: eqs. (10)-(11); linear: eq. (12)
+        actuation: {max_force_n: 1.0, scale: fit-material}   # or scale: fixed-force
+        target:
+          joint_trajectory: first-synergy.csv   # rows f_n, q1..qn; path relative to the design file
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import re
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import DesignError
+from .materials import BUILTIN_TABLES, MAPPINGS, MaterialTable, builtin_table, parse_table
+
+FORMAT_VERSION = 1
+NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
+ROUTINGS = ("auto", "straight", "switched")
+TENDON_MODELS = ("exact", "linear")
+SCALES = ("fit-material", "fixed-force")
+
+
+@dataclass(frozen=True)
+class FlexureSpec:
+    """TPU flexure: free bending length, thickness, width, and the tab in each link pocket."""
+
+    length_mm: float = 13.0
+    thickness_mm: float = 2.5
+    width_mm: float = 21.0
+    tab_mm: float = 4.0
+
+
+@dataclass(frozen=True)
+class LinkSpec:
+    """ABS link: length (between the flexures it joins), height (bending direction), width."""
+
+    length_mm: float = 14.0
+    height_mm: float = 16.0
+    width_mm: float = 25.0
+    pocket_clearance_mm: float = 0.15
+
+
+@dataclass(frozen=True)
+class TendonSpec:
+    """Tendon: offset ``h`` from the flexure mid-plane (eq. 10), diameter, channel clearance."""
+
+    offset_mm: float = 6.0
+    diameter_mm: float = 1.0
+    clearance_mm: float = 0.3
+    chamfer_mm: float = 0.4
+    anchor_diameter_mm: float = 2.2  # knot or crimp pocket in the tip link
+    anchor_depth_mm: float = 3.0
+
+    @property
+    def channel_diameter_mm(self) -> float:
+        return self.diameter_mm + self.clearance_mm
+
+
+@dataclass(frozen=True)
+class ModuleSpec:
+    flexure: FlexureSpec = FlexureSpec()
+    link: LinkSpec = LinkSpec()
+    tendon: TendonSpec = TendonSpec()
+
+
+@dataclass(frozen=True)
+class MaterialSpec:
+    table: MaterialTable
+    mapping: str = "pchip"
+    infill_step_pct: float = 1.0
+
+
+@dataclass(frozen=True)
+class ActuationSpec:
+    scale: str = "fit-material"
+    max_force_n: float | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class JointTrajectory:
+    """Target samples: tendon force (N,) and joint angles (N × n); sample 0 is the rest pose."""
+
+    source: str
+    force_n: np.ndarray
+    angle_rad: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class FingerSpec:
+    name: str
+    field: str  # e.g. "fingers[0]", for messages
+    modules: tuple[ModuleSpec, ...]
+    base_link: LinkSpec
+    routing: tuple[str, ...]
+    tendon_model: str
+    actuation: ActuationSpec
+    target: JointTrajectory
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.modules)
+
+
+@dataclass(frozen=True, eq=False)
+class Design:
+    name: str
+    path: Path
+    sha256: str
+    material: MaterialSpec
+    fingers: tuple[FingerSpec, ...]
+
+
+# ---------------------------------------------------------------- validation helpers
+
+def _type_name(value: Any) -> str:
+    return {dict: "a mapping", list: "a list", str: "text", bool: "true/false",
+            type(None): "nothing"}.get(type(value), type(value).__name__)
+
+
+def _mapping(value: Any, where: str, allowed: tuple[str, ...]) -> dict:
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise DesignError(where, f"must be a mapping, got {_type_name(value)}")
+    for key in value:
+        if key not in allowed:
+            raise DesignError(f"{where}.{key}" if where else str(key),
+                              f"unknown field; expected one of {', '.join(allowed)}")
+    return value
+
+
+def _number(value: Any, where: str, *, minimum: float = 0.0, strict: bool = True) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise DesignError(where, f"must be a number, got {_type_name(value)} {value!r}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise DesignError(where, f"must be finite, got {value!r}")
+    if strict and number <= minimum:
+        raise DesignError(where, f"must be > {minimum:g}, got {value:g}")
+    if not strict and number < minimum:
+        raise DesignError(where, f"must be >= {minimum:g}, got {value:g}")
+    return number
+
+
+def _choice(value: Any, where: str, choices: tuple[str, ...]) -> str:
+    if value not in choices:
+        raise DesignError(where, f"must be one of {', '.join(choices)}, got {value!r}")
+    return value
+
+
+def _record(cls, base, raw: Any, where: str, *, non_negative: tuple[str, ...] = ()):
+    """A copy of frozen record ``base`` with the numeric fields given in ``raw`` replaced."""
+    names = tuple(f.name for f in fields(cls))
+    raw = _mapping(raw, where, names)
+    values = {n: getattr(base, n) for n in names}
+    for key, value in raw.items():
+        values[key] = _number(value, f"{where}.{key}", strict=key not in non_negative)
+    return cls(**values)
+
+
+def _module(raw: Any, base: ModuleSpec, where: str) -> ModuleSpec:
+    raw = _mapping(raw, where, ("flexure", "link", "tendon"))
+    module = ModuleSpec(
+        flexure=_record(FlexureSpec, base.flexure, raw.get("flexure"), f"{where}.flexure"),
+        link=_record(LinkSpec, base.link, raw.get("link"), f"{where}.link",
+                     non_negative=("pocket_clearance_mm",)),
+        tendon=_record(TendonSpec, base.tendon, raw.get("tendon"), f"{where}.tendon",
+                       non_negative=("clearance_mm", "chamfer_mm")),
+    )
+    _check_module(module, where)
+    return module
+
+
+def _check_module(m: ModuleSpec, where: str) -> None:
+    """Relations between fields that the geometry needs."""
+    f, k, t = m.flexure, m.link, m.tendon
+    if f.width_mm + 2 * k.pocket_clearance_mm >= k.width_mm:
+        raise DesignError(f"{where}.link.width_mm", (
+            f"must exceed the flexure pocket ({f.width_mm:g} + 2 × {k.pocket_clearance_mm:g} mm), "
+            f"got {k.width_mm:g}"))
+    if f.thickness_mm / 2 + k.pocket_clearance_mm >= t.offset_mm - t.channel_diameter_mm / 2:
+        raise DesignError(f"{where}.tendon.offset_mm", (
+            f"the tendon channel must clear the flexure pocket: need > "
+            f"{f.thickness_mm / 2 + k.pocket_clearance_mm + t.channel_diameter_mm / 2:g}, "
+            f"got {t.offset_mm:g}"))
+    if t.offset_mm + t.channel_diameter_mm / 2 + t.chamfer_mm >= k.height_mm / 2:
+        raise DesignError(f"{where}.link.height_mm", (
+            f"must leave a wall outside the tendon channel: need > "
+            f"{2 * (t.offset_mm + t.channel_diameter_mm / 2 + t.chamfer_mm):g}, got {k.height_mm:g}"))
+    if t.anchor_diameter_mm <= t.channel_diameter_mm:
+        raise DesignError(f"{where}.tendon.anchor_diameter_mm", (
+            f"must exceed the channel diameter {t.channel_diameter_mm:g}, got {t.anchor_diameter_mm:g}"))
+    if t.offset_mm + t.anchor_diameter_mm / 2 >= k.height_mm / 2:
+        raise DesignError(f"{where}.tendon.anchor_diameter_mm", (
+            f"the anchor pocket breaks through the link: need < "
+            f"{k.height_mm - 2 * t.offset_mm:g}, got {t.anchor_diameter_mm:g}"))
+    if t.anchor_depth_mm >= k.length_mm:
+        raise DesignError(f"{where}.tendon.anchor_depth_mm", (
+            f"must be shorter than the link ({k.length_mm:g}), got {t.anchor_depth_mm:g}"))
+    if k.length_mm <= 2 * (f.tab_mm + k.pocket_clearance_mm):
+        raise DesignError(f"{where}.link.length_mm", (
+            f"must be longer than two flexure pockets (2 × {f.tab_mm + k.pocket_clearance_mm:g} mm),"
+            f" got {k.length_mm:g}"))
+
+
+# ---------------------------------------------------------------- files
+
+def _read_text(path: Path, where: str) -> str:
+    try:
+        return path.read_text("utf-8")
+    except FileNotFoundError:
+        raise DesignError(where, f"file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise DesignError(where, f"cannot read {path}: {error}") from None
+
+
+def _material(raw: Any, base_dir: Path) -> MaterialSpec:
+    raw = _mapping(raw, "material", ("flexure", "mapping", "infill_step_pct"))
+    source = raw.get("flexure", "tpu-table1")
+    if not isinstance(source, str) or not source:
+        raise DesignError("material.flexure", f"must be {' or '.join(BUILTIN_TABLES)} or a path")
+    if source in BUILTIN_TABLES:
+        table = builtin_table(source)
+    else:
+        path = base_dir / source
+        table = parse_table(_read_text(path, "material.flexure"), path.name)
+    mapping = _choice(raw.get("mapping", "pchip"), "material.mapping", MAPPINGS)
+    step = _number(raw.get("infill_step_pct", 1), "material.infill_step_pct")
+    if step > 50:
+        raise DesignError("material.infill_step_pct", f"must be <= 50, got {step:g}")
+    return MaterialSpec(table=table, mapping=mapping, infill_step_pct=step)
+
+
+def parse_joint_trajectory(text: str, n_joints: int, where: str, source: str) -> JointTrajectory:
+    """Rows ``f_n, q1..qn`` (a header line naming the columns is allowed, ``#`` starts a comment)."""
+    rows = []
+    for number, raw in enumerate(text.splitlines(), start=1):
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        cells = [c.strip() for c in line.split(",")]
+        if not rows and cells and cells[0].lower() in ("f_n", "f", "force_n"):
+            continue  # header
+        if len(cells) != n_joints + 1:
+            raise DesignError(where, (f"{source} line {number}: expected {n_joints + 1} columns "
+                                      f"(f_n, q1..q{n_joints}), got {len(cells)}"))
+        try:
+            rows.append([float(c) for c in cells])
+        except ValueError:
+            raise DesignError(where, f"{source} line {number}: not a number") from None
+    data = np.array(rows, dtype=float)
+    if len(rows) < 2:
+        raise DesignError(where, f"{source}: needs the rest pose and at least one more sample")
+    if not np.all(np.isfinite(data)):
+        raise DesignError(where, f"{source}: values must be finite")
+    force, angle = data[:, 0], data[:, 1:]
+    if force[0] != 0.0:
+        raise DesignError(where, f"{source}: the first sample is the rest pose and must have f_n = 0")
+    if np.any(np.abs(angle[0]) > 1e-12):
+        raise DesignError(where, (f"{source}: the rest pose is not straight (q = "
+                                  f"{', '.join(f'{v:g}' for v in angle[0])}); pre-shaped fingers "
+                                  "with pre-bent flexures are not supported yet"))
+    if np.any(np.diff(force) <= 0):
+        bad = int(np.flatnonzero(np.diff(force) <= 0)[0]) + 1
+        raise DesignError(where, f"{source}: f_n must increase from sample to sample "
+                                 f"(sample {bad + 1} does not)")
+    force.setflags(write=False)
+    angle = np.ascontiguousarray(angle)
+    angle.setflags(write=False)
+    return JointTrajectory(source=source, force_n=force, angle_rad=angle)
+
+
+def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path) -> FingerSpec:
+    where = f"fingers[{index}]"
+    raw = _mapping(raw, where, ("name", "modules", "module", "routing", "tendon_model",
+                                "actuation", "target"))
+    name = raw.get("name")
+    if not isinstance(name, str) or not NAME_RE.match(name):
+        raise DesignError(f"{where}.name", f"must be a name of letters, digits, '.', '_' or '-', got {name!r}")
+    finger_module = _module(raw.get("module"), defaults, f"{where}.module")
+    count = raw.get("modules")
+    if isinstance(count, bool) or not isinstance(count, (int, list)):
+        raise DesignError(f"{where}.modules", f"must be a count or a list of modules, got {_type_name(count)}")
+    overrides = [None] * count if isinstance(count, int) else count
+    if not 1 <= len(overrides) <= 30:
+        raise DesignError(f"{where}.modules", f"must be between 1 and 30 modules, got {len(overrides)}")
+    modules = tuple(_module(o, finger_module, f"{where}.modules[{i}]") for i, o in enumerate(overrides))
+    n = len(modules)
+    for i, m in enumerate(modules[1:], start=1):
+        for key in ("thickness_mm", "width_mm", "tab_mm"):
+            if getattr(m.flexure, key) != getattr(modules[0].flexure, key):
+                raise DesignError(f"{where}.modules[{i}].flexure.{key}", (
+                    "must be the same in every module of a finger (the links' pockets take one "
+                    "flexure section); the flexure length may differ"))
+
+    routing_raw = raw.get("routing", "auto")
+    if isinstance(routing_raw, str):
+        routing = (_choice(routing_raw, f"{where}.routing", ROUTINGS),) * n
+    elif isinstance(routing_raw, list):
+        if len(routing_raw) != n:
+            raise DesignError(f"{where}.routing", f"must list {n} joints, got {len(routing_raw)}")
+        routing = tuple(_choice(r, f"{where}.routing[{i}]", ROUTINGS) for i, r in enumerate(routing_raw))
+    else:
+        raise DesignError(f"{where}.routing", f"must be auto, straight, switched or a list, got {routing_raw!r}")
+
+    tendon_model = _choice(raw.get("tendon_model", "exact"), f"{where}.tendon_model", TENDON_MODELS)
+    act = _mapping(raw.get("actuation"), f"{where}.actuation", ("max_force_n", "scale"))
+    scale = _choice(act.get("scale", "fit-material"), f"{where}.actuation.scale", SCALES)
+    max_force = act.get("max_force_n")
+    max_force = None if max_force is None else _number(max_force, f"{where}.actuation.max_force_n")
+    if scale == "fixed-force" and max_force is None:
+        raise DesignError(f"{where}.actuation.max_force_n", "required with scale: fixed-force")
+
+    target = _mapping(raw.get("target"), f"{where}.target", ("joint_trajectory",))
+    source = target.get("joint_trajectory")
+    if not isinstance(source, str) or not source:
+        raise DesignError(f"{where}.target.joint_trajectory", "must name a CSV file (f_n, q1..qn)")
+    path = base_dir / source
+    trajectory = parse_joint_trajectory(_read_text(path, f"{where}.target.joint_trajectory"), n,
+                                        f"{where}.target.joint_trajectory", source)
+    return FingerSpec(name=name, field=where, modules=modules, base_link=finger_module.link,
+                      routing=routing, tendon_model=tendon_model,
+                      actuation=ActuationSpec(scale=scale, max_force_n=max_force), target=trajectory)
+
+
+def parse_design(text: str, path: Path) -> Design:
+    """Validate the text of a design file; relative paths resolve against ``path``'s folder."""
+    import yaml  # deferred: only needed here
+
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise DesignError("", f"{path.name}: not valid YAML{at}") from None
+    raw = _mapping(raw, "", ("fabgen", "name", "module", "material", "fingers"))
+    if raw.get("fabgen") != FORMAT_VERSION:
+        raise DesignError("fabgen", f"must be {FORMAT_VERSION} (the design file format version), "
+                                    f"got {raw.get('fabgen')!r}")
+    name = raw.get("name")
+    if not isinstance(name, str) or not NAME_RE.match(name):
+        raise DesignError("name", f"must be a name of letters, digits, '.', '_' or '-', got {name!r}")
+    defaults = _module(raw.get("module"), ModuleSpec(), "module")
+    material = _material(raw.get("material"), path.parent)
+    fingers_raw = raw.get("fingers")
+    if not isinstance(fingers_raw, list) or not fingers_raw:
+        raise DesignError("fingers", "must be a list of at least one finger")
+    fingers = tuple(_finger(f, i, defaults, path.parent) for i, f in enumerate(fingers_raw))
+    seen: set[str] = set()
+    for i, finger in enumerate(fingers):
+        if finger.name in seen:
+            raise DesignError(f"fingers[{i}].name", f"duplicate finger name {finger.name!r}")
+        seen.add(finger.name)
+    return Design(name=name, path=path, sha256=hashlib.sha256(text.encode("utf-8")).hexdigest(),
+                  material=material, fingers=fingers)
+
+
+def load_design(path: str | Path) -> Design:
+    """Read and validate a design file (the only place fabgen reads YAML)."""
+    path = Path(path)
+    return parse_design(_read_text(path, "design"), path)

@@ -1,0 +1,55 @@
+"""Binary STL serialisation of a triangle mesh (numpy only, deterministic)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fabgen.errors import ExportError
+
+HEADER_BYTES = 80
+
+FACET_DTYPE = np.dtype([("normal", "<f4", (3,)), ("vertices", "<f4", (3, 3)), ("attributes", "<u2")])
+"""One 50-byte binary STL facet record."""
+
+
+def _header(text: str) -> bytes:
+    """80-byte ASCII header padded with spaces; must not start with 'solid' (that marks ASCII STL)."""
+    try:
+        raw = text.encode("ascii")
+    except UnicodeEncodeError as exc:
+        raise ExportError(f"STL header must be ASCII, got {text!r}") from exc
+    if len(raw) > HEADER_BYTES:
+        raise ExportError(f"STL header is {len(raw)} bytes, at most {HEADER_BYTES} allowed")
+    if raw.lstrip().lower().startswith(b"solid"):
+        raise ExportError("STL header must not start with 'solid' (readers would take the file for ASCII STL)")
+    return raw.ljust(HEADER_BYTES, b" ")
+
+
+def export_stl(vertices_mm: np.ndarray, faces: np.ndarray, header: str = "fabgen") -> bytes:
+    """Serialise a triangle mesh as binary STL.
+
+    Args:
+        vertices_mm: (N, 3) vertex positions in mm.
+        faces: (M, 3) vertex indices, counter-clockwise seen from outside.
+        header: ASCII text for the 80-byte header (padded with spaces).
+
+    Returns:
+        ``84 + 50 * M`` bytes: header, uint32 facet count, then per facet the
+        unit normal, three vertices (float32) and a zero uint16.
+    """
+    vertices = np.asarray(vertices_mm, dtype=np.float64)
+    tris = np.asarray(faces)
+    if vertices.ndim != 2 or vertices.shape[1] != 3:
+        raise ExportError(f"vertices must be an (N, 3) array, got shape {vertices.shape}")
+    if tris.ndim != 2 or tris.shape[1] != 3 or not np.issubdtype(tris.dtype, np.integer):
+        raise ExportError(f"faces must be an integer (M, 3) array, got shape {tris.shape}")
+    if len(tris) and (tris.min() < 0 or tris.max() >= len(vertices)):
+        raise ExportError("a face refers to a vertex that does not exist")
+    corners = vertices[tris]
+    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    lengths = np.linalg.norm(normals, axis=1, keepdims=True)
+    normals = np.divide(normals, lengths, out=np.zeros_like(normals), where=lengths > 0)
+    facets = np.zeros(len(tris), dtype=FACET_DTYPE)
+    facets["normal"] = normals
+    facets["vertices"] = corners
+    return _header(header) + np.uint32(len(tris)).astype("<u4").tobytes() + facets.tobytes()

@@ -1,0 +1,149 @@
+"""The Part record (a triangle mesh with its intended volume) and its validity checks.
+
+Pure numpy: nothing here imports manifold3d or trimesh, so the checks judge
+the arrays that will actually be exported, not the kernel that made them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fabgen.errors import GeometryError
+
+VOLUME_TOLERANCE_FRAC = 0.01
+"""Largest accepted |volume - expected| / expected."""
+
+DEGENERATE_AREA_FRAC = 1e-12
+"""A face is degenerate when its area is below this fraction of the squared bounding-box diagonal."""
+
+Bounds = tuple[tuple[float, float, float], tuple[float, float, float]]
+
+
+@dataclass(frozen=True, eq=False)
+class Part:
+    """One printable solid, in its own local frame (mm).
+
+    Attributes:
+        name: Identifier used in error messages and file names, e.g. ``"link_3"``.
+        vertices_mm: (N, 3) float64 vertex positions, read-only.
+        faces: (M, 3) int64 vertex indices, read-only, counter-clockwise seen from outside.
+        volume_mm3: Volume enclosed by the mesh.
+        expected_volume_mm3: Analytic volume of the intended shape.
+        bounds_mm: ``((xmin, ymin, zmin), (xmax, ymax, zmax))`` of the vertices.
+    """
+
+    name: str
+    vertices_mm: np.ndarray
+    faces: np.ndarray
+    volume_mm3: float
+    expected_volume_mm3: float
+    bounds_mm: Bounds
+
+
+def make_part(name: str, vertices_mm: np.ndarray, faces: np.ndarray, expected_volume_mm3: float) -> Part:
+    """Wrap mesh arrays in a Part: copy them read-only and compute volume and bounds.
+
+    Raises GeometryError for an empty mesh or out-of-range indices; otherwise
+    does not validate the mesh (call :func:`check_part` for that).
+    """
+    vertices = np.array(vertices_mm, dtype=np.float64).reshape(-1, 3)
+    tris = np.array(faces, dtype=np.int64).reshape(-1, 3)
+    if len(tris) == 0:
+        raise GeometryError(f"part {name!r}: the mesh has no faces")
+    if tris.min() < 0 or tris.max() >= len(vertices):
+        raise GeometryError(f"part {name!r}: a face refers to a vertex that does not exist")
+    vertices.setflags(write=False)
+    tris.setflags(write=False)
+    bounds = (tuple(float(x) for x in vertices.min(axis=0)), tuple(float(x) for x in vertices.max(axis=0)))
+    return Part(name, vertices, tris, mesh_volume(vertices, tris), float(expected_volume_mm3), bounds)
+
+
+def mesh_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
+    """Signed volume of a closed, outward-oriented triangle mesh (divergence theorem)."""
+    v0, v1, v2 = (vertices[faces[:, i]] for i in range(3))
+    return float(np.einsum("ij,ij->", v0, np.cross(v1, v2)) / 6.0)
+
+
+def face_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Area of every triangle."""
+    v0, v1, v2 = (vertices[faces[:, i]] for i in range(3))
+    return 0.5 * np.linalg.norm(np.cross(v1 - v0, v2 - v0), axis=1)
+
+
+def is_closed_and_oriented(faces: np.ndarray) -> bool:
+    """True when every directed edge occurs exactly once and its reverse occurs too.
+
+    Equivalently: every undirected edge lies in exactly two faces, which
+    traverse it in opposite directions (consistent orientation).
+    """
+    edges = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    n = int(faces.max()) + 1
+    codes = edges[:, 0] * n + edges[:, 1]
+    reverse = edges[:, 1] * n + edges[:, 0]
+    return len(np.unique(codes)) == len(codes) and bool(np.isin(reverse, codes).all())
+
+
+def count_bodies(faces: np.ndarray) -> int:
+    """Number of connected groups of faces (faces sharing a vertex are connected)."""
+    labels = np.arange(int(faces.max()) + 1)
+    while True:
+        merged = labels.copy()
+        np.minimum.at(merged, faces, labels[faces].min(axis=1, keepdims=True))
+        merged = merged[merged]
+        if np.array_equal(merged, labels):
+            return len(np.unique(labels[faces]))
+        labels = merged
+
+
+def canonical_order(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Reorder vertices (lexicographically) and faces so equal meshes give equal arrays.
+
+    Each face is rotated so its smallest index comes first, which keeps its
+    orientation; faces are then sorted.
+    """
+    order = np.lexsort(vertices.T[::-1])
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    tris = rank[faces]
+    first = tris.argmin(axis=1)
+    tris = np.take_along_axis(tris, (first[:, None] + np.arange(3)) % 3, axis=1)
+    tris = tris[np.lexsort(tris.T[::-1])]
+    return vertices[order], tris
+
+
+def check_part(part: Part) -> None:
+    """Raise GeometryError naming the part unless it is one valid closed solid of the intended volume.
+
+    Checks, in order: array shapes and finite values, degenerate (zero-area)
+    faces, closed and consistently oriented surface, positive volume, a single
+    connected body, and volume within 1 % of ``expected_volume_mm3``.
+    """
+
+    def fail(reason: str) -> GeometryError:
+        return GeometryError(f"part {part.name!r}: {reason}")
+
+    vertices, faces = np.asarray(part.vertices_mm), np.asarray(part.faces)
+    if vertices.ndim != 2 or vertices.shape[1] != 3 or not np.isfinite(vertices).all():
+        raise fail("vertices must be a finite (N, 3) array")
+    if faces.ndim != 2 or faces.shape[1] != 3 or len(faces) < 4 or not np.issubdtype(faces.dtype, np.integer):
+        raise fail("faces must be an integer (M, 3) array with M >= 4")
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        raise fail("a face refers to a vertex that does not exist")
+    diagonal_sq = float(np.sum((vertices.max(axis=0) - vertices.min(axis=0)) ** 2))
+    degenerate = np.count_nonzero(face_areas(vertices, faces) <= DEGENERATE_AREA_FRAC * diagonal_sq)
+    if degenerate:
+        raise fail(f"{degenerate} degenerate (zero-area) face(s)")
+    if not is_closed_and_oriented(faces):
+        raise fail("surface is not closed and consistently oriented"
+                   " (an edge is not shared by exactly two faces in opposite directions)")
+    volume = mesh_volume(vertices, faces)
+    if volume <= 0:
+        raise fail(f"volume {volume:.6g} mm^3 is not positive (faces point inwards?)")
+    bodies = count_bodies(faces)
+    if bodies != 1:
+        raise fail(f"mesh has {bodies} separate bodies, expected 1")
+    expected = part.expected_volume_mm3
+    if not abs(volume - expected) <= VOLUME_TOLERANCE_FRAC * abs(expected):
+        raise fail(f"volume {volume:.6g} mm^3 differs from the expected {expected:.6g} mm^3 by more than 1 %")

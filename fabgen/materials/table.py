@@ -1,0 +1,152 @@
+"""Flexure calibration tables: infill % against modulus and joint stiffness.
+
+The built-in ``tpu-table1`` is Table I of the paper (FEM of a 13 × 2.5 × 21 mm
+flexure). What its rows say about themselves:
+
+- ``k / E`` is 4.386 mm³ in every row: the FEM is linear in ``E``, so the
+  ``k`` column carries no information beyond ``E``. It is 2.09 × the beam value
+  ``w t³ / (12 l)`` = 2.103 mm³ of eq. (13) (the FEM's boundary conditions,
+  not the Euler beam); fabgen uses the table's ``k``, and eq. (13) only for
+  *ratios* when the geometry differs.
+- ``k_l / k`` is 70.6 in the rows 10-90 %, which is ``(w / t)² = 70.56`` as
+  beam theory says, but 82.7 in the 100 % row; ``k_t / k`` is 5.31 in rows
+  10-90 % and 6.20 at 100 %. The 100 % values of ``k_l`` and ``k_t`` are
+  therefore about 17 % higher than the other rows imply (3250.7 and 244.3 would
+  be consistent). fabgen keeps the table as printed, so interpolated lateral and
+  torsional stiffness above 90 % carry that inconsistency; they are reported for
+  information and do not enter the design.
+
+A table is valid only for the print settings it was measured with (for Table I
+the paper does not state them), so the manifest records them.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from importlib import resources
+
+import numpy as np
+
+from ..errors import DesignError
+
+BUILTIN_TABLES = ("tpu-table1",)
+COLUMNS = (
+    "infill_pct",
+    "young_modulus_mpa",
+    "stiffness_nmm_per_rad",
+    "lateral_stiffness_nmm_per_rad",
+    "torsional_stiffness_nmm_per_rad",
+)
+
+
+@dataclass(frozen=True)
+class FlexureGeometry:
+    """Flexure dimensions a table was computed for (mm)."""
+
+    length_mm: float
+    thickness_mm: float
+    width_mm: float
+
+
+@dataclass(frozen=True)
+class MaterialTable:
+    """Rows of a calibration table, ascending in infill, for one flexure geometry."""
+
+    name: str
+    geometry: FlexureGeometry
+    print_settings: str
+    infill_pct: tuple[float, ...]
+    young_modulus_mpa: tuple[float, ...]
+    stiffness_nmm_per_rad: tuple[float, ...]
+    lateral_stiffness_nmm_per_rad: tuple[float, ...]
+    torsional_stiffness_nmm_per_rad: tuple[float, ...]
+
+    def column(self, name: str) -> np.ndarray:
+        return np.asarray(getattr(self, name), dtype=float)
+
+
+def parse_table(text: str, name: str, field: str = "material.flexure") -> MaterialTable:
+    """Parse a table in fabgen's CSV form (see ``data/tpu-table1.csv``).
+
+    Comment lines ``# geometry: length_mm=.. thickness_mm=.. width_mm=..`` and
+    ``# print_settings: ...`` are required / optional metadata; then a header with
+    :data:`COLUMNS` and one row per infill, ascending.
+    """
+    geometry: dict[str, float] = {}
+    print_settings = "not stated"
+    rows: list[list[float]] = []
+    header: list[str] | None = None
+    for number, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line:
+            continue
+        if line.startswith("#"):
+            body = line[1:].strip()
+            if body.startswith("geometry:"):
+                for key, value in re.findall(r"(\w+)\s*=\s*([-+0-9.eE]+)", body):
+                    geometry[key] = float(value)
+            elif body.startswith("print_settings:"):
+                print_settings = body.split(":", 1)[1].strip()
+            continue
+        cells = [c.strip() for c in line.split(",")]
+        if header is None:
+            header = cells
+            missing = [c for c in COLUMNS if c not in header]
+            if missing:
+                raise DesignError(field, f"table {name!r} lacks columns {', '.join(missing)}")
+            continue
+        try:
+            values = dict(zip(header, (float(c) for c in cells)))
+        except ValueError:
+            raise DesignError(field, f"table {name!r} line {number}: not a number") from None
+        rows.append([values[c] for c in COLUMNS])
+    missing_geo = [k for k in ("length_mm", "thickness_mm", "width_mm") if k not in geometry]
+    if missing_geo:
+        raise DesignError(field, f"table {name!r} lacks '# geometry:' values {', '.join(missing_geo)}")
+    if len(rows) < 2:
+        raise DesignError(field, f"table {name!r} needs at least two rows")
+    data = np.array(rows)
+    if np.any(data <= 0):
+        raise DesignError(field, f"table {name!r}: every value must be > 0")
+    for j, column in enumerate(COLUMNS[:3]):
+        if np.any(np.diff(data[:, j]) <= 0):
+            raise DesignError(field, f"table {name!r}: {column} must increase strictly with infill")
+    if data[-1, 0] > 100:
+        raise DesignError(field, f"table {name!r}: infill above 100 %")
+    return MaterialTable(
+        name=name,
+        geometry=FlexureGeometry(**geometry),
+        print_settings=print_settings,
+        **{c: tuple(float(v) for v in data[:, j]) for j, c in enumerate(COLUMNS)},
+    )
+
+
+def builtin_table(name: str) -> MaterialTable:
+    """One of :data:`BUILTIN_TABLES`, read from package data."""
+    text = resources.files(__package__).joinpath("data", f"{name}.csv").read_text("utf-8")
+    return parse_table(text, name)
+
+
+def scale_to_geometry(table: MaterialTable, geometry: FlexureGeometry) -> MaterialTable:
+    """The table for another flexure geometry by beam theory, eq. (13).
+
+    Bending ``k = E w t³ / (12 l)``, so ``k ∝ w t³ / l``; lateral bending
+    ``k_l ∝ t w³ / l``; torsion of a thin plate ``k_t ∝ G w t³ / l`` (``G ∝ E``).
+    ``E`` does not change.
+    """
+    g0 = table.geometry
+    w, t, l = (geometry.width_mm / g0.width_mm, geometry.thickness_mm / g0.thickness_mm,
+               geometry.length_mm / g0.length_mm)
+    bending = w * t**3 / l
+    lateral = t * w**3 / l
+    return MaterialTable(
+        name=table.name,
+        geometry=geometry,
+        print_settings=table.print_settings,
+        infill_pct=table.infill_pct,
+        young_modulus_mpa=table.young_modulus_mpa,
+        stiffness_nmm_per_rad=tuple(v * bending for v in table.stiffness_nmm_per_rad),
+        lateral_stiffness_nmm_per_rad=tuple(v * lateral for v in table.lateral_stiffness_nmm_per_rad),
+        torsional_stiffness_nmm_per_rad=tuple(v * bending for v in table.torsional_stiffness_nmm_per_rad),
+    )

@@ -1,0 +1,150 @@
+"""Joint stiffness from a sampled joint trajectory: eq. (9) and Remarks 2-3.
+
+For samples ``k = 1..N-1`` of a trajectory ``q_k`` driven by tendon force
+``f_k`` (sample 0 is the rest pose, ``f_0 = 0``, ``q_0 = 0``), eq. (9) gives per
+joint ``i``::
+
+    k_ik = J_i(q_ik) * df_k / dq_ik                       (eq. 9 as printed)
+
+Eq. (9) holds ``J`` constant within a step and so drops ``f dJ/dq dq``. The
+stiffness that is consistent with the nonlinear equilibrium
+``k_i q_i = f J_i(q_i)`` restores it::
+
+    k_ik = (f_k J_i(q_ik) - f_(k-1) J_i(q_i(k-1))) / dq_ik   (consistent)
+
+The two coincide for the linear tendon model (``J = h``). A constant stiffness
+vector reproduces its own trajectory exactly under the consistent form, so a
+forward-statics round trip recovers it to round-off. Samples where a joint does
+not move (``|dq| < TOLERANCES.still_joint_rad``) are left out for that joint.
+The design value per joint is the mean over samples; Remark 2's spread is the
+min, max and coefficient of variation of the per-sample values.
+
+Routing, Remark 3: computed with straight routing, a joint whose mean stiffness
+is negative is turned the other way by switched routing, ``J(q) = -T(-q)``, and
+designed with that Jacobian, which makes its stiffness positive.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Sequence
+
+import numpy as np
+
+from ..errors import SolveError
+from ..units import TOLERANCES
+from .tendon import TendonModel, routed_jacobian_mm
+
+Routing = Literal["auto", "straight", "switched"]
+SIDE_OF = {"straight": 1, "switched": -1}
+ROUTING_OF = {1: "straight", -1: "switched"}
+
+
+@dataclass(frozen=True)
+class JointSpread:
+    """Remark 2: how much the per-sample stiffness of one joint varies."""
+
+    min_nmm_per_rad: float
+    max_nmm_per_rad: float
+    cv: float  # standard deviation / |mean|
+    samples_used: int
+    samples_left_out: int
+
+
+@dataclass(frozen=True)
+class StiffnessDesign:
+    """Designed stiffness of every joint, in the force units of the trajectory."""
+
+    sides: tuple[int, ...]  # +1 straight, -1 switched
+    stiffness_nmm_per_rad: np.ndarray  # consistent (designed), mean per joint
+    eq9_nmm_per_rad: np.ndarray  # eq. (9) as printed, mean per joint
+    per_sample_nmm_per_rad: np.ndarray  # consistent, (N-1) × n, NaN where left out
+    per_sample_eq9_nmm_per_rad: np.ndarray
+    spread: tuple[JointSpread, ...]
+
+    @property
+    def routing(self) -> tuple[str, ...]:
+        return tuple(ROUTING_OF[s] for s in self.sides)
+
+
+def per_sample_stiffness(
+    angle_rad: np.ndarray,
+    force_n: np.ndarray,
+    sides: np.ndarray,
+    flexure_length_mm,
+    offset_mm,
+    model: TendonModel,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-sample stiffness, consistent and eq. (9), (N-1) × n with NaN where a joint is still."""
+    q = np.asarray(angle_rad, dtype=float)
+    f = np.asarray(force_n, dtype=float)[:, None]
+    s = np.asarray(sides, dtype=float)[None, :]
+    torque = f * routed_jacobian_mm(q, s, flexure_length_mm, offset_mm, model)  # f J(q)
+    dq = np.diff(q, axis=0)
+    df = np.diff(f, axis=0)
+    moving = np.abs(dq) >= TOLERANCES.still_joint_rad
+    safe_dq = np.where(moving, dq, 1.0)
+    consistent = np.where(moving, np.diff(torque, axis=0) / safe_dq, np.nan)
+    jac_k = routed_jacobian_mm(q[1:], s, flexure_length_mm, offset_mm, model)
+    eq9 = np.where(moving, jac_k * df / safe_dq, np.nan)
+    return consistent, eq9
+
+
+def _spread(values: np.ndarray) -> tuple[JointSpread, ...]:
+    out = []
+    for column in values.T:
+        used = column[np.isfinite(column)]
+        mean = float(np.mean(used))
+        out.append(JointSpread(
+            min_nmm_per_rad=float(np.min(used)),
+            max_nmm_per_rad=float(np.max(used)),
+            cv=float(np.std(used) / abs(mean)) if mean != 0 else float("inf"),
+            samples_used=int(used.size),
+            samples_left_out=int(column.size - used.size),
+        ))
+    return tuple(out)
+
+
+def design_stiffness(
+    angle_rad: np.ndarray,
+    force_n: np.ndarray,
+    flexure_length_mm,
+    offset_mm,
+    model: TendonModel = "exact",
+    routing: Sequence[Routing] | None = None,
+) -> StiffnessDesign:
+    """Stiffness and routing of every joint for a target joint trajectory (eq. 9, Remarks 2-3).
+
+    ``routing`` gives per joint ``auto`` (sign of the solved stiffness decides,
+    Remark 3), ``straight`` or ``switched``; ``None`` means all ``auto``.
+    Raises :class:`SolveError` for a joint that never moves, or one whose
+    forced routing gives a negative stiffness.
+    """
+    q = np.asarray(angle_rad, dtype=float)
+    n = q.shape[1]
+    routing = tuple(routing) if routing is not None else ("auto",) * n
+    straight = np.ones(n)
+    k_straight, _ = per_sample_stiffness(q, force_n, straight, flexure_length_mm, offset_mm, model)
+    for i in range(n):
+        if not np.any(np.isfinite(k_straight[:, i])):
+            raise SolveError("", f"joint {i + 1} does not move in the target trajectory: "
+                             "its stiffness is undetermined")
+    mean_straight = np.nanmean(k_straight, axis=0)
+    sides = tuple(
+        SIDE_OF[r] if r != "auto" else (1 if mean_straight[i] > 0 else -1)
+        for i, r in enumerate(routing)
+    )
+    consistent, eq9 = per_sample_stiffness(q, force_n, np.array(sides), flexure_length_mm,
+                                           offset_mm, model)
+    k_mean = np.nanmean(consistent, axis=0)
+    for i in np.flatnonzero(k_mean <= 0):
+        raise SolveError("", f"joint {i + 1}: {ROUTING_OF[sides[i]]} routing gives a negative "
+                         f"stiffness ({k_mean[i]:.4g} N·mm/rad); use the other routing or auto")
+    return StiffnessDesign(
+        sides=sides,
+        stiffness_nmm_per_rad=k_mean,
+        eq9_nmm_per_rad=np.nanmean(eq9, axis=0),
+        per_sample_nmm_per_rad=consistent,
+        per_sample_eq9_nmm_per_rad=eq9,
+        spread=_spread(consistent),
+    )

@@ -1,0 +1,387 @@
+"""From a validated design to files on disk: the only module that writes.
+
+Stages per finger, each a pure function of frozen records:
+
+1. :func:`solve_finger`: joint stiffness (eq. 9 and its consistent form),
+   routing (Remark 3), scale (Remark 1), infill (Table I), and the predicted
+   motion of the designed and of the quantised finger (forward statics).
+2. :func:`finger_parts`: manifold3d meshes of every link and flexure.
+3. :func:`finger_files`: STL and manifest bytes.
+
+:func:`build` writes every finger of a design under ``out/<design>/`` through a
+temporary folder that is renamed into place, so a failed build leaves the
+previous output as it was.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .design import Design, FingerSpec, load_design
+from .errors import DesignError, SolveError
+from .materials import (InfillPlan, MaterialTable, FlexureGeometry, plan_infill,
+                        scale_to_geometry, stiffness_range)
+from .mechanics.scale import Scaling, scale_stiffness
+from .mechanics.statics import chain_poses_mm, fingertip_mm, solve_joint_angles_rad
+from .mechanics.stiffness import ROUTING_OF, StiffnessDesign, design_stiffness
+from .mechanics.tendon import routed_delta_length_mm
+
+Progress = Callable[[str, int, int], None]  # (what, done, total)
+
+
+def _no_progress(what: str, done: int, total: int) -> None:
+    return None
+
+
+@dataclass(frozen=True, eq=False)
+class Prediction:
+    """Forward statics of a finger at the target's forces."""
+
+    angle_rad: np.ndarray  # samples × joints
+    fingertip_mm: np.ndarray  # samples × 2
+    error_mm: np.ndarray  # distance to the target fingertip, per sample
+
+    @property
+    def rms_error_mm(self) -> float:
+        return float(np.sqrt(np.mean(self.error_mm**2)))
+
+    @property
+    def max_error_mm(self) -> float:
+        return float(np.max(self.error_mm))
+
+
+@dataclass(frozen=True, eq=False)
+class FingerSolution:
+    """Everything fabgen decides for one finger, before any mesh."""
+
+    finger: FingerSpec
+    stiffness: StiffnessDesign  # in the trajectory's own force units
+    scaling: Scaling
+    tables: tuple[MaterialTable, ...]  # per joint, for its flexure geometry
+    infill: InfillPlan
+    force_n: np.ndarray  # scaled tendon force per sample
+    target_fingertip_mm: np.ndarray
+    designed: Prediction
+    quantised: Prediction
+
+    @property
+    def stiffness_nmm_per_rad(self) -> np.ndarray:
+        return self.scaling.stiffness_nmm_per_rad
+
+    @property
+    def eq9_nmm_per_rad(self) -> np.ndarray:
+        return self.scaling.factor * self.stiffness.eq9_nmm_per_rad
+
+
+def _finger_geometry(finger: FingerSpec):
+    l = np.array([m.flexure.length_mm for m in finger.modules])
+    h = np.array([m.tendon.offset_mm for m in finger.modules])
+    link = np.array([m.link.length_mm for m in finger.modules])
+    return l, h, link
+
+
+def _predict(stiffness, sides, force_n, finger: FingerSpec, target_tip: np.ndarray) -> Prediction:
+    l, h, link = _finger_geometry(finger)
+    q = solve_joint_angles_rad(stiffness, sides, force_n, l, h, finger.tendon_model)
+    tip = fingertip_mm(q, l, link)
+    return Prediction(angle_rad=q, fingertip_mm=tip,
+                      error_mm=np.linalg.norm(tip - target_tip, axis=1))
+
+
+def _plan_per_joint(tables, stiffness, mapping: str, step_pct: float) -> InfillPlan:
+    plans = [plan_infill(t, np.array([k]), mapping, step_pct) for t, k in zip(tables, stiffness)]
+    stack = {name: np.concatenate([getattr(p, name) for p in plans])
+             for name in ("infill_exact_pct", "infill_pct", "stiffness_quantised_nmm_per_rad",
+                          "young_modulus_mpa", "lateral_stiffness_nmm_per_rad",
+                          "torsional_stiffness_nmm_per_rad")}
+    return InfillPlan(mapping=mapping, step_pct=step_pct, **stack)
+
+
+def solve_finger(design: Design, finger: FingerSpec) -> FingerSolution:
+    """Stages 1: stiffness, routing, scale, infill and predicted motion of one finger."""
+    l, h, link = _finger_geometry(finger)
+    target = finger.target
+    try:
+        stiffness = design_stiffness(target.angle_rad, target.force_n, l, h,
+                                     finger.tendon_model, finger.routing)
+        material = design.material
+        tables = tuple(
+            scale_to_geometry(material.table, FlexureGeometry(
+                m.flexure.length_mm, m.flexure.thickness_mm, m.flexure.width_mm))
+            for m in finger.modules)
+        ranges = np.array([stiffness_range(t, material.mapping) for t in tables])
+        scaling = scale_stiffness(stiffness.stiffness_nmm_per_rad, float(target.force_n[-1]),
+                                  ranges[:, 0], ranges[:, 1], finger.actuation.scale,
+                                  finger.actuation.max_force_n)
+    except SolveError as error:
+        field = f"{finger.field}.{error.field}" if error.field else f"{finger.field}"
+        raise SolveError(field, error.reason) from None
+    infill = _plan_per_joint(tables, scaling.stiffness_nmm_per_rad, material.mapping,
+                             material.infill_step_pct)
+    force = scaling.factor * target.force_n
+    target_tip = fingertip_mm(target.angle_rad, l, link)
+    sides = np.array(stiffness.sides)
+    return FingerSolution(
+        finger=finger, stiffness=stiffness, scaling=scaling, tables=tables, infill=infill,
+        force_n=force, target_fingertip_mm=target_tip,
+        designed=_predict(scaling.stiffness_nmm_per_rad, sides, force, finger, target_tip),
+        quantised=_predict(infill.stiffness_quantised_nmm_per_rad, sides, force, finger, target_tip),
+    )
+
+
+def solve(design_path: str | Path) -> tuple[Design, tuple[FingerSolution, ...]]:
+    """Load a design and solve every finger, without meshes (``fabgen solve``)."""
+    design = load_design(design_path)
+    return design, tuple(solve_finger(design, f) for f in design.fingers)
+
+
+# ---------------------------------------------------------------- parts
+
+@dataclass(frozen=True)
+class PartPlan:
+    """One printed part: its file stem, role and the shape to build."""
+
+    name: str  # file stem, e.g. "link-03-switched"
+    role: str  # "base", "link", "tip" or "flexure"
+    index: int  # module index (0 for the base)
+    shape: object  # geometry.LinkShape or geometry.FlexureShape
+
+
+def plan_parts(solution: FingerSolution) -> tuple[PartPlan, ...]:
+    """Shapes of the base link, every module's flexure and link, and the tip (proximal first)."""
+    from .geometry import FlexureShape, LinkShape
+
+    finger = solution.finger
+    sides = solution.stiffness.sides
+    n = finger.n_joints
+    section = finger.modules[0].flexure
+
+    def link_shape(link, tendon, entry: int, exit_: int, proximal: bool, distal: bool, tip: bool):
+        return LinkShape(
+            length_mm=link.length_mm, height_mm=link.height_mm, width_mm=link.width_mm,
+            flexure_thickness_mm=section.thickness_mm, flexure_width_mm=section.width_mm,
+            tab_mm=section.tab_mm, pocket_clearance_mm=link.pocket_clearance_mm,
+            tendon_offset_mm=tendon.offset_mm, channel_diameter_mm=tendon.channel_diameter_mm,
+            chamfer_mm=tendon.chamfer_mm, entry_side=entry, exit_side=exit_,
+            has_proximal_pocket=proximal, has_distal_pocket=distal, has_anchor=tip,
+            anchor_diameter_mm=tendon.anchor_diameter_mm, anchor_depth_mm=tendon.anchor_depth_mm)
+
+    plans = [PartPlan("link-00-base", "base", 0, link_shape(
+        finger.base_link, finger.modules[0].tendon, sides[0], sides[0], False, True, False))]
+    for i, module in enumerate(finger.modules, start=1):
+        f = module.flexure
+        plans.append(PartPlan(f"flexure-{i:02d}", "flexure", i, FlexureShape(
+            length_mm=f.length_mm, tab_mm=f.tab_mm, thickness_mm=f.thickness_mm,
+            width_mm=f.width_mm)))
+        tip = i == n
+        entry, exit_ = sides[i - 1], sides[i - 1] if tip else sides[i]
+        kind = "tip" if tip else ROUTING_OF[1 if entry == exit_ else -1]
+        plans.append(PartPlan(f"link-{i:02d}-{kind}", "tip" if tip else "link", i, link_shape(
+            module.link, module.tendon, entry, exit_, True, not tip, tip)))
+    return tuple(plans)
+
+
+def build_part(plan: PartPlan):
+    """The mesh of one planned part (a checked, closed :class:`geometry.Part`)."""
+    from .geometry import FlexureShape, build_flexure, build_link
+
+    if isinstance(plan.shape, FlexureShape):
+        return build_flexure(plan.shape, plan.name)
+    return build_link(plan.shape, plan.name)
+
+
+# ---------------------------------------------------------------- manifest
+
+def finger_manifest(design: Design, solution: FingerSolution, parts: dict) -> dict:
+    """The assembly manifest of one finger (plain data; see README for the fields)."""
+    from .geometry.parts import link_channel_length_mm
+
+    finger = solution.finger
+    n = finger.n_joints
+    l, h, _ = _finger_geometry(finger)
+    sides = np.array(solution.stiffness.sides)
+    plan = solution.infill
+    k = solution.stiffness_nmm_per_rad
+    k_eq9 = solution.eq9_nmm_per_rad
+    q_full = solution.quantised.angle_rad[-1]
+    travel = float(np.sum(routed_delta_length_mm(q_full, sides, l, h, finger.tendon_model)))
+    links = {plan_.index: plan_ for plan_, _ in parts.values() if plan_.role != "flexure"}
+    rest_length = float(sum(link_channel_length_mm(p.shape) for p in links.values()) + np.sum(l))
+    joints = []
+    for i in range(n):
+        spread = solution.stiffness.spread[i]
+        table = solution.tables[i]
+        joints.append({
+            "index": i + 1,
+            "routing": ROUTING_OF[int(sides[i])],
+            "stiffness_nmm_per_rad": k[i],
+            "stiffness_eq9_nmm_per_rad": k_eq9[i],
+            "stiffness_eq9_difference_pct": 100.0 * (k_eq9[i] - k[i]) / k[i],
+            "stiffness_quantised_nmm_per_rad": plan.stiffness_quantised_nmm_per_rad[i],
+            "infill_exact_pct": plan.infill_exact_pct[i],
+            "infill_pct": plan.infill_pct[i],
+            "young_modulus_mpa": plan.young_modulus_mpa[i],
+            "lateral_stiffness_nmm_per_rad": plan.lateral_stiffness_nmm_per_rad[i],
+            "torsional_stiffness_nmm_per_rad": plan.torsional_stiffness_nmm_per_rad[i],
+            "stiffness_spread": {
+                "min_nmm_per_rad": solution.scaling.factor * spread.min_nmm_per_rad,
+                "max_nmm_per_rad": solution.scaling.factor * spread.max_nmm_per_rad,
+                "cv": spread.cv,
+                "samples_used": spread.samples_used,
+                "samples_left_out": spread.samples_left_out,
+            },
+            "flexure_geometry_mm": {"length": table.geometry.length_mm,
+                                    "thickness": table.geometry.thickness_mm,
+                                    "width": table.geometry.width_mm},
+            "max_angle_rad": float(np.max(np.abs(solution.quantised.angle_rad[:, i]))),
+            "flexure_part": f"parts/flexure-{i + 1:02d}.stl",
+            "link_part": f"parts/{links[i + 1].name}.stl",
+        })
+    part_rows = []
+    for plan_, part in parts.values():
+        part_rows.append({
+            "file": f"parts/{plan_.name}.stl",
+            "role": plan_.role,
+            "module": plan_.index,
+            "material": "TPU" if plan_.role == "flexure" else "ABS",
+            "infill_pct": plan.infill_pct[plan_.index - 1] if plan_.role == "flexure" else None,
+            "channel": None if plan_.role == "flexure" else plan_.shape.channel_kind,
+            "volume_mm3": part.volume_mm3,
+            "bounds_mm": [list(part.bounds_mm[0]), list(part.bounds_mm[1])],
+            "triangles": int(part.faces.shape[0]),
+        })
+    tendon = finger.modules[0].tendon
+    warnings = []
+    act = finger.actuation
+    if act.scale == "fit-material" and act.max_force_n is not None \
+            and solution.scaling.max_force_n > act.max_force_n:
+        warnings.append(f"the scaled finger needs {solution.scaling.max_force_n:.3g} N, more than "
+                        f"actuation.max_force_n = {act.max_force_n:g} N")
+    return {
+        "fabgen_manifest": 1,
+        "design": {"name": design.name, "file": design.path.name, "sha256": design.sha256},
+        "finger": finger.name,
+        "modules": n,
+        "tendon_model": finger.tendon_model,
+        "material": {
+            "table": design.material.table.name,
+            "mapping": plan.mapping,
+            "infill_step_pct": plan.step_pct,
+            "table_print_settings": design.material.table.print_settings,
+        },
+        "scale": {"mode": act.scale, "factor": solution.scaling.factor},
+        "joints": joints,
+        "tendon": {
+            "required_force_n": solution.scaling.max_force_n,
+            "travel_mm": travel,
+            "rest_length_mm": rest_length,
+            "diameter_mm": tendon.diameter_mm,
+            "channel_diameter_mm": tendon.channel_diameter_mm,
+        },
+        "prediction": {
+            "frame": "origin on the flexure mid-plane at the distal face of the base link; "
+                     "x along the straight finger, y toward the side straight routing curls it",
+            "force_n": solution.force_n,
+            "target_fingertip_mm": solution.target_fingertip_mm,
+            "fingertip_mm": solution.quantised.fingertip_mm,
+            "error_mm": solution.quantised.error_mm,
+            "rms_error_mm": solution.quantised.rms_error_mm,
+            "max_error_mm": solution.quantised.max_error_mm,
+            "designed_rms_error_mm": solution.designed.rms_error_mm,
+            "designed_max_error_mm": solution.designed.max_error_mm,
+            "joint_angles_rad": solution.quantised.angle_rad,
+        },
+        "assembly": [
+            "Print the ABS links and the TPU flexures (each flexure at its joints[].infill_pct).",
+            "From link-00-base, push each flexure's tabs into the pockets of the links on both "
+            "sides, in file order: base, flexure-01, link-01, flexure-02, ... tip.",
+            "Thread the tendon from the base's proximal face through every channel and knot or "
+            "crimp it in the tip's anchor pocket.",
+        ],
+        "parts": part_rows,
+        "warnings": warnings,
+    }
+
+
+# ---------------------------------------------------------------- build
+
+@dataclass(frozen=True)
+class BuildResult:
+    """What :func:`build` wrote."""
+
+    out_dir: Path
+    files: tuple[Path, ...]
+    solutions: tuple[FingerSolution, ...]
+
+
+def finger_files(design: Design, solution: FingerSolution,
+                 progress: Progress = _no_progress) -> dict[str, bytes]:
+    """All files of one finger, by path relative to the finger's folder."""
+    from .export.manifest import export_manifest
+    from .export.stl import export_stl
+
+    plans = plan_parts(solution)
+    parts = {}
+    for done, plan in enumerate(plans):
+        progress(f"{solution.finger.name}: {plan.name}", done, len(plans))
+        parts[plan.name] = (plan, build_part(plan))
+    progress(f"{solution.finger.name}: parts", len(plans), len(plans))
+    files = {f"parts/{name}.stl": export_stl(part.vertices_mm, part.faces, header=f"fabgen {name}")
+             for name, (_, part) in parts.items()}
+    files["manifest.json"] = export_manifest(finger_manifest(design, solution, parts))
+    return files
+
+
+def _write_tree(target: Path, files: dict[str, bytes]) -> None:
+    """Write ``files`` into a fresh folder beside ``target``, then swap it into place."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    old = None
+    try:
+        for relative, data in sorted(files.items()):
+            path = staging / relative
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(data)
+        if target.exists():
+            old = target.with_name(f".{target.name}.old-{os.getpid()}")
+            os.replace(target, old)
+        os.replace(staging, target)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        if old is not None and not target.exists():
+            os.replace(old, target)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def build(design_path: str | Path, out_dir: str | Path = "out",
+          progress: Progress = _no_progress) -> BuildResult:
+    """``fabgen build``: every file of every finger under ``out_dir/<design name>/``.
+
+    Nothing is written unless every stage of every finger succeeds.
+    """
+    design = load_design(design_path)
+    files: dict[str, bytes] = {}
+    solutions = []
+    for finger in design.fingers:
+        progress(f"{finger.name}: solving", 0, 1)
+        solution = solve_finger(design, finger)
+        solutions.append(solution)
+        for relative, data in finger_files(design, solution, progress).items():
+            files[f"{finger.name}/{relative}"] = data
+    target = Path(out_dir) / design.name
+    _write_tree(target, files)
+    return BuildResult(out_dir=target, files=tuple(target / r for r in sorted(files)),
+                       solutions=tuple(solutions))
+
+
+__all__ = ["BuildResult", "DesignError", "FingerSolution", "Prediction", "build", "finger_files",
+           "plan_parts", "solve", "solve_finger"]

@@ -1,0 +1,33 @@
+"""Shared fixtures: template paths and a helper that writes variants of a design."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+TEMPLATES = ROOT / "templates"
+SIXTH = TEMPLATES / "soft-sixthfinger.yaml"
+SECOND = TEMPLATES / "second-synergy.yaml"
+PAPER_FIRST_SYNERGY = (6.6, 7.7, 9.2, 11.5, 15.3, 23.1, 46.1)
+
+
+@pytest.fixture
+def design_copy(tmp_path):
+    """Copy a template (and its trajectories) into tmp_path, optionally editing its text."""
+
+    def make(template: Path = SIXTH, replace: dict[str, str] | None = None,
+             name: str = "design.yaml") -> Path:
+        for csv in TEMPLATES.glob("*.csv"):
+            shutil.copy(csv, tmp_path / csv.name)
+        text = template.read_text()
+        for old, new in (replace or {}).items():
+            assert old in text, f"{old!r} not in template"
+            text = text.replace(old, new)
+        path = tmp_path / name
+        path.write_text(text)
+        return path
+
+    return make
