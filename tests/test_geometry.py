@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 import trimesh
 
+import meshtools
+
 from fabgen.errors import GeometryError
 from fabgen.geometry import FlexureShape, LinkShape, Part, build_flexure, build_link, check_part, make_part
 
@@ -42,20 +44,8 @@ def built() -> dict[str, Part]:
     return {name: build_link(shape, name) for name, shape in LINKS.items()}
 
 
-def winding_number(part: Part, point: tuple[float, float, float]) -> float:
-    """Generalised winding number of the closed mesh around a point (1 inside, 0 outside)."""
-    a, b, c = (part.vertices_mm[part.faces[:, i]] - np.asarray(point) for i in range(3))
-    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
-    det = np.einsum("ij,ij->i", a, np.cross(b, c))
-    den = la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", b, c) * la \
-        + np.einsum("ij,ij->i", c, a) * lb
-    return float(np.sum(2 * np.arctan2(det, den)) / (4 * np.pi))
-
-
 def is_solid(part: Part, point: tuple[float, float, float]) -> bool:
-    w = winding_number(part, point)
-    assert abs(w - round(w)) < 1e-6, f"point {point} lies on the surface of {part.name}"
-    return round(w) == 1
+    return meshtools.is_solid(part.vertices_mm, part.faces, point)
 
 
 def box_mesh(lo=(0.0, 0.0, 0.0), size=(1.0, 2.0, 3.0)) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,96 @@
+"""design.yaml validation: every bad field is named, with the reason."""
+
+import numpy as np
+import pytest
+
+from fabgen.design import load_design
+from fabgen.errors import DesignError
+
+from conftest import SECOND, SIXTH
+
+
+def test_templates_load():
+    design = load_design(SIXTH)
+    finger = design.fingers[0]
+    assert design.name == "soft-sixthfinger"
+    assert finger.n_joints == 7 and finger.routing == ("auto",) * 7
+    assert finger.target.angle_rad.shape == (21, 7)
+    assert finger.modules[0].flexure.length_mm == 13 and finger.modules[0].tendon.offset_mm == 6
+    assert load_design(SECOND).material.mapping == "proportional"
+
+
+def test_records_are_frozen():
+    design = load_design(SIXTH)
+    with pytest.raises(AttributeError):
+        design.fingers[0].modules[0].flexure.length_mm = 3  # type: ignore[misc]
+    with pytest.raises(ValueError):
+        design.fingers[0].target.angle_rad[1, 1] = 0.0
+
+
+BAD = [
+    ({"fingers:\n  - name: sixth\n    modules: 7\n":
+      "fingers:\n  - name: sixth\n    modules: 7\n    module: {flexure: {thickness_mm: -2}}\n"},
+     "fingers[0].module.flexure.thickness_mm: must be > 0, got -2"),
+    ({"width_mm: 21, tab_mm: 4": "width_mm: 21, tab_mm: 4, colour: red"},
+     "module.flexure.colour: unknown field; expected one of length_mm, thickness_mm, width_mm, tab_mm"),
+    ({"routing: auto": "routing: sideways"},
+     "fingers[0].routing: must be one of auto, straight, switched, got 'sideways'"),
+    ({"routing: auto": "routing: [auto, auto]"}, "fingers[0].routing: must list 7 joints, got 2"),
+    ({"mapping: pchip": "mapping: cubic"}, "material.mapping: must be one of pchip, linear, proportional"),
+    ({"modules: 7": "modules: 6"}, "fingers[0].target.joint_trajectory: first-synergy.csv line 4: expected 7 columns"),
+    ({"first-synergy.csv": "missing.csv"}, "fingers[0].target.joint_trajectory: file not found"),
+    ({"fabgen: 1": "fabgen: 2"}, "fabgen: must be 1"),
+    ({"height_mm: 16": "height_mm: 13"}, "module.link.height_mm: must leave a wall outside the tendon channel"),
+    ({"offset_mm: 6": "offset_mm: 1.5"}, "module.tendon.offset_mm: the tendon channel must clear the flexure pocket"),
+    ({"scale: fit-material}": "scale: fixed-force}", "max_force_n: 1.5, ": ""},
+     "fingers[0].actuation.max_force_n: required with scale: fixed-force"),
+    ({"max_force_n: 1.5": "max_force_n: yes"}, "fingers[0].actuation.max_force_n: must be a number, got true/false True"),
+    ({"name: soft-sixthfinger": "name: ../escape"}, "name: must be a name of letters"),
+    ({"tab_mm: 4}": "tab_mm: 4}\n  bogus: [1"}, "not valid YAML at line"),
+]
+
+
+@pytest.mark.parametrize("replace,message", BAD, ids=[m.split(":")[0] for _, m in BAD])
+def test_bad_field_is_named(design_copy, replace, message):
+    path = design_copy(SIXTH, replace)
+    with pytest.raises(DesignError) as info:
+        load_design(path)
+    assert message in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def trajectory_text(rows):
+    return "f_n,q1,q2\n" + "\n".join(",".join(str(v) for v in row) for row in rows) + "\n"
+
+
+@pytest.mark.parametrize("rows,message", [
+    ([[0, 0.1, 0.0], [1, 0.2, 0.3]], "the rest pose is not straight"),
+    ([[0.5, 0, 0], [1, 0.2, 0.3]], "must have f_n = 0"),
+    ([[0, 0, 0], [1, 0.2, 0.3], [1, 0.3, 0.4]], "f_n must increase"),
+    ([[0, 0, 0]], "needs the rest pose and at least one more sample"),
+])
+def test_bad_trajectory_is_refused(design_copy, tmp_path, rows, message):
+    path = design_copy(SIXTH, {"modules: 7": "modules: 2", "first-synergy.csv": "mine.csv"})
+    (tmp_path / "mine.csv").write_text(trajectory_text(rows))
+    with pytest.raises(DesignError, match=message):
+        load_design(path)
+
+
+def test_per_module_override_and_section_rule(design_copy):
+    path = design_copy(SIXTH, {"modules: 7": "modules: [{}, {flexure: {length_mm: 15}}, {}, {}, {}, {}, {}]"})
+    finger = load_design(path).fingers[0]
+    assert [m.flexure.length_mm for m in finger.modules] == [13, 15, 13, 13, 13, 13, 13]
+    path = design_copy(SIXTH, {"modules: 7": "modules: [{}, {flexure: {width_mm: 18}}, {}, {}, {}, {}, {}]"})
+    with pytest.raises(DesignError, match=r"fingers\[0\].modules\[1\].flexure.width_mm: must be the same"):
+        load_design(path)
+
+
+def test_custom_table_path(design_copy, tmp_path):
+    table = tmp_path / "mine.csv"
+    table.write_text("# geometry: length_mm=13 thickness_mm=2.5 width_mm=21\n"
+                     "infill_pct,young_modulus_mpa,stiffness_nmm_per_rad,"
+                     "lateral_stiffness_nmm_per_rad,torsional_stiffness_nmm_per_rad\n"
+                     "10,1,4,300,20\n100,10,50,3000,200\n")
+    design = load_design(design_copy(SIXTH, {"flexure: tpu-table1": "flexure: mine.csv"}))
+    assert design.material.table.name == "mine.csv"
+    assert np.isclose(design.material.table.stiffness_nmm_per_rad[-1], 50)

@@ -1,0 +1,169 @@
+"""fabgen build end to end: stiffness, parts, manifest, determinism, atomic writes."""
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+
+import fabgen.pipeline as pipeline
+from fabgen.errors import SolveError
+from fabgen.pipeline import build, solve
+
+from conftest import PAPER_FIRST_SYNERGY, SECOND, SIXTH
+from meshtools import is_solid
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    out = tmp_path_factory.mktemp("out")
+    return {t.stem: build(t, out) for t in (SIXTH, SECOND)}
+
+
+def manifest(result):
+    return json.loads((result.out_dir / "sixth" / "manifest.json").read_text())
+
+
+def test_template_designs_the_papers_stiffness():
+    _, (solution,) = solve(SIXTH)
+    designed = solution.stiffness_nmm_per_rad
+    relative = np.abs(designed / np.array(PAPER_FIRST_SYNERGY) - 1)
+    print("designed:", np.round(designed, 3), "worst vs paper %.3f %%" % (100 * relative.max()))
+    assert relative.max() < 0.01
+    assert designed.max() == pytest.approx(46.052)  # fit-material: stiffest joint at 100 %
+    # eq. (9) as printed is within 3 % (and low) on the template
+    eq9 = solution.eq9_nmm_per_rad / designed - 1
+    print("eq. (9) as printed vs designed, %:", np.round(100 * eq9, 2))
+    assert np.all(eq9 < 0) and np.all(eq9 > -0.03)
+    # the designed finger reproduces the target; the quantised one is close
+    assert solution.designed.rms_error_mm < 1e-6
+    assert 0 < solution.quantised.rms_error_mm < 5
+
+
+def test_second_template_switches_the_proximal_joint():
+    _, (solution,) = solve(SECOND)
+    assert solution.stiffness.routing == ("switched",) + ("straight",) * 6
+    assert np.all(solution.stiffness_nmm_per_rad > 0)
+
+
+def test_manifest_fields(built):
+    m = manifest(built["soft-sixthfinger"])
+    assert m["design"]["name"] == "soft-sixthfinger" and len(m["design"]["sha256"]) == 64
+    assert m["tendon_model"] == "exact" and m["material"]["mapping"] == "pchip"
+    assert [j["index"] for j in m["joints"]] == list(range(1, 8))
+    for joint in m["joints"]:
+        for key in ("stiffness_nmm_per_rad", "stiffness_quantised_nmm_per_rad", "routing",
+                    "infill_pct", "young_modulus_mpa", "lateral_stiffness_nmm_per_rad",
+                    "torsional_stiffness_nmm_per_rad", "stiffness_spread", "flexure_part",
+                    "link_part", "stiffness_eq9_nmm_per_rad"):
+            assert key in joint
+        assert (built["soft-sixthfinger"].out_dir / "sixth" / joint["flexure_part"]).is_file()
+        assert (built["soft-sixthfinger"].out_dir / "sixth" / joint["link_part"]).is_file()
+    tendon = m["tendon"]
+    assert tendon["required_force_n"] == pytest.approx(46.052 / 46.1, rel=1e-6)
+    # travel: sum of eq. (10) over the joints at full force, by hand
+    q = np.array(m["prediction"]["joint_angles_rad"][-1])
+    by_hand = np.sum(13 - 2 * (13 / q) * np.sin(q / 2) * (13 / q - 6) / (13 / q))
+    assert tendon["travel_mm"] == pytest.approx(by_hand, rel=1e-9)
+    # straight channels: 6 links of 14 mm, tip to its anchor (14 - 3), 7 flexure gaps of 13
+    assert tendon["rest_length_mm"] == pytest.approx(7 * 14 + 11 + 7 * 13)
+    prediction = m["prediction"]
+    assert len(prediction["fingertip_mm"]) == len(prediction["target_fingertip_mm"]) == 21
+    assert prediction["rms_error_mm"] == pytest.approx(
+        np.sqrt(np.mean(np.square(prediction["error_mm"]))), rel=1e-9)
+
+
+def test_every_part_is_a_valid_volume(built):
+    for result in built.values():
+        stls = sorted((result.out_dir / "sixth" / "parts").glob("*.stl"))
+        assert len(stls) == 15
+        rows = {r["file"]: r for r in manifest(result)["parts"]}
+        for path in stls:
+            mesh = trimesh.load(path, file_type="stl")
+            assert mesh.is_volume, path.name
+            assert len(mesh.split(only_watertight=False)) == 1, path.name
+            assert mesh.volume == pytest.approx(rows[f"parts/{path.name}"]["volume_mm3"], rel=1e-5)
+
+
+def solid_at(mesh, point):
+    return is_solid(mesh.vertices, mesh.faces, point)
+
+
+def test_channel_side_and_kind_follow_the_routing(built):
+    result = built["second-synergy"]
+    m = manifest(result)
+    sides = {"straight": 1, "switched": -1}
+    routing = [sides[j["routing"]] for j in m["joints"]]
+    assert routing[0] == -1
+    parts = result.out_dir / "sixth" / "parts"
+    links = sorted(parts.glob("link-*.stl"))
+    for index, path in enumerate(links):
+        mesh = trimesh.load(path, file_type="stl")
+        length = mesh.bounds[1][0]
+        entry = routing[max(index - 1, 0)] if index else routing[0]
+        exit_ = routing[index] if index < len(routing) else routing[-1]
+        kind = path.stem.split("-")[-1]
+        if kind in ("straight", "switched"):
+            assert (kind == "switched") == (entry != exit_), path.name
+        # just inside each face the channel is on its side of the mid-plane
+        assert not solid_at(mesh, (0.5, 6.0 * entry, 0.0)), path.name
+        assert solid_at(mesh, (0.5, -6.0 * entry, 0.0)), path.name
+        if path.stem.endswith("tip"):
+            continue
+        assert not solid_at(mesh, (length - 0.5, 6.0 * exit_, 0.0)), path.name
+        assert solid_at(mesh, (length - 0.5, -6.0 * exit_, 0.0)), path.name
+
+
+def test_two_builds_are_byte_identical(tmp_path):
+    first = build(SECOND, tmp_path / "a")
+    second = build(SECOND, tmp_path / "b")
+    names = [p.relative_to(first.out_dir) for p in first.files]
+    assert names == [p.relative_to(second.out_dir) for p in second.files]
+    for name in names:
+        assert (first.out_dir / name).read_bytes() == (second.out_dir / name).read_bytes(), name
+
+
+def test_a_failed_build_leaves_the_previous_output(tmp_path, monkeypatch):
+    result = build(SIXTH, tmp_path)
+    before = {p: p.read_bytes() for p in result.files}
+
+    def broken(*args, **kwargs):
+        raise SolveError("fingers[0]", "injected failure")
+
+    monkeypatch.setattr(pipeline, "build_part", broken)
+    with pytest.raises(SolveError):
+        build(SIXTH, tmp_path)
+    after = {p: p.read_bytes() for p in sorted(result.out_dir.rglob("*")) if p.is_file()}
+    assert after == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["soft-sixthfinger"]  # no staging left
+
+
+def test_rebuild_replaces_the_output_whole(tmp_path):
+    result = build(SIXTH, tmp_path)
+    stale = result.out_dir / "sixth" / "parts" / "stale.stl"
+    stale.write_bytes(b"old")
+    build(SIXTH, tmp_path)
+    assert not stale.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["soft-sixthfinger"]
+
+
+def test_material_range_error_names_the_joints(design_copy, tmp_path):
+    path = design_copy(SIXTH, {"first-synergy.csv": "wide.csv", "modules: 7": "modules: 2"})
+    force = np.linspace(0, 1, 5)
+    from fabgen.mechanics.statics import solve_joint_angles_rad
+    q = solve_joint_angles_rad(np.array([2.0, 40.0]), np.ones(2), force, 13.0, 6.0)
+    rows = ["f_n,q1,q2"] + [f"{f},{a},{b}" for f, (a, b) in zip(force, q)]
+    (tmp_path / "wide.csv").write_text("\n".join(rows) + "\n")
+    with pytest.raises(SolveError, match=r"fingers\[0\]: stiffness ratios span 20x \(joint 1 to joint 2\)"):
+        solve(path)
+
+
+def test_template_trajectories_are_what_the_script_generates():
+    import importlib.util
+
+    from conftest import ROOT
+    spec = importlib.util.spec_from_file_location("make", ROOT / "scripts" / "make_trajectories.py")
+    make = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(make)
+    for name, (title, stiffness, sides) in make.TRAJECTORIES.items():
+        assert (ROOT / "templates" / name).read_text() == make.trajectory_csv(title, stiffness, sides)
