@@ -8,6 +8,7 @@ The file (lengths in mm, forces in N, angles in rad)::
 
     fabgen: 1
     name: soft-sixthfinger
+    checks: {min_wall_mm: 0.8}     # printability limits that build and validate enforce
     module:                        # defaults for every module
       flexure: {length_mm: 13, thickness_mm: 2.5, width_mm: 21, tab_mm: 4}
       link:    {length_mm: 14, height_mm: 16, width_mm: 25, pocket_clearance_mm: 0.15}
@@ -136,6 +137,7 @@ class Design:
     sha256: str
     material: MaterialSpec
     fingers: tuple[FingerSpec, ...]
+    min_wall_mm: float = 0.8  # printability: thinnest wall a part may have
 
 
 # ---------------------------------------------------------------- validation helpers
@@ -186,7 +188,7 @@ def _record(cls, base, raw: Any, where: str, *, non_negative: tuple[str, ...] = 
     return cls(**values)
 
 
-def _module(raw: Any, base: ModuleSpec, where: str) -> ModuleSpec:
+def _module(raw: Any, base: ModuleSpec, where: str, min_wall_mm: float) -> ModuleSpec:
     raw = _mapping(raw, where, ("flexure", "link", "tendon"))
     module = ModuleSpec(
         flexure=_record(FlexureSpec, base.flexure, raw.get("flexure"), f"{where}.flexure"),
@@ -195,12 +197,12 @@ def _module(raw: Any, base: ModuleSpec, where: str) -> ModuleSpec:
         tendon=_record(TendonSpec, base.tendon, raw.get("tendon"), f"{where}.tendon",
                        non_negative=("clearance_mm", "chamfer_mm")),
     )
-    _check_module(module, where)
+    _check_module(module, where, min_wall_mm)
     return module
 
 
-def _check_module(m: ModuleSpec, where: str) -> None:
-    """Relations between fields that the geometry needs."""
+def _check_module(m: ModuleSpec, where: str, min_wall_mm: float) -> None:
+    """Relations between fields that the geometry needs, walls of at least ``min_wall_mm``."""
     f, k, t = m.flexure, m.link, m.tendon
     if f.width_mm + 2 * k.pocket_clearance_mm >= k.width_mm:
         raise DesignError(f"{where}.link.width_mm", (
@@ -229,6 +231,21 @@ def _check_module(m: ModuleSpec, where: str) -> None:
         raise DesignError(f"{where}.link.length_mm", (
             f"must be longer than two flexure pockets (2 × {f.tab_mm + k.pocket_clearance_mm:g} mm),"
             f" got {k.length_mm:g}"))
+    walls = (
+        ("link.width_mm", (k.width_mm - f.width_mm) / 2 - k.pocket_clearance_mm,
+         "the wall beside the flexure pocket"),
+        ("link.height_mm", k.height_mm / 2 - t.offset_mm - t.channel_diameter_mm / 2,
+         "the wall outside the tendon channel"),
+        ("tendon.offset_mm", t.offset_mm - t.channel_diameter_mm / 2 - t.chamfer_mm
+         - f.thickness_mm / 2 - k.pocket_clearance_mm,
+         "the wall between the tendon channel's mouth and the flexure pocket"),
+        ("tendon.anchor_diameter_mm", k.height_mm / 2 - t.offset_mm - t.anchor_diameter_mm / 2,
+         "the wall outside the tip's anchor pocket"),
+    )
+    for name, wall, what in walls:
+        if wall < min_wall_mm:
+            raise DesignError(f"{where}.{name}", (
+                f"{what} is {wall:.3g} mm, thinner than checks.min_wall_mm = {min_wall_mm:g}"))
 
 
 # ---------------------------------------------------------------- files
@@ -298,21 +315,23 @@ def parse_joint_trajectory(text: str, n_joints: int, where: str, source: str) ->
     return JointTrajectory(source=source, force_n=force, angle_rad=angle)
 
 
-def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path) -> FingerSpec:
+def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
+            min_wall_mm: float) -> FingerSpec:
     where = f"fingers[{index}]"
     raw = _mapping(raw, where, ("name", "modules", "module", "routing", "tendon_model",
                                 "actuation", "target"))
     name = raw.get("name")
     if not isinstance(name, str) or not NAME_RE.match(name):
         raise DesignError(f"{where}.name", f"must be a name of letters, digits, '.', '_' or '-', got {name!r}")
-    finger_module = _module(raw.get("module"), defaults, f"{where}.module")
+    finger_module = _module(raw.get("module"), defaults, f"{where}.module", min_wall_mm)
     count = raw.get("modules")
     if isinstance(count, bool) or not isinstance(count, (int, list)):
         raise DesignError(f"{where}.modules", f"must be a count or a list of modules, got {_type_name(count)}")
     overrides = [None] * count if isinstance(count, int) else count
     if not 1 <= len(overrides) <= 30:
         raise DesignError(f"{where}.modules", f"must be between 1 and 30 modules, got {len(overrides)}")
-    modules = tuple(_module(o, finger_module, f"{where}.modules[{i}]") for i, o in enumerate(overrides))
+    modules = tuple(_module(o, finger_module, f"{where}.modules[{i}]", min_wall_mm)
+                    for i, o in enumerate(overrides))
     n = len(modules)
     for i, m in enumerate(modules[1:], start=1):
         for key in ("thickness_mm", "width_mm", "tab_mm"):
@@ -361,26 +380,28 @@ def parse_design(text: str, path: Path) -> Design:
         mark = getattr(error, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         raise DesignError("", f"{path.name}: not valid YAML{at}") from None
-    raw = _mapping(raw, "", ("fabgen", "name", "module", "material", "fingers"))
+    raw = _mapping(raw, "", ("fabgen", "name", "checks", "module", "material", "fingers"))
     if raw.get("fabgen") != FORMAT_VERSION:
         raise DesignError("fabgen", f"must be {FORMAT_VERSION} (the design file format version), "
                                     f"got {raw.get('fabgen')!r}")
     name = raw.get("name")
     if not isinstance(name, str) or not NAME_RE.match(name):
         raise DesignError("name", f"must be a name of letters, digits, '.', '_' or '-', got {name!r}")
-    defaults = _module(raw.get("module"), ModuleSpec(), "module")
+    checks = _mapping(raw.get("checks"), "checks", ("min_wall_mm",))
+    min_wall = _number(checks.get("min_wall_mm", 0.8), "checks.min_wall_mm")
+    defaults = _module(raw.get("module"), ModuleSpec(), "module", min_wall)
     material = _material(raw.get("material"), path.parent)
     fingers_raw = raw.get("fingers")
     if not isinstance(fingers_raw, list) or not fingers_raw:
         raise DesignError("fingers", "must be a list of at least one finger")
-    fingers = tuple(_finger(f, i, defaults, path.parent) for i, f in enumerate(fingers_raw))
+    fingers = tuple(_finger(f, i, defaults, path.parent, min_wall) for i, f in enumerate(fingers_raw))
     seen: set[str] = set()
     for i, finger in enumerate(fingers):
         if finger.name in seen:
             raise DesignError(f"fingers[{i}].name", f"duplicate finger name {finger.name!r}")
         seen.add(finger.name)
     return Design(name=name, path=path, sha256=hashlib.sha256(text.encode("utf-8")).hexdigest(),
-                  material=material, fingers=fingers)
+                  material=material, fingers=fingers, min_wall_mm=min_wall)
 
 
 def load_design(path: str | Path) -> Design:

@@ -15,6 +15,7 @@ previous output as it was.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import shutil
 import tempfile
@@ -201,7 +202,7 @@ def build_part(plan: PartPlan):
 
 def finger_manifest(design: Design, solution: FingerSolution, parts: dict) -> dict:
     """The assembly manifest of one finger (plain data; see README for the fields)."""
-    from .geometry.parts import link_channel_length_mm
+    from .geometry import link_channel_length_mm, tendon_route_mm
 
     finger = solution.finger
     n = finger.n_joints
@@ -256,6 +257,8 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict) -> di
             "volume_mm3": part.volume_mm3,
             "bounds_mm": [list(part.bounds_mm[0]), list(part.bounds_mm[1])],
             "triangles": int(part.faces.shape[0]),
+            "shape": dataclasses.asdict(plan_.shape),
+            "tendon_route_mm": None if plan_.role == "flexure" else tendon_route_mm(plan_.shape),
         })
     tendon = finger.modules[0].tendon
     warnings = []
@@ -277,6 +280,7 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict) -> di
             "table_print_settings": design.material.table.print_settings,
         },
         "scale": {"mode": act.scale, "factor": solution.scaling.factor},
+        "checks": {"min_wall_mm": design.min_wall_mm},
         "joints": joints,
         "tendon": {
             "required_force_n": solution.scaling.max_force_n,

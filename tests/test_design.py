@@ -94,3 +94,25 @@ def test_custom_table_path(design_copy, tmp_path):
     design = load_design(design_copy(SIXTH, {"flexure: tpu-table1": "flexure: mine.csv"}))
     assert design.material.table.name == "mine.csv"
     assert np.isclose(design.material.table.stiffness_nmm_per_rad[-1], 50)
+
+
+@pytest.mark.parametrize("replace,message", [
+    ({"height_mm: 16": "height_mm: 14.8"},
+     "module.link.height_mm: the wall outside the tendon channel is 0.75 mm, thinner than "
+     "checks.min_wall_mm = 0.8"),
+    ({"width_mm: 25": "width_mm: 22.5"},
+     "module.link.width_mm: the wall beside the flexure pocket is 0.6 mm, thinner than "
+     "checks.min_wall_mm = 0.8"),
+])
+def test_thin_walls_are_refused_at_the_default_minimum(design_copy, replace, message):
+    with pytest.raises(DesignError) as info:
+        load_design(design_copy(SIXTH, replace))
+    assert str(info.value) == message
+
+
+def test_min_wall_is_a_design_field(design_copy):
+    path = design_copy(SIXTH, {"width_mm: 25": "width_mm: 22.5",
+                               "name: soft-sixthfinger": "name: thin\nchecks: {min_wall_mm: 0.5}"})
+    design = load_design(path)
+    assert design.min_wall_mm == 0.5
+    assert design.fingers[0].modules[0].link.width_mm == 22.5

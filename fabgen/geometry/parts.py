@@ -295,6 +295,24 @@ def _anchor(s: LinkShape) -> list[Manifold]:
     return [_x_cylinder(x0, s.length_mm + OVERSHOOT_MM, s.exit_side * s.tendon_offset_mm, s.anchor_diameter_mm / 2)]
 
 
+def tendon_route_mm(s: LinkShape) -> np.ndarray:
+    """The tendon's axis through the link at rest, (K, 3) points in the link's frame.
+
+    From the proximal face (x = 0) to the distal face, or to the bottom of the
+    tip's anchor pocket; a switched route crosses between the pockets.
+    """
+    y0, y1 = s.entry_side * s.tendon_offset_mm, s.exit_side * s.tendon_offset_mm
+    end = s.channel_end_x_mm
+    if s.channel_kind == "straight":
+        points = [(0.0, y0), (end, y0)]
+    else:
+        a = s.pocket_depth_mm
+        points = [(0.0, y0), (a, y0), (s.length_mm - a, y1), (end, y1)]
+    route = np.array([(x, y, 0.0) for x, y in points])
+    route.setflags(write=False)
+    return route
+
+
 def link_channel_length_mm(s: LinkShape) -> float:
     """Length of the channel axis inside the body (up to the anchor bottom for the tip)."""
     if s.channel_kind == "straight":

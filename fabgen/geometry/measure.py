@@ -1,0 +1,149 @@
+"""Measurements on finished meshes: rays, walls, cavities, overlaps, and a manifold round trip.
+
+These judge the arrays that are exported (or read back from disk), not the
+shape records that made them, so a check built on them can catch a part that
+was edited or broken after it was built.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from manifold3d import Error, Manifold, Mesh, OpType
+
+from .mesh import count_bodies, face_areas, mesh_volume
+
+_RAY_EPS = 1e-9
+
+
+def ray_hit_distances(vertices: np.ndarray, faces: np.ndarray, origin, direction) -> np.ndarray:
+    """Sorted distances along a ray at which it crosses the surface (Möller–Trumbore).
+
+    Hits closer than 1e-6 mm to each other (a ray through a shared edge) count once.
+    """
+    o = np.asarray(origin, dtype=float)
+    d = np.asarray(direction, dtype=float)
+    d = d / np.linalg.norm(d)
+    v0, v1, v2 = (vertices[faces[:, i]] for i in range(3))
+    e1, e2 = v1 - v0, v2 - v0
+    p = np.cross(d, e2)
+    det = np.einsum("ij,ij->i", e1, p)
+    ok = np.abs(det) > _RAY_EPS
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    tvec = o - v0
+    u = np.einsum("ij,ij->i", tvec, p) * inv
+    q = np.cross(tvec, e1)
+    v = (q @ d) * inv
+    t = np.einsum("ij,ij->i", e2, q) * inv
+    hit = ok & (u >= -1e-12) & (v >= -1e-12) & (u + v <= 1 + 1e-12) & (t > _RAY_EPS)
+    distances = np.sort(t[hit])
+    if distances.size:
+        keep = np.concatenate([[True], np.diff(distances) > 1e-6])
+        distances = distances[keep]
+    return distances
+
+
+def wall_along_mm(vertices, faces, origin, direction) -> float:
+    """Thickness of the first wall a ray from inside a cavity meets (inf when it meets none)."""
+    hits = ray_hit_distances(vertices, faces, origin, direction)
+    return float(hits[1] - hits[0]) if hits.size >= 2 else float("inf")
+
+
+def free_distance_mm(vertices, faces, origin, direction) -> float:
+    """Distance from a point in empty space to the first surface along a ray (inf: none)."""
+    hits = ray_hit_distances(vertices, faces, origin, direction)
+    return float(hits[0]) if hits.size else float("inf")
+
+
+def is_inside(vertices, faces, point) -> bool:
+    """Ray parity along a slightly oblique direction (avoids running along edges)."""
+    return ray_hit_distances(vertices, faces, point, (0.123, 0.456, 0.881)).size % 2 == 1
+
+
+def to_manifold(vertices: np.ndarray, faces: np.ndarray) -> Manifold:
+    """A manifold3d solid of a mesh (check ``status()`` before use)."""
+    mesh = Mesh(vert_properties=np.asarray(vertices, dtype=np.float32),
+                tri_verts=np.asarray(faces, dtype=np.uint32))
+    return Manifold(mesh)
+
+
+@dataclass(frozen=True)
+class MeshReport:
+    """What a mesh is, measured: each field is a count or a volume."""
+
+    triangles: int
+    open_edges: int  # undirected edges not in exactly two faces
+    misoriented_edges: int  # edges two faces traverse in the same direction
+    degenerate_faces: int
+    duplicate_faces: int
+    bodies: int
+    volume_mm3: float
+    manifold_status: str  # manifold3d's import status
+    manifold_volume_mm3: float  # volume after the manifold3d round trip
+    overlap_mm3: float  # volume counted twice by the mesh's bodies (self-intersection)
+
+
+def inspect_mesh(vertices: np.ndarray, faces: np.ndarray) -> MeshReport:
+    """Closedness, orientation, degeneracy, bodies and a manifold3d round trip of one mesh."""
+    vertices = np.asarray(vertices, dtype=float)
+    faces = np.asarray(faces, dtype=np.int64)
+    directed = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    undirected = np.sort(directed, axis=1)
+    _, edge_counts = np.unique(undirected, axis=0, return_counts=True)
+    _, directed_counts = np.unique(directed, axis=0, return_counts=True)
+    diagonal_sq = float(np.sum(np.ptp(vertices, axis=0) ** 2)) if len(vertices) else 0.0
+    degenerate = int(np.count_nonzero(face_areas(vertices, faces) <= 1e-12 * diagonal_sq))
+    duplicates = len(faces) - len(np.unique(np.sort(faces, axis=1), axis=0))
+    solid = to_manifold(vertices, faces)
+    status = solid.status()
+    manifold_volume = float(solid.volume()) if status == Error.NoError else float("nan")
+    overlap = 0.0
+    if status == Error.NoError:
+        pieces = solid.decompose()
+        if len(pieces) > 1:
+            union = Manifold.batch_boolean(pieces, OpType.Add)
+            overlap = float(sum(p.volume() for p in pieces) - union.volume())
+    return MeshReport(
+        triangles=int(len(faces)),
+        open_edges=int(np.count_nonzero(edge_counts != 2)),
+        misoriented_edges=int(np.count_nonzero(directed_counts > 1)),
+        degenerate_faces=degenerate,
+        duplicate_faces=int(duplicates),
+        bodies=count_bodies(faces) if len(faces) else 0,
+        volume_mm3=mesh_volume(vertices, faces),
+        manifold_status=status.name,
+        manifold_volume_mm3=manifold_volume,
+        overlap_mm3=overlap,
+    )
+
+
+def transform_points(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """Apply a 4 × 4 homogeneous transform to (N, 3) points."""
+    m = np.asarray(matrix, dtype=float)
+    return np.asarray(points, dtype=float) @ m[:3, :3].T + m[:3, 3]
+
+
+def planar_pose(x_mm: float, y_mm: float, heading_rad: float) -> np.ndarray:
+    """4 × 4 transform of a rotation by ``heading_rad`` about z, then a shift in the x-y plane."""
+    c, s = np.cos(heading_rad), np.sin(heading_rad)
+    return np.array([[c, -s, 0.0, x_mm], [s, c, 0.0, y_mm], [0.0, 0.0, 1.0, 0.0],
+                     [0.0, 0.0, 0.0, 1.0]])
+
+
+def overlap_volume_mm3(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
+    """Volume shared by two closed meshes (``(vertices, faces)`` each)."""
+    return float((to_manifold(*a) ^ to_manifold(*b)).volume())
+
+
+def tube_overlap_mm3(vertices, faces, path_mm: np.ndarray, diameter_mm: float,
+                     segments: int = 24) -> float:
+    """Volume of solid material that a round tube along ``path_mm`` (K × 3 points) cuts."""
+    r = diameter_mm / 2.0
+    tube = Manifold.batch_hull([Manifold.sphere(r, segments).translate(tuple(p)) for p in path_mm[:2]])
+    pieces = [tube]
+    for a, b in zip(path_mm[1:-1], path_mm[2:]):
+        pieces.append(Manifold.batch_hull([Manifold.sphere(r, segments).translate(tuple(a)),
+                                           Manifold.sphere(r, segments).translate(tuple(b))]))
+    route = Manifold.batch_boolean(pieces, OpType.Add)
+    return float((to_manifold(vertices, faces) ^ route).volume())
