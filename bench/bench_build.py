@@ -20,7 +20,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 TEMPLATE = ROOT / "templates" / "soft-sixthfinger.yaml"
 IMPORTS = ("import fabgen.cli, fabgen.pipeline, fabgen.design, fabgen.geometry, "
-           "fabgen.export.stl, fabgen.export.manifest, yaml, rich.progress")
+           "fabgen.export.stl, fabgen.export.jsondoc, fabgen.validation, yaml, rich.progress")
 
 
 def wall(command: list[str]) -> float:

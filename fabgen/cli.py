@@ -91,6 +91,40 @@ def solve_cli(design: Path = typer.Argument(..., help="design.yaml")) -> None:
                   f"(max {s.quantised.max_error_mm:.3g} mm)")
 
 
+@app.command("validate")
+def validate_cli(
+    folder: Path = typer.Argument(..., help="a build's output folder: out/<design> or one finger's"),
+    json_path: Path = typer.Option(None, "--json", help="write every measured figure as JSON"),
+    junit_path: Path = typer.Option(None, "--junit", help="write JUnit XML (one test case per check)"),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="print only failures and the summary"),
+) -> None:
+    """Check meshes, dimensions, walls, tendon path, fit and motion. Exit 1 when any check fails."""
+    from rich import box
+    from rich.table import Table
+
+    from .pipeline import validate
+
+    try:
+        report = validate(folder, json_path, junit_path)
+    except FabgenError as error:
+        _fail(error, error.exit_code)
+    except OSError as error:
+        _fail(error, 2)
+    table = Table(box=box.SIMPLE_HEAD, show_edge=False, collapse_padding=True)
+    for header in ("", "finger", "item", "check", "measured", "required"):
+        table.add_column(header, overflow="fold")
+    for r in report.ordered():
+        if quiet and r.passed:
+            continue
+        mark = "[green]ok[/]" if r.passed else "[bold red]FAIL[/]"
+        table.add_row(mark, r.finger, r.item, r.check, r.measured, "" if r.passed else r.required)
+    if table.row_count:
+        out.print(table)
+    out.print(f"{len(report.results)} checks, {len(report.failures)} failed")
+    if not report.passed:
+        raise typer.Exit(1)
+
+
 def main() -> None:
     """Console-script entry point."""
     app()

@@ -26,13 +26,14 @@ from typing import Callable
 import numpy as np
 
 from .design import Design, FingerSpec, load_design
-from .errors import DesignError, SolveError
+from .errors import DesignError, GeometryError, SolveError
 from .materials import (InfillPlan, MaterialTable, FlexureGeometry, plan_infill,
                         scale_to_geometry, stiffness_range)
 from .mechanics.scale import Scaling, scale_stiffness
 from .mechanics.statics import chain_poses_mm, fingertip_mm, solve_joint_angles_rad
 from .mechanics.stiffness import ROUTING_OF, StiffnessDesign, design_stiffness
 from .mechanics.tendon import routed_delta_length_mm
+from .validation import ValidationInputError, ValidationReport, validate_files
 
 Progress = Callable[[str, int, int], None]  # (what, done, total)
 
@@ -328,7 +329,7 @@ class BuildResult:
 def finger_files(design: Design, solution: FingerSolution,
                  progress: Progress = _no_progress) -> dict[str, bytes]:
     """All files of one finger, by path relative to the finger's folder."""
-    from .export.manifest import export_manifest
+    from .export.jsondoc import export_json
     from .export.stl import export_stl
 
     plans = plan_parts(solution)
@@ -339,7 +340,7 @@ def finger_files(design: Design, solution: FingerSolution,
     progress(f"{solution.finger.name}: parts", len(plans), len(plans))
     files = {f"parts/{name}.stl": export_stl(part.vertices_mm, part.faces, header=f"fabgen {name}")
              for name, (_, part) in parts.items()}
-    files["manifest.json"] = export_manifest(finger_manifest(design, solution, parts))
+    files["manifest.json"] = export_json(finger_manifest(design, solution, parts))
     return files
 
 
@@ -381,11 +382,59 @@ def build(design_path: str | Path, out_dir: str | Path = "out",
         solutions.append(solution)
         for relative, data in finger_files(design, solution, progress).items():
             files[f"{finger.name}/{relative}"] = data
+    progress("checking parts", 0, 1)
+    report = validate_files(files, progress)
+    if not report.passed:
+        first = report.failures[0]
+        raise GeometryError(
+            f"{len(report.failures)} check(s) failed, nothing written; first: {first.finger}/"
+            f"{first.item} {first.check}: {first.measured} (required {first.required})")
     target = Path(out_dir) / design.name
     _write_tree(target, files)
     return BuildResult(out_dir=target, files=tuple(target / r for r in sorted(files)),
                        solutions=tuple(solutions))
 
 
+def read_tree(folder: str | Path) -> dict[str, bytes]:
+    """Every file below ``folder`` by its relative POSIX path (for :func:`validate`)."""
+    root = Path(folder)
+    if not root.is_dir():
+        raise ValidationInputError(f"{root}: not a folder")
+    return {p.relative_to(root).as_posix(): p.read_bytes()
+            for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def validate(folder: str | Path, json_path: str | Path | None = None,
+             junit_path: str | Path | None = None,
+             progress: Progress = _no_progress) -> ValidationReport:
+    """``fabgen validate``: check a build's output folder (a design's or one finger's).
+
+    Writes the report as JSON and/or JUnit XML when paths are given.
+    """
+    from .export.jsondoc import export_json
+    from .export.junit import export_junit
+
+    report = validate_files(read_tree(folder), progress)
+    outputs = {json_path: lambda: export_json(report.as_dict()),
+               junit_path: lambda: export_junit(report.ordered())}
+    for path, render in outputs.items():
+        if path is not None:
+            _write_file(Path(path), render())
+    return report
+
+
+def _write_file(path: Path, data: bytes) -> None:
+    """Write one file atomically (temporary file in the same folder, then rename)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
 __all__ = ["BuildResult", "DesignError", "FingerSolution", "Prediction", "build", "finger_files",
-           "plan_parts", "solve", "solve_finger"]
+           "plan_parts", "read_tree", "solve", "solve_finger", "validate"]

@@ -80,3 +80,15 @@ def test_bad_arrays_raise():
         export_stl(np.eye(3)[:, :2], np.array([[0, 1, 2]]))
     with pytest.raises(ExportError):
         export_stl(np.eye(3), np.array([[0.0, 1.0, 2.0]]))
+
+
+def test_read_stl_round_trip_merges_corners():
+    from fabgen.export.stl import read_stl
+
+    box = trimesh.creation.box(extents=(1.0, 2.0, 3.0))
+    data = export_stl(np.asarray(box.vertices), np.asarray(box.faces))
+    vertices, faces = read_stl(data)
+    assert len(vertices) == 8 and faces.shape == (12, 3)
+    assert np.allclose(trimesh.Trimesh(vertices, faces, process=False).volume, 6.0)
+    with pytest.raises(ExportError, match="not a binary STL"):
+        read_stl(data[:-10])

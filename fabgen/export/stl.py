@@ -53,3 +53,20 @@ def export_stl(vertices_mm: np.ndarray, faces: np.ndarray, header: str = "fabgen
     facets["normal"] = normals
     facets["vertices"] = corners
     return _header(header) + np.uint32(len(tris)).astype("<u4").tobytes() + facets.tobytes()
+
+
+def read_stl(data: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (float64) and faces of a binary STL, with equal corners merged into one vertex.
+
+    Raises ExportError for data that is not a complete binary STL.
+    """
+    if len(data) < HEADER_BYTES + 4:
+        raise ExportError(f"not a binary STL: {len(data)} bytes")
+    count = int(np.frombuffer(data, dtype="<u4", count=1, offset=HEADER_BYTES)[0])
+    if len(data) != HEADER_BYTES + 4 + count * FACET_DTYPE.itemsize:
+        raise ExportError(f"not a binary STL: {count} facets need "
+                          f"{HEADER_BYTES + 4 + count * FACET_DTYPE.itemsize} bytes, got {len(data)}")
+    facets = np.frombuffer(data, dtype=FACET_DTYPE, count=count, offset=HEADER_BYTES + 4)
+    corners = facets["vertices"].reshape(-1, 3)
+    vertices, inverse = np.unique(corners, axis=0, return_inverse=True)
+    return vertices.astype(np.float64), inverse.reshape(-1, 3).astype(np.int64)

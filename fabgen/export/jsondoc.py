@@ -1,4 +1,7 @@
-"""The assembly manifest as JSON bytes (deterministic: fixed key order, rounded floats)."""
+"""JSON documents (the assembly manifest, validation reports) as deterministic bytes.
+
+Fixed key order, floats rounded to 10 significant digits, NaN and inf as null.
+"""
 
 from __future__ import annotations
 
@@ -33,6 +36,6 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def export_manifest(manifest: dict) -> bytes:
-    """``manifest`` as indented UTF-8 JSON with a trailing newline."""
-    return (json.dumps(_plain(manifest), indent=2, ensure_ascii=False) + "\n").encode("utf-8")
+def export_json(document: dict) -> bytes:
+    """``document`` as indented UTF-8 JSON with a trailing newline."""
+    return (json.dumps(_plain(document), indent=2, ensure_ascii=False) + "\n").encode("utf-8")

@@ -1,0 +1,122 @@
+"""Write tests/data/broken/: deliberately broken edits of a good build (run from the repo root).
+
+    python scripts/make_broken_corpus.py
+
+Each case is a folder holding only the files it changes, relative to the
+template's output folder ``out/soft-sixthfinger/``, and ``expect.json``: which
+check must fail on which item, and a fragment of its message. The test suite
+overlays a case on a fresh build of the template and runs ``fabgen validate``;
+it also checks that this script still produces exactly the committed corpus.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from manifold3d import Manifold
+
+from fabgen.export.stl import export_stl, read_stl
+from fabgen.geometry.measure import to_manifold
+from fabgen.pipeline import build
+
+ROOT = Path(__file__).resolve().parent.parent
+TEMPLATE = ROOT / "templates" / "soft-sixthfinger.yaml"
+CORPUS = ROOT / "tests" / "data" / "broken"
+PARTS = "sixth/parts"
+
+
+def _stl(files, name):
+    return read_stl(files[f"{PARTS}/{name}.stl"])
+
+
+def _put(name, vertices, faces):
+    return {f"{PARTS}/{name}.stl": export_stl(vertices, faces, header=f"broken {name}")}
+
+
+def hole(files):
+    v, f = _stl(files, "flexure-03")
+    return _put("flexure-03", v, f[1:])
+
+
+def flipped_face(files):
+    v, f = _stl(files, "link-02-straight")
+    f = f.copy()
+    f[0] = f[0, ::-1]
+    return _put("link-02-straight", v, f)
+
+
+def overlapping_bodies(files):
+    v, f = _stl(files, "flexure-04")
+    shifted = v + np.array([5.0, 0.0, 0.0])
+    return _put("flexure-04", np.vstack([v, shifted]), np.vstack([f, f + len(v)]))
+
+
+def thin_channel_wall(files):
+    v, f = _stl(files, "link-03-straight")
+    v = v.copy()
+    v[np.isclose(v[:, 1], 8.0), 1] = 7.2  # the top face comes down: 0.55 mm over the channel
+    return _put("link-03-straight", v, f)
+
+
+def flexure_too_wide(files):
+    v, f = _stl(files, "flexure-05")
+    return _put("flexure-05", v * np.array([1.0, 1.0, 1.05]), f)
+
+
+def blocked_channel(files):
+    v, f = _stl(files, "link-04-straight")
+    plug = Manifold.cylinder(2.0, 0.7, circular_segments=16).rotate((0, 90, 0)).translate((6.0, 6.0, 0.0))
+    mesh = (to_manifold(v, f) + plug).to_mesh()
+    return _put("link-04-straight", np.asarray(mesh.vert_properties)[:, :3], np.asarray(mesh.tri_verts))
+
+
+def colliding_links(files):
+    manifest = json.loads(files["sixth/manifest.json"])
+    for row in manifest["prediction"]["joint_angles_rad"]:
+        row[2] = 2.0 * row[2] / manifest["prediction"]["joint_angles_rad"][-1][2]  # joint 3 to 2 rad
+    return {"sixth/manifest.json": (json.dumps(manifest, indent=2) + "\n").encode()}
+
+
+CASES = {
+    "hole": (hole, [("flexure-03", "mesh.closed")], "open edges"),
+    "flipped-face": (flipped_face, [("link-02-straight", "mesh.oriented")], "traversed twice"),
+    "overlapping-bodies": (overlapping_bodies, [("flexure-04", "mesh.bodies"),
+                                                ("flexure-04", "mesh.self_intersection")], "overlap"),
+    "thin-channel-wall": (thin_channel_wall, [("link-03-straight", "wall.channel")], "0.550"),
+    "flexure-does-not-fit": (flexure_too_wide, [("joint-05", "fit.pocket")], "clearance"),
+    "blocked-channel": (blocked_channel, [("link-04-straight", "tendon.path")], "cuts"),
+    "colliding-links": (colliding_links, [("joint-03", "motion.collision")], "at 2.000 rad"),
+}
+
+
+def good_build() -> dict[str, bytes]:
+    with tempfile.TemporaryDirectory() as out:
+        result = build(TEMPLATE, out)
+        return {p.relative_to(result.out_dir).as_posix(): p.read_bytes() for p in result.files}
+
+
+def corpus(files: dict[str, bytes]) -> dict[str, bytes]:
+    """Every file of the corpus by its path below tests/data/broken/."""
+    out = {}
+    for case, (edit, fails, fragment) in CASES.items():
+        for name, data in edit(files).items():
+            out[f"{case}/{name}"] = data
+        expect = {"fails": [list(f) for f in fails], "message": fragment}
+        out[f"{case}/expect.json"] = (json.dumps(expect, indent=2) + "\n").encode()
+    return out
+
+
+def main() -> None:
+    shutil.rmtree(CORPUS, ignore_errors=True)
+    for name, data in corpus(good_build()).items():
+        path = CORPUS / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
+
+
+if __name__ == "__main__":
+    main()

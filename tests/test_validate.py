@@ -1,0 +1,148 @@
+"""fabgen validate: every template passes, every broken case is caught by its own check."""
+
+import importlib.util
+import json
+import math
+import shutil
+from xml.etree import ElementTree as ET
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from fabgen.cli import app
+from fabgen.errors import GeometryError
+from fabgen.pipeline import build, read_tree, validate
+from fabgen.validation import validate_files
+
+from conftest import ROOT, SECOND, SIXTH
+
+CORPUS = ROOT / "tests" / "data" / "broken"
+CASES = sorted(p.name for p in CORPUS.iterdir() if p.is_dir())
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def good(tmp_path_factory):
+    out = tmp_path_factory.mktemp("good")
+    return build(SIXTH, out).out_dir
+
+
+@pytest.mark.parametrize("template", [SIXTH, SECOND], ids=["soft-sixthfinger", "second-synergy"])
+def test_every_part_of_every_template_passes(tmp_path, template):
+    result = build(template, tmp_path)
+    report = validate(result.out_dir)
+    assert report.passed, [r for r in report.failures]
+    checks = {r.check for r in report.results}
+    assert {"mesh.closed", "mesh.self_intersection", "dimensions.bounds", "wall.channel",
+            "wall.pocket", "wall.anchor", "tendon.path", "tendon.side", "fit.pocket",
+            "motion.collision"} <= checks
+    # 15 parts, 7 joints: every part has its mesh and dimension checks
+    assert len({r.item for r in report.results}) == 15 + 7
+
+
+def test_measured_figures_match_the_geometry(good):
+    report = validate(good)
+    figures = {(r.item, r.check): r.figures for r in report.results}
+    assert figures[("link-02-straight", "wall.channel")]["wall_mm"] == pytest.approx(8 - 6 - 0.65, abs=2e-3)
+    assert figures[("link-02-straight", "wall.pocket")]["wall_mm"] == pytest.approx((25 - 21.3) / 2, abs=1e-3)
+    assert figures[("link-07-tip", "wall.anchor")]["wall_mm"] == pytest.approx(8 - 6 - 1.1, abs=5e-3)
+    assert figures[("joint-03", "fit.pocket")]["worst_deviation_mm"] < 1e-4
+    # box links of height H touch when the flexure's radius of curvature is H / 2: q = l / (H / 2)
+    touch = figures[("joint-03", "motion.collision")]["touch_angle_rad"]
+    assert touch == pytest.approx(13 / 8, abs=2e-3)
+
+
+def overlay(good, case, tmp_path):
+    target = tmp_path / "design"
+    shutil.copytree(good, target)
+    for path in (CORPUS / case).rglob("*"):
+        if path.is_file() and path.name != "expect.json":
+            destination = target / path.relative_to(CORPUS / case)
+            destination.write_bytes(path.read_bytes())
+    return target
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_broken_case_is_caught_by_its_own_check(good, tmp_path, case):
+    expect = json.loads((CORPUS / case / "expect.json").read_text())
+    report = validate(overlay(good, case, tmp_path))
+    failed = {(r.item, r.check) for r in report.failures}
+    for item, check in expect["fails"]:
+        assert (item, check) in failed, (case, sorted(failed))
+    messages = " ".join(r.measured for r in report.failures if [r.item, r.check] in expect["fails"])
+    assert expect["message"] in messages
+
+
+def test_corpus_is_what_the_script_makes(good):
+    spec = importlib.util.spec_from_file_location("corpus", ROOT / "scripts" / "make_broken_corpus.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    made = module.corpus(read_tree(good.parent / good.name))
+    committed = {p.relative_to(CORPUS).as_posix(): p.read_bytes()
+                 for p in CORPUS.rglob("*") if p.is_file()}
+    assert made.keys() == committed.keys()
+    stale = [name for name in made if made[name] != committed[name]]
+    assert not stale, f"run scripts/make_broken_corpus.py: {stale}"
+
+
+def test_cli_exit_codes_and_junit_agree(good, tmp_path):
+    junit, report_json = tmp_path / "report.xml", tmp_path / "report.json"
+    ok = runner.invoke(app, ["validate", str(good), "--junit", str(junit), "-q"])
+    assert ok.exit_code == 0, ok.output
+    assert ET.parse(junit).getroot().get("failures") == "0"
+    broken = overlay(good, "thin-channel-wall", tmp_path)
+    bad = runner.invoke(app, ["validate", str(broken), "--junit", str(junit), "--json", str(report_json)])
+    assert bad.exit_code == 1
+    root = ET.parse(junit).getroot()
+    cases = root.findall(".//testcase")
+    failures = [c for c in cases if c.find("failure") is not None]
+    document = json.loads(report_json.read_text())
+    assert int(root.get("failures")) == len(failures) == document["failures"] >= 1
+    assert int(root.get("tests")) == len(cases) == document["checks"]
+    lines = bad.output.splitlines()
+    first_row = next(line for line in lines if "FAIL" in line or " ok " in line)
+    assert "FAIL" in first_row  # failures first
+    assert "wall.channel" in bad.output
+
+
+def test_unreadable_folder_or_manifest_exits_2(good, tmp_path):
+    assert runner.invoke(app, ["validate", str(tmp_path / "missing")]).exit_code == 2
+    broken = tmp_path / "broken"
+    shutil.copytree(good, broken)
+    (broken / "sixth" / "manifest.json").write_text("{not json")
+    result = runner.invoke(app, ["validate", str(broken)])
+    assert result.exit_code == 2 and "not a fabgen manifest" in result.output
+    (tmp_path / "empty").mkdir()
+    assert runner.invoke(app, ["validate", str(tmp_path / "empty")]).exit_code == 2
+
+
+def test_build_refuses_to_write_an_invalid_part(tmp_path, monkeypatch):
+    import fabgen.pipeline as pipeline
+    real = pipeline.build_part
+
+    def thin(plan):
+        part = real(plan)
+        if plan.name != "link-03-straight":
+            return part
+        from fabgen.geometry import make_part
+        v = np.array(part.vertices_mm)
+        v[np.isclose(v[:, 1], 8.0), 1] = 7.2
+        return make_part(part.name, v, part.faces, part.expected_volume_mm3)
+
+    monkeypatch.setattr(pipeline, "build_part", thin)
+    with pytest.raises(GeometryError, match="wall.channel"):
+        build(SIXTH, tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_validating_one_finger_folder(good):
+    report = validate(good / "sixth")
+    assert report.passed and len(report.results) > 100
+
+
+def test_report_figures_are_finite_or_reported_as_none(good):
+    report = validate(good)
+    for r in report.results:
+        for value in r.figures.values():
+            assert math.isfinite(value) or value == math.inf
