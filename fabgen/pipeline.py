@@ -201,7 +201,8 @@ def build_part(plan: PartPlan):
 
 # ---------------------------------------------------------------- manifest
 
-def finger_manifest(design: Design, solution: FingerSolution, parts: dict) -> dict:
+def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
+                    printed: "PrintFiles") -> dict:
     """The assembly manifest of one finger (plain data; see README for the fields)."""
     from .geometry import link_channel_length_mm, tendon_route_mm
 
@@ -244,6 +245,9 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict) -> di
                                     "width": table.geometry.width_mm},
             "max_angle_rad": float(np.max(np.abs(solution.quantised.angle_rad[:, i]))),
             "flexure_part": f"parts/flexure-{i + 1:02d}.stl",
+            "plate": {"file": printed.plates[0]["file"], "object_id": i + 1,
+                      "object": f"flexure-{i + 1:02d}"},
+            "print_settings": printed.flexure_settings,
             "link_part": f"parts/{links[i + 1].name}.stl",
         })
     part_rows = []
@@ -259,6 +263,7 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict) -> di
             "bounds_mm": [list(part.bounds_mm[0]), list(part.bounds_mm[1])],
             "triangles": int(part.faces.shape[0]),
             "shape": dataclasses.asdict(plan_.shape),
+            "print_transform": printed.transforms[plan_.name],
             "tendon_route_mm": None if plan_.role == "flexure" else tendon_route_mm(plan_.shape),
         })
     tendon = finger.modules[0].tendon
@@ -311,6 +316,8 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict) -> di
             "crimp it in the tip's anchor pocket.",
         ],
         "parts": part_rows,
+        "plates": list(printed.plates),
+        "profiles": list(printed.profiles),
         "warnings": warnings,
     }
 
@@ -326,21 +333,98 @@ class BuildResult:
     solutions: tuple[FingerSolution, ...]
 
 
+ORIENTATION = {"flexure": "flat-flexure", "base": "link-upright", "link": "link-upright",
+               "tip": "link-upright"}
+BED_MM = (200.0, 200.0)
+
+
+def _print_transform(vertices: np.ndarray, orientation: str) -> np.ndarray:
+    """4 × 4 transform from a part's local frame to its print orientation, resting on z = 0."""
+    from .export.plate import ROTATION
+
+    transform = np.eye(4)
+    transform[:3, :3] = ROTATION[orientation]
+    transform[2, 3] = -float(np.min(vertices @ ROTATION[orientation][2]))
+    return transform
+
+
+@dataclass(frozen=True, eq=False)
+class PrintFiles:
+    """The files a user prints from, and what the manifest says about them."""
+
+    files: dict[str, bytes]
+    transforms: dict[str, np.ndarray]  # part name -> local-to-STL transform
+    plates: tuple[dict, ...]
+    profiles: tuple[str, ...]
+    flexure_settings: dict[str, dict[str, str]]  # slicer -> settings the table assumes
+
+
+def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
+                thickness_mm: float) -> PrintFiles:
+    """STLs in print orientation, the TPU and ABS 3MF plates and the slicer profiles of a finger."""
+    from .export.plate import layout_plate
+    from .export.slicer_profile import (SLICERS, export_orca_json, export_prusa_ini,
+                                        flexure_print_settings, plate_print_config,
+                                        profile_template, profile_values)
+    from .export.stl import export_stl
+    from .export.threemf import export_3mf
+
+    files: dict[str, bytes] = {}
+    transforms = {}
+    for name, (plan, part) in parts.items():
+        transform = _print_transform(part.vertices_mm, ORIENTATION[plan.role])
+        transforms[name] = transform
+        placed = part.vertices_mm @ transform[:3, :3].T + transform[:3, 3]
+        files[f"parts/{name}.stl"] = export_stl(placed, part.faces, header=f"fabgen {name}")
+    plates = []
+    for material, roles, orientation in (("tpu", ("flexure",), "flat-flexure"),
+                                         ("abs", ("base", "link", "tip"), "link-upright")):
+        chosen = [(name, part.vertices_mm, part.faces) for name, (plan, part) in parts.items()
+                  if plan.role in roles]
+        plate_name = f"{finger_name}-{material}"
+        infill = {n: infill_by_part[n] for n, _, _ in chosen} if material == "tpu" else None
+        items = layout_plate(chosen, orientation, infill_pct=infill, bed_mm=BED_MM,
+                             plate_name=plate_name)
+        files[f"{plate_name}.3mf"] = export_3mf(
+            items, plate_name=plate_name,
+            print_config=plate_print_config(material, thickness_mm if material == "tpu" else None))
+        plates.append({
+            "file": f"{plate_name}.3mf", "material": material.upper(), "bed_mm": list(BED_MM),
+            "orientation": orientation,
+            "objects": [{"id": i, "name": item.name, "infill_pct": item.infill_pct,
+                         "transform": item.transform} for i, item in enumerate(items, start=1)],
+        })
+    writers = {"prusaslicer": ("ini", export_prusa_ini), "orcaslicer": ("json", export_orca_json)}
+    for slicer, (ext, write) in writers.items():
+        jobs = [(f"{slicer}-tpu-plate", "tpu", None), (f"{slicer}-abs", "abs", None)]
+        jobs += [(f"{slicer}-{name}", "tpu", pct) for name, pct in infill_by_part.items()]
+        for stem, material, pct in jobs:
+            values = profile_values(slicer, material, infill_pct=pct, name=stem,
+                                    thickness_mm=thickness_mm if material == "tpu" else None)
+            files[f"profiles/{stem}.{ext}"] = write(profile_template(slicer, material), values)
+    return PrintFiles(
+        files=files, transforms=transforms, plates=tuple(plates),
+        profiles=tuple(sorted(n for n in files if n.startswith("profiles/"))),
+        flexure_settings={s: flexure_print_settings(s, thickness_mm) for s in SLICERS})
+
+
 def finger_files(design: Design, solution: FingerSolution,
                  progress: Progress = _no_progress) -> dict[str, bytes]:
     """All files of one finger, by path relative to the finger's folder."""
     from .export.jsondoc import export_json
-    from .export.stl import export_stl
 
     plans = plan_parts(solution)
     parts = {}
     for done, plan in enumerate(plans):
         progress(f"{solution.finger.name}: {plan.name}", done, len(plans))
         parts[plan.name] = (plan, build_part(plan))
-    progress(f"{solution.finger.name}: parts", len(plans), len(plans))
-    files = {f"parts/{name}.stl": export_stl(part.vertices_mm, part.faces, header=f"fabgen {name}")
-             for name, (_, part) in parts.items()}
-    files["manifest.json"] = export_json(finger_manifest(design, solution, parts))
+    progress(f"{solution.finger.name}: plates and profiles", len(plans), len(plans))
+    infill = {plan.name: float(solution.infill.infill_pct[plan.index - 1])
+              for plan, _ in parts.values() if plan.role == "flexure"}
+    printed = print_files(solution.finger.name, parts, infill,
+                          solution.finger.modules[0].flexure.thickness_mm)
+    files = dict(printed.files)
+    files["manifest.json"] = export_json(finger_manifest(design, solution, parts, printed))
     return files
 
 

@@ -11,9 +11,11 @@ it also checks that this script still produces exactly the committed corpus.
 
 from __future__ import annotations
 
+import io
 import json
 import shutil
 import tempfile
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -29,49 +31,60 @@ CORPUS = ROOT / "tests" / "data" / "broken"
 PARTS = "sixth/parts"
 
 
+def _transform(files, name) -> np.ndarray:
+    manifest = json.loads(files["sixth/manifest.json"])
+    row = next(r for r in manifest["parts"] if r["file"] == f"parts/{name}.stl")
+    return np.array(row["print_transform"], dtype=float)
+
+
 def _stl(files, name):
-    return read_stl(files[f"{PARTS}/{name}.stl"])
+    """A part's mesh in its local frame (the STL holds it in print orientation)."""
+    vertices, faces = read_stl(files[f"{PARTS}/{name}.stl"])
+    t = _transform(files, name)
+    return (vertices - t[:3, 3]) @ t[:3, :3], faces
 
 
-def _put(name, vertices, faces):
-    return {f"{PARTS}/{name}.stl": export_stl(vertices, faces, header=f"broken {name}")}
+def _put(files, name, vertices, faces):
+    t = _transform(files, name)
+    placed = vertices @ t[:3, :3].T + t[:3, 3]
+    return {f"{PARTS}/{name}.stl": export_stl(placed, faces, header=f"broken {name}")}
 
 
 def hole(files):
     v, f = _stl(files, "flexure-03")
-    return _put("flexure-03", v, f[1:])
+    return _put(files, "flexure-03", v, f[1:])
 
 
 def flipped_face(files):
     v, f = _stl(files, "link-02-straight")
     f = f.copy()
     f[0] = f[0, ::-1]
-    return _put("link-02-straight", v, f)
+    return _put(files, "link-02-straight", v, f)
 
 
 def overlapping_bodies(files):
     v, f = _stl(files, "flexure-04")
     shifted = v + np.array([5.0, 0.0, 0.0])
-    return _put("flexure-04", np.vstack([v, shifted]), np.vstack([f, f + len(v)]))
+    return _put(files, "flexure-04", np.vstack([v, shifted]), np.vstack([f, f + len(v)]))
 
 
 def thin_channel_wall(files):
     v, f = _stl(files, "link-03-straight")
     v = v.copy()
     v[np.isclose(v[:, 1], 8.0), 1] = 7.2  # the top face comes down: 0.55 mm over the channel
-    return _put("link-03-straight", v, f)
+    return _put(files, "link-03-straight", v, f)
 
 
 def flexure_too_wide(files):
     v, f = _stl(files, "flexure-05")
-    return _put("flexure-05", v * np.array([1.0, 1.0, 1.05]), f)
+    return _put(files, "flexure-05", v * np.array([1.0, 1.0, 1.05]), f)
 
 
 def blocked_channel(files):
     v, f = _stl(files, "link-04-straight")
     plug = Manifold.cylinder(2.0, 0.7, circular_segments=16).rotate((0, 90, 0)).translate((6.0, 6.0, 0.0))
     mesh = (to_manifold(v, f) + plug).to_mesh()
-    return _put("link-04-straight", np.asarray(mesh.vert_properties)[:, :3], np.asarray(mesh.tri_verts))
+    return _put(files, "link-04-straight", np.asarray(mesh.vert_properties)[:, :3], np.asarray(mesh.tri_verts))
 
 
 def colliding_links(files):
@@ -79,6 +92,23 @@ def colliding_links(files):
     for row in manifest["prediction"]["joint_angles_rad"]:
         row[2] = 2.0 * row[2] / manifest["prediction"]["joint_angles_rad"][-1][2]  # joint 3 to 2 rad
     return {"sixth/manifest.json": (json.dumps(manifest, indent=2) + "\n").encode()}
+
+
+def wrong_3mf_infill(files):
+    """PrusaSlicer's per-object infill of flexure-03 no longer says what the manifest says."""
+    source = zipfile.ZipFile(io.BytesIO(files["sixth/sixth-tpu.3mf"]))
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as target:
+        for info in source.infolist():
+            data = source.read(info)
+            if info.filename == "Metadata/Slic3r_PE_model.config":
+                text = data.decode()
+                start = text.index('value="flexure-03"')
+                at = text.index('key="fill_density" value="', start) + len('key="fill_density" value="')
+                end = text.index('"', at)
+                data = (text[:at] + "40%" + text[end:]).encode()
+            target.writestr(info, data, compress_type=zipfile.ZIP_DEFLATED)
+    return {"sixth/sixth-tpu.3mf": buffer.getvalue()}
 
 
 CASES = {
@@ -90,6 +120,8 @@ CASES = {
     "flexure-does-not-fit": (flexure_too_wide, [("joint-05", "fit.pocket")], "clearance"),
     "blocked-channel": (blocked_channel, [("link-04-straight", "tendon.path")], "cuts"),
     "colliding-links": (colliding_links, [("joint-03", "motion.collision")], "at 2.000 rad"),
+    "wrong-3mf-infill": (wrong_3mf_infill, [("sixth-tpu.3mf", "plate.infill")],
+                         "flexure-03 prusaslicer '40%'"),
 }
 
 

@@ -22,7 +22,7 @@ def snapshot(folder: Path) -> dict:
 def test_build_through_clirunner(tmp_path):
     result = runner.invoke(app, ["build", str(SECOND), "--out", str(tmp_path), "--quiet"])
     assert result.exit_code == 0, result.output
-    assert "wrote 16 files" in result.output
+    assert "wrote 36 files" in result.output
     assert (tmp_path / "second-synergy" / "sixth" / "parts" / "link-01-switched.stl").is_file()
 
 
@@ -42,7 +42,7 @@ def test_build_as_a_subprocess(tmp_path):
     done = subprocess.run([sys.executable, "-m", "fabgen", "build", str(SIXTH), "-o", str(tmp_path)],
                           capture_output=True, text=True, cwd=tmp_path, env=env, timeout=120)
     assert done.returncode == 0, done.stderr
-    assert "wrote 16 files" in done.stdout
+    assert "wrote 36 files" in done.stdout
     assert (tmp_path / "soft-sixthfinger" / "sixth" / "manifest.json").is_file()
 
 

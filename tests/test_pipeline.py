@@ -97,8 +97,10 @@ def test_channel_side_and_kind_follow_the_routing(built):
     assert routing[0] == -1
     parts = result.out_dir / "sixth" / "parts"
     links = sorted(parts.glob("link-*.stl"))
+    transforms = {r["file"]: np.array(r["print_transform"]) for r in m["parts"]}
     for index, path in enumerate(links):
         mesh = trimesh.load(path, file_type="stl")
+        mesh.apply_transform(np.linalg.inv(transforms[f"parts/{path.name}"]))  # back to the link frame
         length = mesh.bounds[1][0]
         entry = routing[max(index - 1, 0)] if index else routing[0]
         exit_ = routing[index] if index < len(routing) else routing[-1]
@@ -167,3 +169,52 @@ def test_template_trajectories_are_what_the_script_generates():
     spec.loader.exec_module(make)
     for name, (title, stiffness, sides) in make.TRAJECTORIES.items():
         assert (ROOT / "templates" / name).read_text() == make.trajectory_csv(title, stiffness, sides)
+
+
+def test_build_writes_plates_and_profiles_that_agree_with_the_manifest(built):
+    """Issue 3: both plates, every slicer's per-object infill = the manifest's (read independently)."""
+    import io
+    import zipfile
+    from xml.etree import ElementTree as ET
+
+    folder = built["soft-sixthfinger"].out_dir / "sixth"
+    m = manifest(built["soft-sixthfinger"])
+    want = {j["plate"]["object"]: j["infill_pct"] for j in m["joints"]}
+    assert all(j["plate"]["file"] == "sixth-tpu.3mf" for j in m["joints"])
+    with zipfile.ZipFile(folder / "sixth-tpu.3mf") as z:
+        model = ET.fromstring(z.read("3D/3dmodel.model"))
+        prusa = ET.fromstring(z.read("Metadata/Slic3r_PE_model.config"))
+        orca = ET.fromstring(z.read("Metadata/model_settings.config"))
+        prusa_plate = z.read("Metadata/Slic3r_PE.config").decode()
+    core = "{http://schemas.microsoft.com/3dmanufacturing/core/2015/02}"
+    ids = {o.get("id"): o.get("name") for o in model.iter(f"{core}object")}
+    assert set(ids.values()) == set(want)
+    for joint in m["joints"]:
+        assert ids[str(joint["plate"]["object_id"])] == joint["plate"]["object"]
+    for o in model.iter(f"{core}object"):
+        cura = [e.text for e in o.iter(f"{core}metadata") if e.get("name") == "cura:infill_sparse_density"]
+        assert cura == [f"{want[o.get('name')]:g}"]
+    for config, key in ((prusa, "fill_density"), (orca, "sparse_infill_density")):
+        for o in config.iter("object"):
+            values = [e.get("value") for e in o.findall("metadata") if e.get("key") == key]
+            assert values == [f"{want[ids[o.get('id')]]:g}%"]
+    for line in ("; perimeters = 1", "; top_solid_layers = 0", "; bottom_solid_layers = 0",
+                 "; solid_infill_below_area = 0", "; fill_pattern = rectilinear"):
+        assert line in prusa_plate
+    for joint in m["joints"]:  # the settings the k(infill) table assumes go with each flexure
+        assert joint["print_settings"]["prusaslicer"]["perimeters"] == "1"
+        assert joint["print_settings"]["orcaslicer"]["wall_loops"] == "1"
+    profiles = sorted(p.name for p in (folder / "profiles").iterdir())
+    assert "prusaslicer-tpu-plate.ini" in profiles and "prusaslicer-abs.ini" in profiles
+    assert "orcaslicer-flexure-07.json" in profiles and len(profiles) == 2 * (2 + 7)
+    ini = (folder / "profiles" / "prusaslicer-flexure-03.ini").read_text()
+    assert f"fill_density = {want['flexure-03']:g}%" in ini
+    assert (folder / "sixth-abs.3mf").is_file()
+
+
+def test_stls_are_in_print_orientation(built):
+    folder = built["soft-sixthfinger"].out_dir / "sixth" / "parts"
+    flexure = trimesh.load(folder / "flexure-01.stl", file_type="stl")
+    assert flexure.extents[2] == pytest.approx(2.5) and flexure.bounds[0][2] == pytest.approx(0)
+    link = trimesh.load(folder / "link-02-straight.stl", file_type="stl")
+    assert link.extents[2] == pytest.approx(14.0)  # standing on its proximal face: channel vertical
