@@ -21,6 +21,11 @@ err = Console(stderr=True, highlight=False)
 out = Console(highlight=False)
 
 
+def _warn(solution) -> None:
+    for warning in solution.warnings:
+        err.print(f"[bold yellow]warning:[/] {solution.finger.name}: {warning}", soft_wrap=True)
+
+
 def _fail(error: Exception, code: int) -> None:
     err.print(f"[bold red]error:[/] {error}", markup=True, soft_wrap=True)
     raise typer.Exit(code)
@@ -31,8 +36,10 @@ def build_cli(
     design: Path = typer.Argument(..., help="design.yaml"),
     out_dir: Path = typer.Option(Path("out"), "--out", "-o", help="output root"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress display"),
+    report: bool = typer.Option(None, "--report/--no-report",
+                                help="draw the report (default: for fingertip targets)"),
 ) -> None:
-    """Solve the design and write STL parts and a manifest per finger."""
+    """Solve the design; write STL parts, 3MF plates, slicer profiles and a manifest per finger."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
     from .pipeline import build
@@ -45,7 +52,7 @@ def build_cli(
             def progress(what: str, done: int, total: int) -> None:
                 bar.update(task, description=what, completed=done, total=total)
 
-            result = build(design, out_dir, progress)
+            result = build(design, out_dir, progress, report=report)
     except FabgenError as error:
         _fail(error, error.exit_code)
     except OSError as error:
@@ -55,6 +62,7 @@ def build_cli(
         out.print(f"{name}: {solution.finger.n_joints} joints, tendon force "
                   f"{solution.scaling.max_force_n:.3g} N, fingertip RMS error "
                   f"{solution.quantised.rms_error_mm:.3g} mm after quantisation")
+        _warn(solution)
     out.print(f"wrote {len(result.files)} files to {result.out_dir}")
 
 
@@ -85,10 +93,33 @@ def solve_cli(design: Path = typer.Argument(..., help="design.yaml")) -> None:
                           f"{s.infill.stiffness_quantised_nmm_per_rad[i]:.3f}",
                           f"{spread.cv:.1e}", str(spread.samples_left_out))
         out.print(table)
-        out.print(f"tendon force {s.scaling.max_force_n:.4g} N; fingertip RMS error "
+        out.print(f"{s.method}: tendon force {s.scaling.max_force_n:.4g} N; fingertip RMS error "
                   f"{s.designed.rms_error_mm:.3g} mm designed, "
                   f"{s.quantised.rms_error_mm:.3g} mm after quantisation "
                   f"(max {s.quantised.max_error_mm:.3g} mm)")
+        if s.fit is not None:
+            out.print("fit sensitivity of the fingertip to each joint's log-stiffness (mm): "
+                      + ", ".join(f"{v:.3g}" for v in s.fit.sensitivity_mm))
+            if s.fit.poorly_determined:
+                out.print("poorly determined by the path (their infill matters little): joints "
+                          + ", ".join(str(i + 1) for i in s.fit.poorly_determined))
+        _warn(s)
+
+
+@app.command("report")
+def report_cli(
+    folder: Path = typer.Argument(..., help="a build's output folder: out/<design> or one finger's"),
+) -> None:
+    """Re-draw every finger's report from its manifest, without rebuilding meshes."""
+    from .pipeline import report
+
+    try:
+        written = report(folder)
+    except FabgenError as error:
+        _fail(error, error.exit_code)
+    except OSError as error:
+        _fail(error, 1)
+    out.print(f"wrote {len(written)} report files under {folder}")
 
 
 @app.command("validate")

@@ -26,10 +26,14 @@ The file (lengths in mm, forces in N, angles in rad)::
         actuation: {max_force_n: 1.0, scale: fit-material}   # or scale: fixed-force
         target:
           joint_trajectory: first-synergy.csv   # rows f_n, q1..qn; path relative to the design file
+          # or fingertip_trajectory: tip.csv    # rows f_n, x_mm, y_mm[, phi_rad], or an inline list
+        design_method: fit         # fingertip targets: fit (default) | paper
+        match: points              # fit: points (default) | path
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import re
@@ -47,6 +51,10 @@ NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 ROUTINGS = ("auto", "straight", "switched")
 TENDON_MODELS = ("exact", "linear")
 SCALES = ("fit-material", "fixed-force")
+DESIGN_METHODS = ("fit", "paper")
+MATCHES = ("points", "path")
+#: how far the first fingertip sample may be from the straight finger's tip, mm
+REST_TIP_TOLERANCE_MM = 0.01
 
 
 @dataclass(frozen=True)
@@ -115,6 +123,22 @@ class JointTrajectory:
 
 
 @dataclass(frozen=True, eq=False)
+class FingertipTrajectory:
+    """Target fingertip samples: force (N,), position (N × 2) in the finger frame, optional heading.
+
+    The frame: origin on the flexure mid-plane at the distal face of the base
+    link, x along the straight finger, y toward the side straight routing curls
+    it; the fingertip is the distal end of the tip link. Sample 0 is the rest
+    pose: the straight finger's tip, heading 0.
+    """
+
+    source: str
+    force_n: np.ndarray
+    xy_mm: np.ndarray
+    phi_rad: np.ndarray | None
+
+
+@dataclass(frozen=True, eq=False)
 class FingerSpec:
     name: str
     field: str  # e.g. "fingers[0]", for messages
@@ -123,11 +147,18 @@ class FingerSpec:
     routing: tuple[str, ...]
     tendon_model: str
     actuation: ActuationSpec
-    target: JointTrajectory
+    target: JointTrajectory | FingertipTrajectory
+    design_method: str = "fit"  # fingertip targets: "fit" or "paper"
+    match: str = "points"  # fit: "points" (at the target's forces) or "path" (shape only)
 
     @property
     def n_joints(self) -> int:
         return len(self.modules)
+
+    @property
+    def rest_fingertip_mm(self) -> tuple[float, float]:
+        """Tip of the straight finger: every flexure and link length end to end."""
+        return (float(sum(m.flexure.length_mm + m.link.length_mm for m in self.modules)), 0.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -276,23 +307,31 @@ def _material(raw: Any, base_dir: Path) -> MaterialSpec:
     return MaterialSpec(table=table, mapping=mapping, infill_step_pct=step)
 
 
-def parse_joint_trajectory(text: str, n_joints: int, where: str, source: str) -> JointTrajectory:
-    """Rows ``f_n, q1..qn`` (a header line naming the columns is allowed, ``#`` starts a comment)."""
+def _csv_rows(text: str, where: str, source: str, widths: tuple[int, ...],
+              columns: str) -> list[list[float]]:
+    """Numeric CSV rows of one of ``widths`` cells; a first line of names and ``#`` comments are skipped."""
     rows = []
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.split("#", 1)[0].strip()
         if not line:
             continue
         cells = [c.strip() for c in line.split(",")]
-        if not rows and cells and cells[0].lower() in ("f_n", "f", "force_n"):
+        if not rows and cells[0].lower() in ("f_n", "f", "force_n"):
             continue  # header
-        if len(cells) != n_joints + 1:
-            raise DesignError(where, (f"{source} line {number}: expected {n_joints + 1} columns "
-                                      f"(f_n, q1..q{n_joints}), got {len(cells)}"))
+        if len(cells) not in widths:
+            raise DesignError(where, (f"{source} line {number}: expected "
+                                      f"{' or '.join(map(str, widths))} columns ({columns}), "
+                                      f"got {len(cells)}"))
         try:
             rows.append([float(c) for c in cells])
         except ValueError:
             raise DesignError(where, f"{source} line {number}: not a number") from None
+    return rows
+
+
+def parse_joint_trajectory(text: str, n_joints: int, where: str, source: str) -> JointTrajectory:
+    """Rows ``f_n, q1..qn`` (a header line naming the columns is allowed, ``#`` starts a comment)."""
+    rows = _csv_rows(text, where, source, (n_joints + 1,), f"f_n, q1..q{n_joints}")
     data = np.array(rows, dtype=float)
     if len(rows) < 2:
         raise DesignError(where, f"{source}: needs the rest pose and at least one more sample")
@@ -315,11 +354,55 @@ def parse_joint_trajectory(text: str, n_joints: int, where: str, source: str) ->
     return JointTrajectory(source=source, force_n=force, angle_rad=angle)
 
 
+def parse_fingertip_trajectory(raw: Any, where: str, base_dir: Path,
+                               rest_tip_mm: tuple[float, float]) -> FingertipTrajectory:
+    """A CSV file (columns ``f_n, x_mm, y_mm`` and optionally ``phi_rad``) or an inline list of rows."""
+    if isinstance(raw, str) and raw:
+        source = raw
+        rows = _csv_rows(_read_text(base_dir / raw, where), where, source, (3, 4),
+                         "f_n, x_mm, y_mm[, phi_rad]")
+    elif isinstance(raw, list):
+        source = "inline"
+        rows = []
+        for i, row in enumerate(raw):
+            if not isinstance(row, list):
+                raise DesignError(f"{where}[{i}]", f"must be a row [f_n, x_mm, y_mm(, phi_rad)], got {row!r}")
+            rows.append([_number(v, f"{where}[{i}][{j}]", strict=False, minimum=-math.inf)
+                         for j, v in enumerate(row)])
+    else:
+        raise DesignError(where, "must name a CSV file (f_n, x_mm, y_mm[, phi_rad]) or list rows")
+    widths = {len(r) for r in rows}
+    if len(rows) < 3:
+        raise DesignError(where, f"{source}: needs the rest pose and at least two more samples")
+    if len(widths) != 1 or widths.pop() not in (3, 4):
+        raise DesignError(where, f"{source}: every row must have 3 (f_n, x_mm, y_mm) or 4 (and phi_rad) values")
+    data = np.array(rows, dtype=float)
+    if not np.all(np.isfinite(data)):
+        raise DesignError(where, f"{source}: values must be finite")
+    force, xy = data[:, 0], data[:, 1:3]
+    phi = data[:, 3] if data.shape[1] == 4 else None
+    if force[0] != 0.0:
+        raise DesignError(where, f"{source}: the first sample is the rest pose and must have f_n = 0")
+    distance = float(np.hypot(*(xy[0] - np.array(rest_tip_mm))))
+    if distance > REST_TIP_TOLERANCE_MM or (phi is not None and abs(phi[0]) > 1e-9):
+        raise DesignError(where, (
+            f"{source}: the first sample must be the straight finger's tip ({rest_tip_mm[0]:g}, 0)"
+            f"{' with phi 0' if phi is not None else ''}, got ({xy[0, 0]:g}, {xy[0, 1]:g}); "
+            "pre-shaped fingers are not supported yet"))
+    if np.any(np.diff(force) <= 0):
+        bad = int(np.flatnonzero(np.diff(force) <= 0)[0]) + 1
+        raise DesignError(where, f"{source}: f_n must increase from sample to sample (sample {bad + 1} does not)")
+    for array in (force, xy, phi):
+        if array is not None:
+            array.setflags(write=False)
+    return FingertipTrajectory(source=source, force_n=force, xy_mm=np.ascontiguousarray(xy), phi_rad=phi)
+
+
 def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
             min_wall_mm: float) -> FingerSpec:
     where = f"fingers[{index}]"
     raw = _mapping(raw, where, ("name", "modules", "module", "routing", "tendon_model",
-                                "actuation", "target"))
+                                "actuation", "target", "design_method", "match"))
     name = raw.get("name")
     if not isinstance(name, str) or not NAME_RE.match(name):
         raise DesignError(f"{where}.name", f"must be a name of letters, digits, '.', '_' or '-', got {name!r}")
@@ -358,16 +441,31 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
     if scale == "fixed-force" and max_force is None:
         raise DesignError(f"{where}.actuation.max_force_n", "required with scale: fixed-force")
 
-    target = _mapping(raw.get("target"), f"{where}.target", ("joint_trajectory",))
-    source = target.get("joint_trajectory")
-    if not isinstance(source, str) or not source:
-        raise DesignError(f"{where}.target.joint_trajectory", "must name a CSV file (f_n, q1..qn)")
-    path = base_dir / source
-    trajectory = parse_joint_trajectory(_read_text(path, f"{where}.target.joint_trajectory"), n,
-                                        f"{where}.target.joint_trajectory", source)
-    return FingerSpec(name=name, field=where, modules=modules, base_link=finger_module.link,
+    target_raw = _mapping(raw.get("target"), f"{where}.target",
+                          ("joint_trajectory", "fingertip_trajectory"))
+    if len(target_raw) != 1:
+        raise DesignError(f"{where}.target", "must give one of joint_trajectory or fingertip_trajectory")
+    spec = FingerSpec(name=name, field=where, modules=modules, base_link=finger_module.link,
                       routing=routing, tendon_model=tendon_model,
-                      actuation=ActuationSpec(scale=scale, max_force_n=max_force), target=trajectory)
+                      actuation=ActuationSpec(scale=scale, max_force_n=max_force), target=None)
+    if "joint_trajectory" in target_raw:
+        for key in ("design_method", "match"):
+            if key in raw:
+                raise DesignError(f"{where}.{key}", "applies to a fingertip_trajectory target only")
+        source = target_raw["joint_trajectory"]
+        if not isinstance(source, str) or not source:
+            raise DesignError(f"{where}.target.joint_trajectory", "must name a CSV file (f_n, q1..qn)")
+        field_name = f"{where}.target.joint_trajectory"
+        target = parse_joint_trajectory(_read_text(base_dir / source, field_name), n, field_name, source)
+        return dataclasses.replace(spec, target=target)
+    target = parse_fingertip_trajectory(target_raw["fingertip_trajectory"],
+                                        f"{where}.target.fingertip_trajectory", base_dir,
+                                        spec.rest_fingertip_mm)
+    method = _choice(raw.get("design_method", "fit"), f"{where}.design_method", DESIGN_METHODS)
+    match = _choice(raw.get("match", "points"), f"{where}.match", MATCHES)
+    if match == "path" and method == "paper":
+        raise DesignError(f"{where}.match", "path matching applies to design_method: fit only")
+    return dataclasses.replace(spec, target=target, design_method=method, match=match)
 
 
 def parse_design(text: str, path: Path) -> Design:

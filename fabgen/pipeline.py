@@ -16,6 +16,7 @@ previous output as it was.
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import shutil
 import tempfile
@@ -25,13 +26,15 @@ from typing import Callable
 
 import numpy as np
 
-from .design import Design, FingerSpec, load_design
+from .design import Design, FingerSpec, FingertipTrajectory, JointTrajectory, load_design
 from .errors import DesignError, GeometryError, SolveError
 from .materials import (InfillPlan, MaterialTable, FlexureGeometry, plan_infill,
                         scale_to_geometry, stiffness_range)
 from .mechanics.scale import Scaling, scale_stiffness
-from .mechanics.statics import chain_poses_mm, fingertip_mm, solve_joint_angles_rad
-from .mechanics.stiffness import ROUTING_OF, StiffnessDesign, design_stiffness
+from .mechanics.statics import arc_chord_mm, chain_poses_mm, fingertip_mm, solve_joint_angles_rad
+from .mechanics.fit import FitResult, fit_stiffness, paper_method, tracking_error
+from .mechanics.ik import IKResult
+from .mechanics.stiffness import ROUTING_OF, SIDE_OF, StiffnessDesign, design_stiffness
 from .mechanics.tendon import routed_delta_length_mm
 from .validation import ValidationInputError, ValidationReport, validate_files
 
@@ -48,7 +51,7 @@ class Prediction:
 
     angle_rad: np.ndarray  # samples × joints
     fingertip_mm: np.ndarray  # samples × 2
-    error_mm: np.ndarray  # distance to the target fingertip, per sample
+    error_mm: np.ndarray  # distance to the target fingertip (or path, for match: path), per sample
 
     @property
     def rms_error_mm(self) -> float:
@@ -57,6 +60,14 @@ class Prediction:
     @property
     def max_error_mm(self) -> float:
         return float(np.max(self.error_mm))
+
+    @property
+    def end_error_mm(self) -> float:
+        return float(self.error_mm[-1])
+
+    def metrics(self) -> dict:
+        return {"rms_error_mm": self.rms_error_mm, "max_error_mm": self.max_error_mm,
+                "end_error_mm": self.end_error_mm}
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,6 +83,9 @@ class FingerSolution:
     target_fingertip_mm: np.ndarray
     designed: Prediction
     quantised: Prediction
+    method: str = "joint-trajectory"  # or "paper" / "fit" for a fingertip target
+    ik: IKResult | None = None  # paper's method: inverse kinematics per sample
+    fit: FitResult | None = None  # the constant-stiffness fit
 
     @property
     def stiffness_nmm_per_rad(self) -> np.ndarray:
@@ -80,6 +94,17 @@ class FingerSolution:
     @property
     def eq9_nmm_per_rad(self) -> np.ndarray:
         return self.scaling.factor * self.stiffness.eq9_nmm_per_rad
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """What the user should know although the design went through."""
+        out = [self.fit.warning] if self.fit is not None and self.fit.warning else []
+        act = self.finger.actuation
+        if act.scale == "fit-material" and act.max_force_n is not None \
+                and self.scaling.max_force_n > act.max_force_n:
+            out.append(f"the scaled finger needs {self.scaling.max_force_n:.3g} N, more than "
+                       f"actuation.max_force_n = {act.max_force_n:g} N")
+        return tuple(out)
 
 
 def _finger_geometry(finger: FingerSpec):
@@ -91,10 +116,34 @@ def _finger_geometry(finger: FingerSpec):
 
 def _predict(stiffness, sides, force_n, finger: FingerSpec, target_tip: np.ndarray) -> Prediction:
     l, h, link = _finger_geometry(finger)
+    if isinstance(finger.target, FingertipTrajectory):  # the fit's own measure (points or path)
+        tracked = tracking_error(stiffness, sides, target_tip, force_n, l, h, link,
+                                 finger.tendon_model, finger.match, finger.target.phi_rad)
+        return Prediction(angle_rad=tracked.angle_rad, fingertip_mm=tracked.predicted_xy_mm,
+                          error_mm=tracked.error_mm)
     q = solve_joint_angles_rad(stiffness, sides, force_n, l, h, finger.tendon_model)
     tip = fingertip_mm(q, l, link)
     return Prediction(angle_rad=q, fingertip_mm=tip,
                       error_mm=np.linalg.norm(tip - target_tip, axis=1))
+
+
+def _design_from_target(finger: FingerSpec, k_range: tuple[float, float]):
+    """Relative stiffness and routing from the target: eq. (9), the paper's IK method, or the fit."""
+    l, h, link = _finger_geometry(finger)
+    target, model = finger.target, finger.tendon_model
+    if isinstance(target, JointTrajectory):
+        return design_stiffness(target.angle_rad, target.force_n, l, h, model, finger.routing), None, None
+    if finger.design_method == "paper":
+        ik, stiffness = paper_method(target.xy_mm, target.force_n, l, h, link, model, target.phi_rad,
+                                     routing=finger.routing)
+        return stiffness, ik, None
+    forced = [SIDE_OF.get(r, 0) for r in finger.routing]  # auto: the fit searches the routing
+    fit = fit_stiffness(target.xy_mm, target.force_n, l, h, link, model, finger.match,
+                        target.phi_rad, k_range_nmm_per_rad=k_range, sides=forced)
+    # eq. (9) and Remark 2 along the fitted finger's own motion (consistent form returns the fit)
+    q = solve_joint_angles_rad(fit.fitted_nmm_per_rad, fit.sides, target.force_n, l, h, model)
+    stiffness = design_stiffness(q, target.force_n, l, h, model, [ROUTING_OF[s] for s in fit.sides])
+    return stiffness, None, fit
 
 
 def _plan_per_joint(tables, stiffness, mapping: str, step_pct: float) -> InfillPlan:
@@ -107,18 +156,18 @@ def _plan_per_joint(tables, stiffness, mapping: str, step_pct: float) -> InfillP
 
 
 def solve_finger(design: Design, finger: FingerSpec) -> FingerSolution:
-    """Stages 1: stiffness, routing, scale, infill and predicted motion of one finger."""
+    """Stage 1: stiffness, routing, scale, infill and predicted motion of one finger."""
     l, h, link = _finger_geometry(finger)
     target = finger.target
+    material = design.material
+    tables = tuple(
+        scale_to_geometry(material.table, FlexureGeometry(
+            m.flexure.length_mm, m.flexure.thickness_mm, m.flexure.width_mm))
+        for m in finger.modules)
+    ranges = np.array([stiffness_range(t, material.mapping) for t in tables])
     try:
-        stiffness = design_stiffness(target.angle_rad, target.force_n, l, h,
-                                     finger.tendon_model, finger.routing)
-        material = design.material
-        tables = tuple(
-            scale_to_geometry(material.table, FlexureGeometry(
-                m.flexure.length_mm, m.flexure.thickness_mm, m.flexure.width_mm))
-            for m in finger.modules)
-        ranges = np.array([stiffness_range(t, material.mapping) for t in tables])
+        stiffness, ik, fit = _design_from_target(
+            finger, (float(ranges[:, 0].max()), float(ranges[:, 1].min())))
         scaling = scale_stiffness(stiffness.stiffness_nmm_per_rad, float(target.force_n[-1]),
                                   ranges[:, 0], ranges[:, 1], finger.actuation.scale,
                                   finger.actuation.max_force_n)
@@ -128,13 +177,17 @@ def solve_finger(design: Design, finger: FingerSpec) -> FingerSolution:
     infill = _plan_per_joint(tables, scaling.stiffness_nmm_per_rad, material.mapping,
                              material.infill_step_pct)
     force = scaling.factor * target.force_n
-    target_tip = fingertip_mm(target.angle_rad, l, link)
+    if isinstance(target, JointTrajectory):
+        target_tip, method = fingertip_mm(target.angle_rad, l, link), "joint-trajectory"
+    else:
+        target_tip, method = np.asarray(target.xy_mm), finger.design_method
     sides = np.array(stiffness.sides)
     return FingerSolution(
         finger=finger, stiffness=stiffness, scaling=scaling, tables=tables, infill=infill,
         force_n=force, target_fingertip_mm=target_tip,
         designed=_predict(scaling.stiffness_nmm_per_rad, sides, force, finger, target_tip),
         quantised=_predict(infill.stiffness_quantised_nmm_per_rad, sides, force, finger, target_tip),
+        method=method, ik=ik, fit=fit,
     )
 
 
@@ -267,12 +320,7 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
             "tendon_route_mm": None if plan_.role == "flexure" else tendon_route_mm(plan_.shape),
         })
     tendon = finger.modules[0].tendon
-    warnings = []
     act = finger.actuation
-    if act.scale == "fit-material" and act.max_force_n is not None \
-            and solution.scaling.max_force_n > act.max_force_n:
-        warnings.append(f"the scaled finger needs {solution.scaling.max_force_n:.3g} N, more than "
-                        f"actuation.max_force_n = {act.max_force_n:g} N")
     return {
         "fabgen_manifest": 1,
         "design": {"name": design.name, "file": design.path.name, "sha256": design.sha256},
@@ -306,8 +354,17 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
             "max_error_mm": solution.quantised.max_error_mm,
             "designed_rms_error_mm": solution.designed.rms_error_mm,
             "designed_max_error_mm": solution.designed.max_error_mm,
+            "designed_fingertip_mm": solution.designed.fingertip_mm,
+            "designed_error_mm": solution.designed.error_mm,
             "joint_angles_rad": solution.quantised.angle_rad,
+            "per_sample_stiffness_nmm_per_rad":
+                solution.scaling.factor * solution.stiffness.per_sample_nmm_per_rad,
         },
+        "metrics": {
+            "before_quantisation": solution.designed.metrics(),
+            "after_quantisation": solution.quantised.metrics(),
+        },
+        "design_method": _method_record(solution),
         "assembly": [
             "Print the ABS links and the TPU flexures (each flexure at its joints[].infill_pct).",
             "From link-00-base, push each flexure's tabs into the pockets of the links on both "
@@ -318,8 +375,121 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
         "parts": part_rows,
         "plates": list(printed.plates),
         "profiles": list(printed.profiles),
-        "warnings": warnings,
+        "warnings": list(solution.warnings),
     }
+
+
+def _method_record(solution: FingerSolution) -> dict:
+    """How the stiffness was designed, with what the method says about its own result."""
+    finger = solution.finger
+    record: dict = {"method": solution.method}
+    if solution.ik is not None:
+        record["ik_residual_mm"] = solution.ik.residual_mm
+        record["ik_max_residual_mm"] = solution.ik.max_residual_mm
+        record["samples_left_out"] = [s.samples_left_out for s in solution.stiffness.spread]
+    if solution.fit is not None:
+        fit = solution.fit
+        record.update({
+            "match": finger.match,
+            "sensitivity_mm_per_log_k": fit.sensitivity_mm,
+            "sensitivity_normalised": fit.sensitivity,
+            "identifiability_mm_per_log_k": fit.identifiability_mm,
+            "poorly_determined_joints": [i + 1 for i in fit.poorly_determined],
+            "routing_changed_from_papers_method": [i + 1 for i in fit.flipped],
+            "ratio_span_at_material_limit": fit.span_limited,
+            "warning": fit.warning,
+        })
+    return record
+
+
+# ---------------------------------------------------------------- report
+
+def _finger_outline(q: np.ndarray, flexure_mm: np.ndarray, links: list[dict], base: dict):
+    """Outline polylines of the finger at joint angles ``q``: link rectangles and flexure arcs."""
+    points, heading = chain_poses_mm(q[None, :], flexure_mm, np.array([k["length_mm"] for k in links]))
+
+    def rectangle(x, y, theta, length, height):
+        corners = np.array([[0, -height / 2], [length, -height / 2], [length, height / 2],
+                            [0, height / 2], [0, -height / 2]])
+        c, s = np.cos(theta), np.sin(theta)
+        return corners @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+
+    outlines = [rectangle(-base["length_mm"], 0.0, 0.0, base["length_mm"], base["height_mm"])]
+    for i, link in enumerate(links):
+        start, theta = points[0, 2 * i], heading[0, 2 * i]
+        fractions = np.linspace(0.0, 1.0, 9)
+        arc = np.stack(arc_chord_mm(q[i] * fractions, flexure_mm[i] * fractions), axis=1)
+        c, s = np.cos(theta), np.sin(theta)
+        outlines.append(arc @ np.array([[c, s], [-s, c]]) + start)
+        end, theta = points[0, 2 * i + 1], heading[0, 2 * i + 1]
+        outlines.append(rectangle(end[0], end[1], theta, link["length_mm"], link["height_mm"]))
+    return tuple(outlines)
+
+
+def report_data(manifest: dict):
+    """What the report draws, from a finger's manifest alone (so ``fabgen report`` needs no rebuild)."""
+    from .export.report import ReportData
+
+    prediction = manifest["prediction"]
+    joints = manifest["joints"]
+    shapes = {row["module"]: row["shape"] for row in manifest["parts"] if row["role"] != "flexure"}
+    links = [shapes[i] for i in range(1, len(joints) + 1)]
+    flexure = np.array([j["flexure_geometry_mm"]["length"] for j in joints])
+    force = np.array(prediction["force_n"], dtype=float)
+    angles = np.array(prediction["joint_angles_rad"], dtype=float)
+    picks = np.unique(np.round(np.linspace(0, len(force) - 1, 4)).astype(int))
+    poses = tuple((f"{force[k]:.3g} N" if k else "rest", _finger_outline(angles[k], flexure, links, shapes[0]))
+                  for k in picks)
+    per_sample = prediction.get("per_sample_stiffness_nmm_per_rad")
+    method = manifest.get("design_method", {}).get("method", "joint-trajectory")
+    has_samples = per_sample is not None and method != "fit"
+    floats = lambda key: np.array(prediction[key], dtype=float)  # noqa: E731
+    return ReportData(
+        title=f"{manifest['design']['name']} / {manifest['finger']}",
+        method={"fit": "constant-stiffness fit", "paper": "paper's method (IK + eq. 9 mean)",
+                "joint-trajectory": "joint trajectory, eq. 9"}.get(method, method),
+        force_n=force, target_xy_mm=floats("target_fingertip_mm"),
+        predicted_xy_mm=floats("fingertip_mm"), designed_xy_mm=floats("designed_fingertip_mm"),
+        error_mm=floats("error_mm"), designed_error_mm=floats("designed_error_mm"), poses=poses,
+        stiffness_nmm_per_rad=np.array([j["stiffness_nmm_per_rad"] for j in joints], dtype=float),
+        stiffness_quantised_nmm_per_rad=np.array(
+            [j["stiffness_quantised_nmm_per_rad"] for j in joints], dtype=float),
+        infill_pct=np.array([j["infill_pct"] for j in joints], dtype=float),
+        routing=tuple(j["routing"] for j in joints),
+        per_sample_force_n=force[1:] if has_samples else None,
+        per_sample_nmm_per_rad=np.array(per_sample, dtype=float) if has_samples else None,
+    )
+
+
+def report_files(manifest: dict) -> dict[str, bytes]:
+    """The report folder of one finger, by file name."""
+    from .export.report import export_report
+
+    return export_report(report_data(manifest),
+                         np.array(manifest["prediction"]["joint_angles_rad"], dtype=float))
+
+
+def report(folder: str | Path, progress: Progress = _no_progress) -> tuple[Path, ...]:
+    """``fabgen report``: re-render every finger's report below ``folder`` from its manifest."""
+    from .validation import finger_prefixes
+
+    root = Path(folder)
+    tree = {name: data for name, data in read_tree(root).items() if name.endswith("manifest.json")}
+    prefixes = finger_prefixes(tree)
+    if not prefixes:
+        raise ValidationInputError(f"{root}: no manifest.json found: not a fabgen build output")
+    written = []
+    for done, prefix in enumerate(prefixes):
+        progress(f"report {prefix or root.name}", done, len(prefixes))
+        try:
+            manifest = json.loads(tree[f"{prefix}manifest.json"])
+            files = report_files(manifest)
+        except (KeyError, TypeError, ValueError) as error:
+            raise ValidationInputError(f"{prefix}manifest.json: cannot draw a report from it ({error})") from None
+        target = root / prefix / "report"
+        _write_tree(target, files)
+        written += [target / name for name in sorted(files)]
+    return tuple(written)
 
 
 # ---------------------------------------------------------------- build
@@ -409,7 +579,7 @@ def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
 
 
 def finger_files(design: Design, solution: FingerSolution,
-                 progress: Progress = _no_progress) -> dict[str, bytes]:
+                 progress: Progress = _no_progress, with_report: bool = False) -> dict[str, bytes]:
     """All files of one finger, by path relative to the finger's folder."""
     from .export.jsondoc import export_json
 
@@ -424,7 +594,13 @@ def finger_files(design: Design, solution: FingerSolution,
     printed = print_files(solution.finger.name, parts, infill,
                           solution.finger.modules[0].flexure.thickness_mm)
     files = dict(printed.files)
-    files["manifest.json"] = export_json(finger_manifest(design, solution, parts, printed))
+    manifest = finger_manifest(design, solution, parts, printed)
+    files["manifest.json"] = export_json(manifest)
+    if with_report:
+        progress(f"{solution.finger.name}: report", len(plans), len(plans))
+        # drawn from the manifest as written, exactly as `fabgen report` redraws it
+        rendered = report_files(json.loads(files["manifest.json"]))
+        files.update({f"report/{name}": data for name, data in rendered.items()})
     return files
 
 
@@ -452,10 +628,12 @@ def _write_tree(target: Path, files: dict[str, bytes]) -> None:
 
 
 def build(design_path: str | Path, out_dir: str | Path = "out",
-          progress: Progress = _no_progress) -> BuildResult:
+          progress: Progress = _no_progress, report: bool | None = None) -> BuildResult:
     """``fabgen build``: every file of every finger under ``out_dir/<design name>/``.
 
-    Nothing is written unless every stage of every finger succeeds.
+    ``report``: draw each finger's report (matplotlib, about 0.6 s); ``None``
+    draws it for fingers with a fingertip target, where comparing paths is the
+    point. Nothing is written unless every stage of every finger succeeds.
     """
     design = load_design(design_path)
     files: dict[str, bytes] = {}
@@ -464,7 +642,8 @@ def build(design_path: str | Path, out_dir: str | Path = "out",
         progress(f"{finger.name}: solving", 0, 1)
         solution = solve_finger(design, finger)
         solutions.append(solution)
-        for relative, data in finger_files(design, solution, progress).items():
+        with_report = report if report is not None else isinstance(finger.target, FingertipTrajectory)
+        for relative, data in finger_files(design, solution, progress, with_report).items():
             files[f"{finger.name}/{relative}"] = data
     progress("checking parts", 0, 1)
     report = validate_files(files, progress)
@@ -521,4 +700,5 @@ def _write_file(path: Path, data: bytes) -> None:
 
 
 __all__ = ["BuildResult", "DesignError", "FingerSolution", "Prediction", "build", "finger_files",
-           "plan_parts", "read_tree", "solve", "solve_finger", "validate"]
+           "plan_parts", "read_tree", "report", "report_data", "report_files", "solve",
+           "solve_finger", "validate"]

@@ -16,7 +16,8 @@ reference finger (7 modules, flexure l = 13 mm, tendon offset h = 6 mm, links
   ``t = pi f / 1 N``; ``t0 = -atan(b)`` and the pole ``C = (189, 0) - r0 (cos t0, sin t0)``
   make it leave the rest tip along +y, as a straight finger's tip must. It
   tightens steadily as it turns (radius 140 -> 75 mm); constant stiffness can only
-  approximate it.
+  approximate it. The same path is the target of ``templates/fingertip-curl.yaml``
+  (``templates/curl-fingertip.csv``), and (a) that of ``templates/fingertip-first-synergy.yaml``.
 """
 
 from __future__ import annotations
@@ -83,11 +84,20 @@ TARGETS = {
 }
 
 
+#: fingertip templates in ``templates/`` and the target each designs from
+TEMPLATE_TARGETS = {"first-synergy-fingertip.csv": "fingertip_first_synergy.csv",
+                    "curl-fingertip.csv": "fingertip_log_spiral.csv"}
+
+
 def main() -> None:
-    out = Path(__file__).resolve().parent.parent / "tests" / "data"
+    root = Path(__file__).resolve().parent.parent
+    out = root / "tests" / "data"
     out.mkdir(parents=True, exist_ok=True)
     for name, (title, make) in TARGETS.items():
         (out / name).write_text(target_csv(title, make()), encoding="utf-8")
+    for template_name, source in TEMPLATE_TARGETS.items():
+        title, make = TARGETS[source]
+        (root / "templates" / template_name).write_text(target_csv(title, make()), encoding="utf-8")
 
 
 if __name__ == "__main__":

@@ -116,3 +116,45 @@ def test_min_wall_is_a_design_field(design_copy):
     design = load_design(path)
     assert design.min_wall_mm == 0.5
     assert design.fingers[0].modules[0].link.width_mm == 22.5
+
+
+FINGERTIP = SIXTH.parent / "fingertip-first-synergy.yaml"
+
+
+def test_fingertip_target_loads_with_method_and_match():
+    finger = load_design(FINGERTIP).fingers[0]
+    assert finger.design_method == "fit" and finger.match == "points"
+    assert finger.rest_fingertip_mm == (189.0, 0.0)
+    assert finger.target.xy_mm.shape == (41, 2) and finger.target.phi_rad is None
+
+
+@pytest.mark.parametrize("replace,message", [
+    ({"design_method: fit": "design_method: magic"}, "fingers[0].design_method: must be one of fit, paper"),
+    ({"match: points": "match: roughly"}, "fingers[0].match: must be one of points, path"),
+    ({"design_method: fit": "design_method: paper", "match: points": "match: path"},
+     "fingers[0].match: path matching applies to design_method: fit only"),
+    ({"fingertip_trajectory: first-synergy-fingertip.csv": "fingertip_trajectory: [[0, 180, 0], [1, 170, 20], [2, 150, 40]]"},
+     "fingers[0].target.fingertip_trajectory: inline: the first sample must be the straight finger's tip (189, 0)"),
+    ({"fingertip_trajectory: first-synergy-fingertip.csv": "fingertip_trajectory: [[0, 189, 0], [1, 170], [2, 150, 40]]"},
+     "fingers[0].target.fingertip_trajectory: inline: every row must have 3"),
+    ({"fingertip_trajectory: first-synergy-fingertip.csv": "fingertip_trajectory: [[0, 189, 0], [1, 170, x], [2, 150, 40]]"},
+     "fingers[0].target.fingertip_trajectory[1][2]: must be a number"),
+])
+def test_bad_fingertip_design_is_named(design_copy, replace, message):
+    with pytest.raises(DesignError) as info:
+        load_design(design_copy(FINGERTIP, replace))
+    assert message in str(info.value)
+
+
+def test_design_method_on_a_joint_target_is_refused(design_copy):
+    path = design_copy(SIXTH, {"routing: auto": "routing: auto\n    design_method: paper"})
+    with pytest.raises(DesignError, match=r"fingers\[0\].design_method: applies to a fingertip_trajectory"):
+        load_design(path)
+
+
+def test_inline_fingertip_rows_with_heading(design_copy):
+    rows = "[[0, 189, 0, 0], [0.5, 180, 40, 0.5], [1, 150, 80, 1.1]]"
+    path = design_copy(FINGERTIP, {"fingertip_trajectory: first-synergy-fingertip.csv":
+                                   f"fingertip_trajectory: {rows}"})
+    target = load_design(path).fingers[0].target
+    assert target.source == "inline" and np.allclose(target.phi_rad, [0, 0.5, 1.1])

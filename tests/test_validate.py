@@ -28,9 +28,16 @@ def good(tmp_path_factory):
     return build(SIXTH, out).out_dir
 
 
-@pytest.mark.parametrize("template", [SIXTH, SECOND], ids=["soft-sixthfinger", "second-synergy"])
+TEMPLATE_FILES = sorted((ROOT / "templates").glob("*.yaml"))
+
+
+def test_templates_are_all_covered():
+    assert {SIXTH, SECOND} <= set(TEMPLATE_FILES) and len(TEMPLATE_FILES) >= 4
+
+
+@pytest.mark.parametrize("template", TEMPLATE_FILES, ids=[t.stem for t in TEMPLATE_FILES])
 def test_every_part_of_every_template_passes(tmp_path, template):
-    result = build(template, tmp_path)
+    result = build(template, tmp_path, report=False)
     report = validate(result.out_dir)
     assert report.passed, [r for r in report.failures]
     checks = {r.check for r in report.results}

@@ -59,7 +59,7 @@ def solve_joint_angles_rad(
     return q
 
 
-def _arc_chord(angle_rad: np.ndarray, length_mm: np.ndarray):
+def arc_chord_mm(angle_rad, length_mm):
     """Local displacement of an arc of length ``l`` turning by ``q``: (l sin q / q, l (1 - cos q) / q)."""
     q = angle_rad
     sinc_q = np.sinc(q / np.pi)  # sin(q)/q, exact at 0
@@ -87,7 +87,7 @@ def chain_poses_mm(
     pos = np.zeros((n_samples, 2))
     theta = np.zeros(n_samples)
     for i in range(n):
-        dx, dy = _arc_chord(q[:, i], l[i])
+        dx, dy = arc_chord_mm(q[:, i], l[i])
         c, s = np.cos(theta), np.sin(theta)
         pos = pos + np.stack([c * dx - s * dy, s * dx + c * dy], axis=1)
         theta = theta + q[:, i]
