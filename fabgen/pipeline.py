@@ -458,6 +458,8 @@ def report_data(manifest: dict):
         routing=tuple(j["routing"] for j in joints),
         per_sample_force_n=force[1:] if has_samples else None,
         per_sample_nmm_per_rad=np.array(per_sample, dtype=float) if has_samples else None,
+        spread_cv=np.array([j["stiffness_spread"]["cv"] for j in joints], dtype=float),
+        samples_left_out=np.array([j["stiffness_spread"]["samples_left_out"] for j in joints]),
     )
 
 

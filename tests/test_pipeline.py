@@ -218,3 +218,18 @@ def test_stls_are_in_print_orientation(built):
     assert flexure.extents[2] == pytest.approx(2.5) and flexure.bounds[0][2] == pytest.approx(0)
     link = trimesh.load(folder / "link-02-straight.stl", file_type="stl")
     assert link.extents[2] == pytest.approx(14.0)  # standing on its proximal face: channel vertical
+
+
+def test_3mf_objects_read_by_trimesh_match_their_stls(built):
+    """Round trip: trimesh loads each plate; every object equals its STL (volume, placed size)."""
+    folder = built["second-synergy"].out_dir / "sixth"
+    for plate in ("sixth-tpu.3mf", "sixth-abs.3mf"):
+        scene = trimesh.load(folder / plate, file_type="3mf")
+        placed = {name: scene.geometry[g].copy().apply_transform(scene.graph[name][0])
+                  for name, g in ((n, scene.graph[n][1]) for n in scene.graph.nodes_geometry)}
+        assert len(placed) == (7 if "tpu" in plate else 8)
+        for name, mesh in placed.items():
+            stl = trimesh.load(folder / "parts" / f"{name}.stl", file_type="stl")
+            assert mesh.volume == pytest.approx(stl.volume, rel=1e-6), (plate, name)
+            assert np.allclose(mesh.extents, stl.extents, atol=1e-5), (plate, name)
+            assert mesh.bounds[0][2] == pytest.approx(0.0, abs=1e-6)  # on the bed, as the STL

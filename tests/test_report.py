@@ -129,6 +129,10 @@ def test_plotted_data_is_the_manifests(both):
             per_sample = np.array(prediction["per_sample_stiffness_nmm_per_rad"], dtype=float)
             assert np.allclose(line(figures["per-sample-stiffness"], "joint:1")[:, 1], per_sample[:, 0],
                                equal_nan=True)
+            legend = [t.get_text() for t in figures["per-sample-stiffness"].axes[0].get_legend().get_texts()]
+            spread = manifest["joints"][0]["stiffness_spread"]
+            assert legend[0] == (f"joint 1: CV {spread['cv']:.2g}, "
+                                 f"{spread['samples_left_out']} left out")
 
 
 def test_trajectory_csv_and_metrics(both):

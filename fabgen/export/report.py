@@ -37,6 +37,8 @@ class ReportData:
     routing: tuple[str, ...]
     per_sample_force_n: np.ndarray | None = None  # samples - 1
     per_sample_nmm_per_rad: np.ndarray | None = None  # (samples - 1) × joints
+    spread_cv: np.ndarray | None = None  # joints: Remark 2's coefficient of variation
+    samples_left_out: np.ndarray | None = None  # joints: samples where the joint did not move
 
 
 def _figure():
@@ -96,8 +98,11 @@ def per_sample_figure(data: ReportData):
     """Per-sample stiffness of every joint against the actuation (the paper's Figs. 5 and 6)."""
     figure, ax = _figure()
     for i in range(data.per_sample_nmm_per_rad.shape[1]):
+        label = f"joint {i + 1}"
+        if data.spread_cv is not None:
+            label += f": CV {data.spread_cv[i]:.2g}, {int(data.samples_left_out[i])} left out"
         ax.plot(data.per_sample_force_n, data.per_sample_nmm_per_rad[:, i], "-o", markersize=2,
-                label=f"joint {i + 1}", gid=f"joint:{i + 1}")
+                label=label, gid=f"joint:{i + 1}")
     ax.set_xlabel("tendon force (N)")
     ax.set_ylabel("stiffness per sample, eq. (9) consistent form (N·mm/rad)")
     ax.set_title(f"{data.title}: per-sample stiffness ({data.method})")

@@ -45,18 +45,21 @@ _G_COEFFS = tuple(
 )
 
 
+# g, g' and g'' as polynomials in q² (Horner's rule): g = q² P0(q²), g' = q P1(q²), g'' = P2(q²)
+_SERIES = (
+    tuple(_G_COEFFS),
+    tuple(2 * n * c for n, c in enumerate(_G_COEFFS, start=1)),
+    tuple(2 * n * (2 * n - 1) * c for n, c in enumerate(_G_COEFFS, start=1)),
+)
+
+
 def _g_series(q: np.ndarray, derivative: int) -> np.ndarray:
     """Series of g, g' or g'' (``derivative`` = 0, 1, 2) for small ``|q|``."""
+    q2 = q * q
     out = np.zeros_like(q)
-    for n, c in enumerate(_G_COEFFS, start=1):
-        p = 2 * n
-        if derivative == 0:
-            out += c * q**p
-        elif derivative == 1:
-            out += c * p * q ** (p - 1)
-        else:
-            out += c * p * (p - 1) * q ** (p - 2)
-    return out
+    for c in reversed(_SERIES[derivative]):
+        out = out * q2 + c
+    return out * (q2, q, 1.0)[derivative]
 
 
 def _g_closed(q: np.ndarray, derivative: int) -> np.ndarray:
