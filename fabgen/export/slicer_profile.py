@@ -318,16 +318,21 @@ def profile_values(slicer: str, material: str, infill_pct: float | None = None,
     return values
 
 
-def profiles_dir() -> Path:
-    """``templates/profiles`` of the repository this package sits in (``<repo>/fabgen/export`` -> ``<repo>``)."""
-    return Path(__file__).resolve().parents[2] / "templates" / "profiles"
+def profiles_dir():
+    """The base profiles: ``templates/profiles`` of the checkout, or ``fabgen.profiles`` in a wheel."""
+    checkout = Path(__file__).resolve().parents[2] / "templates" / "profiles"
+    if checkout.is_dir():
+        return checkout
+    from importlib import resources
+
+    return resources.files("fabgen.profiles")  # a Traversable: joins with / and reads like a Path
 
 
 def profile_template(slicer: str, material: str) -> str:
     """Text of the base profile of ``(slicer, material)``.
 
     Raises ExportError when the template file is missing (e.g. fabgen was
-    installed as a wheel, which does not ship the repository's templates).
+    installed without its ``fabgen.profiles`` package data).
     """
     _check(slicer, material)
     path = profiles_dir() / PROFILE_TEMPLATES[slicer, material]
