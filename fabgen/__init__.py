@@ -8,8 +8,8 @@ The library functions behind the commands::
 
 from .design import load_design
 from .errors import DesignError, FabgenError, GeometryError, SolveError
-from .pipeline import BuildResult, build, solve
+from .pipeline import BuildResult, build, report, solve, validate
 
 __all__ = ["BuildResult", "DesignError", "FabgenError", "GeometryError", "SolveError", "build",
-           "load_design", "solve"]
+           "load_design", "report", "solve", "validate"]
 __version__ = "0.1.0"

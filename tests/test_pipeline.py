@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 
-import fabgen.pipeline as pipeline
+import fabgen.fabrication as fabrication
 from fabgen.errors import SolveError
 from fabgen.pipeline import build, solve
 
@@ -132,7 +132,7 @@ def test_a_failed_build_leaves_the_previous_output(tmp_path, monkeypatch):
     def broken(*args, **kwargs):
         raise SolveError("fingers[0]", "injected failure")
 
-    monkeypatch.setattr(pipeline, "build_part", broken)
+    monkeypatch.setattr(fabrication, "build_part", broken)
     with pytest.raises(SolveError):
         build(SIXTH, tmp_path)
     after = {p: p.read_bytes() for p in sorted(result.out_dir.rglob("*")) if p.is_file()}
@@ -173,7 +173,6 @@ def test_template_trajectories_are_what_the_script_generates():
 
 def test_build_writes_plates_and_profiles_that_agree_with_the_manifest(built):
     """Issue 3: both plates, every slicer's per-object infill = the manifest's (read independently)."""
-    import io
     import zipfile
     from xml.etree import ElementTree as ET
 

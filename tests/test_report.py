@@ -12,7 +12,8 @@ from typer.testing import CliRunner
 
 from fabgen.cli import app
 from fabgen.export.report import DPI, FIGSIZE_IN, report_figures
-from fabgen.pipeline import build, report, report_data
+from fabgen.drawing import report_data
+from fabgen.pipeline import build, report
 
 from conftest import TEMPLATES
 

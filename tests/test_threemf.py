@@ -20,7 +20,8 @@ from fabgen.export.slicer_profile import plate_print_config
 from fabgen.export.threemf import CURA_NS, export_3mf, format_number, format_transform
 from fabgen.geometry import FlexureShape, build_flexure
 from fabgen.geometry.mesh import mesh_volume
-from fabgen.pipeline import build_part, plan_parts, solve
+from fabgen.fabrication import build_part, plan_parts
+from fabgen.pipeline import solve
 
 CORE = "{http://schemas.microsoft.com/3dmanufacturing/core/2015/02}"
 EXPECTED_ENTRIES = ["[Content_Types].xml", "_rels/.rels", "3D/3dmodel.model", "Metadata/Slic3r_PE.config",

@@ -13,7 +13,6 @@ from typer.testing import CliRunner
 from fabgen.cli import app
 from fabgen.errors import GeometryError
 from fabgen.pipeline import build, read_tree, validate
-from fabgen.validation import validate_files
 
 from conftest import ROOT, SECOND, SIXTH
 
@@ -125,8 +124,8 @@ def test_unreadable_folder_or_manifest_exits_2(good, tmp_path):
 
 
 def test_build_refuses_to_write_an_invalid_part(tmp_path, monkeypatch):
-    import fabgen.pipeline as pipeline
-    real = pipeline.build_part
+    import fabgen.fabrication as fabrication
+    real = fabrication.build_part
 
     def thin(plan):
         part = real(plan)
@@ -137,7 +136,7 @@ def test_build_refuses_to_write_an_invalid_part(tmp_path, monkeypatch):
         v[np.isclose(v[:, 1], 8.0), 1] = 7.2
         return make_part(part.name, v, part.faces, part.expected_volume_mm3)
 
-    monkeypatch.setattr(pipeline, "build_part", thin)
+    monkeypatch.setattr(fabrication, "build_part", thin)
     with pytest.raises(GeometryError, match="wall.channel"):
         build(SIXTH, tmp_path)
     assert list(tmp_path.iterdir()) == []
