@@ -1,0 +1,91 @@
+"""Imports flow one way: cli -> pipeline -> stages -> design | mechanics | materials | geometry | export -> units, errors."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT
+
+PACKAGE = ROOT / "fabgen"
+
+# what each part of the package may import from fabgen (anything below it in the chain)
+LEAVES = {"units", "errors"}
+ALLOWED = {
+    "units": set(),
+    "errors": set(),
+    "materials": LEAVES | {"materials"},
+    "mechanics": LEAVES | {"mechanics"},
+    "geometry": LEAVES | {"geometry"},
+    "export": LEAVES | {"export"},
+    "design": LEAVES | {"materials"},
+    "solution": LEAVES | {"design", "materials", "mechanics"},
+    "drawing": LEAVES | {"mechanics", "export"},
+    "validation": LEAVES | {"geometry", "export", "mechanics"},
+    "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "drawing"},
+    "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export"},
+    "cli": LEAVES | {"pipeline"},
+    "__init__": LEAVES | {"design", "pipeline"},
+    "__main__": {"cli"},
+}
+THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
+                       "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(), "scipy": set()}
+
+
+def layer(path: Path) -> str:
+    parts = path.relative_to(PACKAGE).with_suffix("").parts
+    return parts[0]
+
+
+def imports(path: Path):
+    tree = ast.parse(path.read_text())
+    package = path.relative_to(ROOT).with_suffix("").parts[:-1]
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[: len(package) - node.level + 1]
+                target = ".".join(base + ((node.module,) if node.module else ()))
+            else:
+                target = node.module or ""
+            yield target
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name
+
+
+MODULES = sorted(PACKAGE.rglob("*.py"))
+
+
+@pytest.mark.parametrize("path", MODULES, ids=[str(p.relative_to(PACKAGE)) for p in MODULES])
+def test_imports_flow_one_way(path):
+    own = layer(path)
+    for target in imports(path):
+        top = target.split(".")
+        if top[0] == "fabgen" and len(top) > 1:
+            assert top[1] in ALLOWED[own], f"{path.name} ({own}) imports {target}"
+        elif top[0] in THIRD_PARTY_ONLY_IN:
+            assert own in THIRD_PARTY_ONLY_IN[top[0]], f"{path.name} ({own}) imports {target}"
+
+
+def test_only_the_cli_prints():
+    for path in MODULES:
+        if layer(path) == "cli":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call) and getattr(node.func, "id", None) in ("print", "exit"):
+                pytest.fail(f"{path.relative_to(ROOT)} calls {node.func.id}()")
+
+
+def test_only_the_pipeline_writes_files():
+    writers = ("write_bytes", "write_text", "mkdir", "rmtree", "mkdtemp", "mkstemp", "savefig")
+    for path in MODULES:
+        if layer(path) == "pipeline":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            renames = (isinstance(node, ast.Attribute) and node.attr in ("replace", "rename")
+                       and getattr(node.value, "id", None) == "os")
+            if renames or (isinstance(node, ast.Attribute) and node.attr in writers
+                           and not (node.attr == "savefig" and layer(path) == "export")):
+                pytest.fail(f"{path.relative_to(ROOT)} uses .{node.attr}")
+            if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "open":
+                pytest.fail(f"{path.relative_to(ROOT)} calls open()")
