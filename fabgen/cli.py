@@ -21,6 +21,22 @@ err = Console(stderr=True, highlight=False)
 out = Console(highlight=False)
 
 
+def _version(value: bool) -> None:
+    if value:
+        from . import __version__
+
+        out.print(f"fabgen {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main_options(
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                 help="print the version and exit"),
+) -> None:
+    """Design tendon-driven soft fingers and export print-ready parts."""
+
+
 def _warn(solution) -> None:
     for warning in solution.warnings:
         err.print(f"[bold yellow]warning:[/] {solution.finger.name}: {warning}", soft_wrap=True)

@@ -99,3 +99,11 @@ def test_readme_test_command_is_what_ci_runs():
     command = 'python -m pip install -q -e ".[test]" && python -m pytest -q'
     assert command in readme and command in ci
     assert "python -m pip install -e . && fabgen build templates/soft-sixthfinger.yaml" in readme
+
+
+def test_version_and_help():
+    from fabgen import __version__
+    assert runner.invoke(app, ["--version"]).output.strip() == f"fabgen {__version__}"
+    help_text = runner.invoke(app, ["--help"]).output
+    for command in ("build", "solve", "validate", "report"):
+        assert command in help_text

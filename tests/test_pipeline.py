@@ -232,3 +232,47 @@ def test_3mf_objects_read_by_trimesh_match_their_stls(built):
             assert mesh.volume == pytest.approx(stl.volume, rel=1e-6), (plate, name)
             assert np.allclose(mesh.extents, stl.extents, atol=1e-5), (plate, name)
             assert mesh.bounds[0][2] == pytest.approx(0.0, abs=1e-6)  # on the bed, as the STL
+
+
+def test_fixed_force_at_the_trajectorys_own_force_returns_the_generating_stiffness(design_copy):
+    """The template's trajectory was made at 1 N from the paper's stiffness; at 0.99 N it scales by 0.99."""
+    path = design_copy(SIXTH, {"max_force_n: 1.5, scale: fit-material": "max_force_n: 0.99, scale: fixed-force"})
+    _, (solution,) = solve(path)
+    assert np.allclose(solution.stiffness_nmm_per_rad, 0.99 * np.array(PAPER_FIRST_SYNERGY), rtol=1e-8)
+    assert solution.scaling.max_force_n == pytest.approx(0.99)
+    # at 1 N the stiffest joint (46.1) is above Table I's 46.052: refused with the force that fits
+    path = design_copy(SIXTH, {"max_force_n: 1.5, scale: fit-material": "max_force_n: 1.0, scale: fixed-force"})
+    with pytest.raises(SolveError, match=r"fingers\[0\].actuation.max_force_n: joints 7 above .* between "
+                                         r"0.7111 and 0.9989 N fits"):
+        solve(path)
+
+
+def test_linear_tendon_model_makes_eq9_exact(design_copy):
+    path = design_copy(SIXTH, {"tendon_model: exact": "tendon_model: linear"})
+    _, (solution,) = solve(path)
+    assert np.allclose(solution.eq9_nmm_per_rad, solution.stiffness_nmm_per_rad, rtol=1e-12)
+    # the trajectory was made with the exact model: the linear one reads it differently
+    assert not np.allclose(solution.stiffness_nmm_per_rad / solution.stiffness_nmm_per_rad[-1],
+                           np.array(PAPER_FIRST_SYNERGY) / PAPER_FIRST_SYNERGY[-1], rtol=1e-3)
+
+
+def test_a_design_with_two_fingers_builds_both(design_copy, tmp_path):
+    from conftest import TEMPLATES
+    import shutil
+    shutil.copy(TEMPLATES / "first-synergy-fingertip.csv", tmp_path / "first-synergy-fingertip.csv")
+    second = """
+  - name: thumb
+    modules: 7
+    actuation: {scale: fit-material}
+    target:
+      fingertip_trajectory: first-synergy-fingertip.csv
+"""
+    path = design_copy(SIXTH, {"      joint_trajectory: first-synergy.csv\n":
+                               "      joint_trajectory: first-synergy.csv\n" + second})
+    result = build(path, tmp_path / "out")
+    assert sorted(p.name for p in result.out_dir.iterdir()) == ["sixth", "thumb"]
+    assert (result.out_dir / "thumb" / "report" / "fingertip-path.png").is_file()
+    assert not (result.out_dir / "sixth" / "report").exists()
+    sixth, thumb = result.solutions
+    # the thumb designs from the sixth finger's own fingertip path: the same stiffness comes back
+    assert np.allclose(thumb.stiffness_nmm_per_rad, sixth.stiffness_nmm_per_rad, rtol=1e-4)
