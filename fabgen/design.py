@@ -120,6 +120,7 @@ class JointTrajectory:
     source: str
     force_n: np.ndarray
     angle_rad: np.ndarray
+    sha256: str = ""  # of the file's text, so a manifest pins the exact target
 
 
 @dataclass(frozen=True, eq=False)
@@ -136,6 +137,7 @@ class FingertipTrajectory:
     force_n: np.ndarray
     xy_mm: np.ndarray
     phi_rad: np.ndarray | None
+    sha256: str = ""  # of the file's text ("" for inline rows, which the design's hash covers)
 
 
 @dataclass(frozen=True, eq=False)
@@ -281,6 +283,10 @@ def _check_module(m: ModuleSpec, where: str, min_wall_mm: float) -> None:
 
 # ---------------------------------------------------------------- files
 
+def _sha256(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
 def _read_text(path: Path, where: str) -> str:
     try:
         return path.read_text("utf-8")
@@ -351,16 +357,18 @@ def parse_joint_trajectory(text: str, n_joints: int, where: str, source: str) ->
     force.setflags(write=False)
     angle = np.ascontiguousarray(angle)
     angle.setflags(write=False)
-    return JointTrajectory(source=source, force_n=force, angle_rad=angle)
+    return JointTrajectory(source=source, force_n=force, angle_rad=angle, sha256=_sha256(text))
 
 
 def parse_fingertip_trajectory(raw: Any, where: str, base_dir: Path,
                                rest_tip_mm: tuple[float, float]) -> FingertipTrajectory:
     """A CSV file (columns ``f_n, x_mm, y_mm`` and optionally ``phi_rad``) or an inline list of rows."""
+    digest = ""
     if isinstance(raw, str) and raw:
         source = raw
-        rows = _csv_rows(_read_text(base_dir / raw, where), where, source, (3, 4),
-                         "f_n, x_mm, y_mm[, phi_rad]")
+        text = _read_text(base_dir / raw, where)
+        digest = _sha256(text)
+        rows = _csv_rows(text, where, source, (3, 4), "f_n, x_mm, y_mm[, phi_rad]")
     elif isinstance(raw, list):
         source = "inline"
         rows = []
@@ -395,7 +403,8 @@ def parse_fingertip_trajectory(raw: Any, where: str, base_dir: Path,
     for array in (force, xy, phi):
         if array is not None:
             array.setflags(write=False)
-    return FingertipTrajectory(source=source, force_n=force, xy_mm=np.ascontiguousarray(xy), phi_rad=phi)
+    return FingertipTrajectory(source=source, force_n=force, xy_mm=np.ascontiguousarray(xy),
+                               phi_rad=phi, sha256=digest)
 
 
 def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
@@ -498,7 +507,7 @@ def parse_design(text: str, path: Path) -> Design:
         if finger.name in seen:
             raise DesignError(f"fingers[{i}].name", f"duplicate finger name {finger.name!r}")
         seen.add(finger.name)
-    return Design(name=name, path=path, sha256=hashlib.sha256(text.encode("utf-8")).hexdigest(),
+    return Design(name=name, path=path, sha256=_sha256(text),
                   material=material, fingers=fingers, min_wall_mm=min_wall)
 
 

@@ -156,7 +156,8 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
     act = finger.actuation
     return {
         "fabgen_manifest": 1,
-        "design": {"name": design.name, "file": design.path.name, "sha256": design.sha256},
+        "design": {"name": design.name, "file": design.path.name, "sha256": design.sha256,
+                   "target_file": finger.target.source, "target_sha256": finger.target.sha256},
         "finger": finger.name,
         "modules": n,
         "tendon_model": finger.tendon_model,

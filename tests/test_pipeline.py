@@ -48,7 +48,11 @@ def test_second_template_switches_the_proximal_joint():
 
 def test_manifest_fields(built):
     m = manifest(built["soft-sixthfinger"])
-    assert m["design"]["name"] == "soft-sixthfinger" and len(m["design"]["sha256"]) == 64
+    import hashlib
+    assert m["design"]["name"] == "soft-sixthfinger"
+    assert m["design"]["sha256"] == hashlib.sha256(SIXTH.read_bytes()).hexdigest()
+    target = SIXTH.parent / m["design"]["target_file"]
+    assert m["design"]["target_sha256"] == hashlib.sha256(target.read_bytes()).hexdigest()
     assert m["tendon_model"] == "exact" and m["material"]["mapping"] == "pchip"
     assert [j["index"] for j in m["joints"]] == list(range(1, 8))
     for joint in m["joints"]:
