@@ -12,6 +12,7 @@ from pathlib import Path
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from .errors import FabgenError
 
@@ -39,11 +40,12 @@ def main_options(
 
 def _warn(solution) -> None:
     for warning in solution.warnings:
-        err.print(f"[bold yellow]warning:[/] {solution.finger.name}: {warning}", soft_wrap=True)
+        err.print(f"[bold yellow]warning:[/] {escape(solution.finger.name)}: {escape(warning)}",
+                  soft_wrap=True)
 
 
 def _fail(error: Exception, code: int) -> None:
-    err.print(f"[bold red]error:[/] {error}", markup=True, soft_wrap=True)
+    err.print(f"[bold red]error:[/] {escape(str(error))}", soft_wrap=True)
     raise typer.Exit(code)
 
 
@@ -91,7 +93,8 @@ def solve_cli(design: Path = typer.Argument(..., help="design.yaml")) -> None:
     from .pipeline import solve
 
     try:
-        loaded, solutions = solve(design)
+        with err.status("solving"):
+            loaded, solutions = solve(design)
     except FabgenError as error:
         _fail(error, error.exit_code)
     for s in solutions:
