@@ -16,7 +16,8 @@ from .design import Design, FingerSpec, FingertipTrajectory, JointTrajectory
 from .errors import SolveError
 from .materials import (FlexureGeometry, InfillPlan, MaterialTable, plan_infill, scale_to_geometry,
                         stiffness_range)
-from .mechanics.fit import FitResult, fit_stiffness, paper_method, tracking_error
+from .mechanics.fit import (WARN_RMS_FRACTION_OF_LENGTH, FitResult, fit_stiffness, paper_method,
+                            tracking_error)
 from .mechanics.ik import IKResult
 from .mechanics.scale import Scaling, scale_stiffness
 from .mechanics.statics import fingertip_mm, solve_joint_angles_rad
@@ -77,6 +78,13 @@ class FingerSolution:
     def warnings(self) -> tuple[str, ...]:
         """What the user should know although the design went through."""
         out = [self.fit.warning] if self.fit is not None and self.fit.warning else []
+        length = self.finger.rest_fingertip_mm[0]
+        if self.method == "paper" and self.designed.rms_error_mm > WARN_RMS_FRACTION_OF_LENGTH * length:
+            out.append(
+                f"the paper's method misses the target by {self.designed.rms_error_mm:.3g} mm RMS "
+                f"({self.designed.max_error_mm:.3g} mm at worst): the inverse kinematics of a "
+                "redundant finger need not pick the motion the finger makes; design_method: fit "
+                "searches the stiffness against the path itself")
         act = self.finger.actuation
         if act.scale == "fit-material" and act.max_force_n is not None \
                 and self.scaling.max_force_n > act.max_force_n:

@@ -171,3 +171,12 @@ def test_report_on_request_for_a_joint_trajectory_finger(tmp_path):
 
 def test_report_of_a_folder_without_manifest_exits_2(tmp_path):
     assert runner.invoke(app, ["report", str(tmp_path)]).exit_code == 2
+
+
+def test_papers_method_warns_when_it_misses_the_path(both):
+    _, manifest = both["paper"]
+    rms = manifest["metrics"]["before_quantisation"]["rms_error_mm"]
+    assert rms > 1.89  # 1 % of the 189 mm finger
+    assert any(w.startswith(f"the paper's method misses the target by {rms:.3g} mm RMS")
+               for w in manifest["warnings"])
+    assert not both["fit"][1]["warnings"]
