@@ -19,10 +19,10 @@ from pathlib import Path
 
 from .design import FingertipTrajectory, load_design
 from .drawing import report_files
-from .errors import GeometryError
+from .errors import ChecksFailed, ValidationInputError
 from .fabrication import Progress, no_progress, finger_files
 from .solution import FingerSolution, solve_finger
-from .validation import ValidationInputError, ValidationReport, validate_files
+from .validation import ValidationReport, validate_files
 
 
 def solve(design_path: str | Path):
@@ -110,7 +110,7 @@ def build(design_path: str | Path, out_dir: str | Path = "out",
     report = validate_files(files, progress)
     if not report.passed:
         first = report.failures[0]
-        raise GeometryError(
+        raise ChecksFailed(
             f"{len(report.failures)} check(s) failed, nothing written; first: {first.finger}/"
             f"{first.item} {first.check}: {first.measured} (required {first.required})")
     target = Path(out_dir) / design.name

@@ -17,7 +17,7 @@ from typing import Callable, Iterator, Mapping
 
 import numpy as np
 
-from .errors import FabgenError
+from .errors import FabgenError, ValidationInputError
 
 #: largest relative difference of bounds and volume from the manifest's
 DIMENSION_TOLERANCE_FRAC = 1e-3
@@ -25,12 +25,6 @@ DIMENSION_TOLERANCE_FRAC = 1e-3
 FIT_TOLERANCE_MM = 0.01
 #: material volume below which two solids count as not touching (float32 round-off), mm³
 CONTACT_VOLUME_MM3 = 1e-3
-
-
-class ValidationInputError(FabgenError):
-    """The folder or a manifest in it cannot be read: nothing could be checked."""
-
-    exit_code = 2
 
 
 @dataclass(frozen=True)

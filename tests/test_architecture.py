@@ -10,10 +10,11 @@ from conftest import ROOT
 PACKAGE = ROOT / "fabgen"
 
 # what each part of the package may import from fabgen (anything below it in the chain)
-LEAVES = {"units", "errors"}
+LEAVES = {"units", "errors", "enums"}
 ALLOWED = {
     "units": set(),
     "errors": set(),
+    "enums": set(),
     "materials": LEAVES | {"materials"},
     "mechanics": LEAVES | {"mechanics"},
     "geometry": LEAVES | {"geometry"},
