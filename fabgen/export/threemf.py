@@ -53,7 +53,6 @@ import math
 import zipfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
@@ -117,8 +116,22 @@ def format_transform(transform: np.ndarray) -> str:
     return " ".join(format_number(v) for v in matrix[:3, :].T.reshape(-1))
 
 
+_ESCAPES = {"&": "&amp;", "<": "&lt;", ">": "&gt;"}
+_ATTRIBUTE_ESCAPES = {**_ESCAPES, '"': "&quot;", "\n": "&#10;", "\r": "&#13;", "\t": "&#9;"}
+
+
+def escape(text: str) -> str:
+    """Text content for XML (``&``, ``<``, ``>``).
+
+    Written out rather than taken from :mod:`xml.sax.saxutils`, which imports
+    urllib.request and http.client: 20 ms of every build's start-up, measured.
+    """
+    return "".join(_ESCAPES.get(c, c) for c in text)
+
+
 def _attr(value: str) -> str:
-    return quoteattr(value)
+    """A double-quoted XML attribute value (also escapes quotes and white space controls)."""
+    return '"' + "".join(_ATTRIBUTE_ESCAPES.get(c, c) for c in value) + '"'
 
 
 def _check_items(items: Sequence[PlateItem], plate_name: str) -> None:
