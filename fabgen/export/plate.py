@@ -100,48 +100,8 @@ def _shelf_rows(sizes: np.ndarray, usable_x: float, gap_mm: float) -> list[list[
     return rows
 
 
-def layout_plate(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientation: str, *,
-                 infill_pct: Mapping[str, float] | None = None, bed_mm: tuple[float, float] = (200.0, 200.0),
-                 gap_mm: float = 5.0, plate_name: str = "plate") -> tuple[PlateItem, ...]:
-    """Orient every part, rest it on z = 0 and pack the parts in rows centred on the bed.
-
-    Parts are placed in the given order, left to right (+x), rows stacked
-    along +y. Neighbours are ``gap_mm`` apart (bounding box to bounding box),
-    and every part stays ``gap_mm`` inside the bed edge, leaving room for a
-    skirt.
-
-    Args:
-        parts: ``(name, vertices_mm, faces)`` per part, in the part's local frame.
-        orientation: ``"flat-flexure"`` or ``"link-upright"`` (see the module docstring).
-        infill_pct: Per-part infill density by name; parts not named get None.
-        bed_mm: Bed size ``(x, y)``; the bed is ``[0, x] × [0, y]``.
-        gap_mm: Clearance between parts and to the bed edge.
-        plate_name: Name used in error messages, e.g. ``"sixth-tpu"``.
-
-    Returns:
-        One :class:`PlateItem` per part, in input order.
-
-    Raises:
-        ExportError: naming the plate, for an unknown orientation, duplicate
-            or empty names, bad arrays, or parts that do not fit the bed.
-    """
-    if orientation not in ROTATION:
-        raise ExportError(f"plate {plate_name!r}: unknown orientation {orientation!r}, "
-                          f"expected one of {', '.join(ORIENTATIONS)}")
-    if not parts:
-        raise ExportError(f"plate {plate_name!r}: no parts to lay out")
-    bed = np.array(bed_mm, dtype=np.float64)
-    if bed.shape != (2,) or not np.all(bed > 0) or not gap_mm >= 0:
-        raise ExportError(f"plate {plate_name!r}: bed {bed_mm} and gap {gap_mm} must be positive")
-    infill = dict(infill_pct or {})
-    names = [name for name, _, _ in parts]
-    if len(set(names)) != len(names) or not all(names):
-        raise ExportError(f"plate {plate_name!r}: part names must be unique and non-empty, got {names}")
-    unknown = sorted(set(infill) - set(names))
-    if unknown:
-        raise ExportError(f"plate {plate_name!r}: infill given for parts not on the plate: {unknown}")
-
-    rotation = ROTATION[orientation]
+def _footprints(parts, rotation: np.ndarray, plate_name: str):
+    """Validated read-only meshes, and the rotated bounding box (low corner, size) of each part."""
     meshes, low, size = [], [], []
     for name, vertices_mm, faces in parts:
         vertices = np.array(vertices_mm, dtype=np.float64)
@@ -154,37 +114,110 @@ def layout_plate(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientatio
         meshes.append((name, _read_only(vertices), _read_only(tris)))
         low.append(rotated.min(axis=0))
         size.append(rotated.max(axis=0) - rotated.min(axis=0))
-    low, size = np.array(low), np.array(size)
+    return meshes, np.array(low), np.array(size)
 
+
+def _pack(size_xy: np.ndarray, usable: np.ndarray, gap_mm: float) -> list[list[list[int]]]:
+    """Parts (in input order) in shelf rows, and rows on plates: a plate ends when its rows would overflow."""
+    plates: list[list[list[int]]] = [[]]
+    depth = 0.0
+    for row in _shelf_rows(size_xy, float(usable[0]), gap_mm):
+        row_depth = float(size_xy[row, 1].max())
+        needed = row_depth if not plates[-1] else depth + gap_mm + row_depth
+        if plates[-1] and needed > usable[1] + 1e-9:
+            plates.append([])
+            needed = row_depth
+        plates[-1].append(row)
+        depth = needed
+    return plates
+
+
+def _check_inputs(parts, orientation: str, infill: Mapping[str, float], bed: np.ndarray,
+                  gap_mm: float, plate_name: str) -> None:
+    if orientation not in ROTATION:
+        raise ExportError(f"plate {plate_name!r}: unknown orientation {orientation!r}, "
+                          f"expected one of {', '.join(ORIENTATIONS)}")
+    if not parts:
+        raise ExportError(f"plate {plate_name!r}: no parts to lay out")
+    if bed.shape != (2,) or not np.all(bed > 0) or not gap_mm >= 0:
+        raise ExportError(f"plate {plate_name!r}: bed {tuple(bed)} and gap {gap_mm} must be positive")
+    names = [name for name, _, _ in parts]
+    if len(set(names)) != len(names) or not all(names):
+        raise ExportError(f"plate {plate_name!r}: part names must be unique and non-empty, got {names}")
+    unknown = sorted(set(infill) - set(names))
+    if unknown:
+        raise ExportError(f"plate {plate_name!r}: infill given for parts not on the plate: {unknown}")
+
+
+def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientation: str, *,
+                  infill_pct: Mapping[str, float] | None = None,
+                  bed_mm: tuple[float, float] = (200.0, 200.0), gap_mm: float = 5.0,
+                  plate_name: str = "plate") -> tuple[tuple[PlateItem, ...], ...]:
+    """Orient every part, rest it on z = 0 and pack the parts in rows on as many plates as they need.
+
+    Parts are placed in the given order, left to right (+x), rows stacked
+    along +y, each plate's layout centred on the bed; a new plate starts when
+    the next row would not fit. Neighbours are ``gap_mm`` apart (bounding box
+    to bounding box; keep it above twice the brim so brims do not merge), and
+    every part stays ``gap_mm`` inside the bed edge.
+
+    Args:
+        parts: ``(name, vertices_mm, faces)`` per part, in the part's local frame.
+        orientation: ``"flat-flexure"`` or ``"link-upright"`` (see the module docstring).
+        infill_pct: Per-part infill density by name; parts not named get None.
+        bed_mm: Bed size ``(x, y)``; the bed is ``[0, x] × [0, y]``.
+        gap_mm: Clearance between parts and to the bed edge.
+        plate_name: Name used in error messages, e.g. ``"sixth-tpu"``.
+
+    Returns:
+        Per plate, one :class:`PlateItem` per part on it, in input order.
+
+    Raises:
+        ExportError: naming the plate, for an unknown orientation, duplicate
+            or empty names, bad arrays, or a part larger than the bed.
+    """
+    bed = np.array(bed_mm, dtype=np.float64)
+    infill = dict(infill_pct or {})
+    _check_inputs(parts, orientation, infill, bed, gap_mm, plate_name)
+    rotation = ROTATION[orientation]
+    meshes, low, size = _footprints(parts, rotation, plate_name)
     usable = bed - 2 * gap_mm
-    too_big = [names[i] for i in range(len(parts)) if np.any(size[i, :2] > usable)]
+    too_big = [meshes[i][0] for i in range(len(parts)) if np.any(size[i, :2] > usable + 1e-9)]
     if too_big:
         raise ExportError(f"plate {plate_name!r}: {', '.join(too_big)} larger than the "
                           f"{bed[0]:g} x {bed[1]:g} mm bed less {gap_mm:g} mm margins")
-    rows = _shelf_rows(size[:, :2], float(usable[0]), gap_mm)
-    row_depth = [float(size[row, 1].max()) for row in rows]
-    total_y = sum(row_depth) + gap_mm * (len(rows) - 1)
-    if total_y > usable[1]:
-        raise ExportError(f"plate {plate_name!r}: {len(parts)} parts need {len(rows)} rows, "
-                          f"{total_y:.1f} mm deep, more than the {usable[1]:g} mm the "
-                          f"{bed[0]:g} x {bed[1]:g} mm bed leaves; split them over more plates")
+    plates = []
+    for rows in _pack(size[:, :2], usable, gap_mm):
+        row_depth = [float(size[row, 1].max()) for row in rows]
+        total_y = sum(row_depth) + gap_mm * (len(rows) - 1)
+        items = []
+        y = (bed[1] - total_y) / 2
+        for row, depth in zip(rows, row_depth):
+            width = float(size[row, 0].sum()) + gap_mm * (len(row) - 1)
+            x = (bed[0] - width) / 2
+            for i in row:
+                name, vertices, tris = meshes[i]
+                transform = np.eye(4)
+                transform[:3, :3] = rotation
+                transform[:3, 3] = (x - low[i, 0], y + (depth - size[i, 1]) / 2 - low[i, 1], -low[i, 2])
+                value = infill.get(name)
+                items.append(PlateItem(name=name, vertices_mm=vertices, faces=tris,
+                                       transform=_read_only(transform),
+                                       infill_pct=None if value is None else float(value)))
+                x += size[i, 0] + gap_mm
+            y += depth + gap_mm
+        plates.append(tuple(items))
+    return tuple(plates)
 
-    corner = np.zeros((len(parts), 2))  # min x, min y of each placed bounding box
-    y = (bed[1] - total_y) / 2
-    for row, depth in zip(rows, row_depth):
-        width = float(size[row, 0].sum()) + gap_mm * (len(row) - 1)
-        x = (bed[0] - width) / 2
-        for i in row:
-            corner[i] = (x, y + (depth - size[i, 1]) / 2)
-            x += size[i, 0] + gap_mm
-        y += depth + gap_mm
 
-    items = []
-    for i, (name, vertices, tris) in enumerate(meshes):
-        transform = np.eye(4)
-        transform[:3, :3] = rotation
-        transform[:3, 3] = (corner[i, 0] - low[i, 0], corner[i, 1] - low[i, 1], -low[i, 2])
-        value = infill.get(name)
-        items.append(PlateItem(name=name, vertices_mm=vertices, faces=tris, transform=_read_only(transform),
-                               infill_pct=None if value is None else float(value)))
-    return tuple(items)
+def layout_plate(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientation: str, *,
+                 infill_pct: Mapping[str, float] | None = None, bed_mm: tuple[float, float] = (200.0, 200.0),
+                 gap_mm: float = 5.0, plate_name: str = "plate") -> tuple[PlateItem, ...]:
+    """:func:`layout_plates` for parts that must fit one plate (ExportError when they do not)."""
+    plates = layout_plates(parts, orientation, infill_pct=infill_pct, bed_mm=bed_mm, gap_mm=gap_mm,
+                           plate_name=plate_name)
+    if len(plates) > 1:
+        bed = np.array(bed_mm, dtype=np.float64)
+        raise ExportError(f"plate {plate_name!r}: {len(parts)} parts need {len(plates)} plates of "
+                          f"{bed[0]:g} x {bed[1]:g} mm; split them over more plates")
+    return plates[0]
