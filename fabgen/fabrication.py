@@ -36,7 +36,7 @@ def no_progress(what: str, done: int, total: int) -> None:
 class PartPlan:
     """One printed part: its file stem, role and the shape to build."""
 
-    name: str  # file stem, e.g. "link-03-switched"
+    name: str  # file stem, e.g. "link-03-crossing"
     role: str  # "base", "link", "tip" or "flexure"
     index: int  # module index (0 for the base)
     shape: object  # geometry.LinkShape or geometry.FlexureShape
@@ -70,9 +70,9 @@ def plan_parts(solution: FingerSolution) -> tuple[PartPlan, ...]:
             width_mm=f.width_mm)))
         tip = i == n
         entry, exit_ = sides[i - 1], sides[i - 1] if tip else sides[i]
-        kind = "tip" if tip else ROUTING_OF[1 if entry == exit_ else -1]
-        plans.append(PartPlan(f"link-{i:02d}-{kind}", "tip" if tip else "link", i, link_shape(
-            module.link, module.tendon, entry, exit_, True, not tip, tip)))
+        shape = link_shape(module.link, module.tendon, entry, exit_, True, not tip, tip)
+        kind = "tip" if tip else shape.channel_kind.value  # "crossing" between straight and switched
+        plans.append(PartPlan(f"link-{i:02d}-{kind}", "tip" if tip else "link", i, shape))
     return tuple(plans)
 
 
@@ -144,7 +144,7 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
             "module": plan_.index,
             "material": "TPU" if plan_.role == "flexure" else "ABS",
             "infill_pct": plan.infill_pct[plan_.index - 1] if plan_.role == "flexure" else None,
-            "channel": None if plan_.role == "flexure" else plan_.shape.channel_kind,
+            "channel": None if plan_.role == "flexure" else plan_.shape.channel_kind.value,
             "volume_mm3": part.volume_mm3,
             "bounds_mm": [list(part.bounds_mm[0]), list(part.bounds_mm[1])],
             "triangles": int(part.faces.shape[0]),

@@ -23,7 +23,7 @@ def test_build_through_clirunner(tmp_path):
     result = runner.invoke(app, ["build", str(SECOND), "--out", str(tmp_path), "--quiet"])
     assert result.exit_code == 0, result.output
     assert "wrote 36 files" in result.output
-    assert (tmp_path / "second-synergy" / "sixth" / "parts" / "link-01-switched.stl").is_file()
+    assert (tmp_path / "second-synergy" / "sixth" / "parts" / "link-01-crossing.stl").is_file()
 
 
 def test_solve_prints_the_joint_table():

@@ -12,6 +12,7 @@ import trimesh
 
 import meshtools
 
+from fabgen.enums import ChannelKind
 from fabgen.errors import GeometryError
 from fabgen.geometry import FlexureShape, LinkShape, Part, build_flexure, build_link, check_part, make_part
 
@@ -32,10 +33,10 @@ def link_shape(entry: int, exit: int, *, proximal: bool = True, distal: bool = T
 LINKS = {
     "base_straight": link_shape(1, 1, proximal=False),
     "middle_straight": link_shape(1, 1),
-    "middle_switched_plus_minus": link_shape(1, -1),
-    "middle_switched_minus_plus": link_shape(-1, 1),
+    "middle_crossing_plus_minus": link_shape(1, -1),
+    "middle_crossing_minus_plus": link_shape(-1, 1),
     "tip_anchor": link_shape(1, 1, distal=False, anchor=True),
-    "tip_switched_anchor": link_shape(-1, 1, distal=False, anchor=True),
+    "tip_crossing_anchor": link_shape(-1, 1, distal=False, anchor=True),
 }
 
 
@@ -103,14 +104,33 @@ def test_expected_volume_counts_the_channel_precisely(built):
 
 
 def test_channel_kind():
-    assert LINKS["middle_straight"].channel_kind == "straight"
-    assert LINKS["middle_switched_plus_minus"].channel_kind == "switched"
-    assert LINKS["tip_switched_anchor"].channel_kind == "switched"
+    assert LINKS["middle_straight"].channel_kind is ChannelKind.STRAIGHT
+    assert LINKS["middle_crossing_plus_minus"].channel_kind is ChannelKind.CROSSING
+    assert LINKS["tip_crossing_anchor"].channel_kind is ChannelKind.CROSSING
+
+
+def test_shapes_import_no_mesh_kernel():
+    """The manifest reads shapes back: fabgen.geometry.shapes must not load manifold3d."""
+    import subprocess
+    import sys
+
+    code = ("import sys; import fabgen.geometry.shapes; "
+            "print(sorted(m for m in ('manifold3d', 'fabgen.geometry.parts') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         cwd=pathlib.Path(__file__).resolve().parents[1])
+    assert out.stdout.strip() == "[]"
+
+
+def test_channel_sides_follow_the_joints():
+    from fabgen.geometry import channel_sides
+
+    sides = (-1, 1, 1)  # joint 1 switched
+    assert [channel_sides(sides, m) for m in range(4)] == [(-1, -1), (-1, 1), (1, 1), (1, 1)]
 
 
 def test_build_is_deterministic():
-    a = build_link(LINKS["middle_switched_plus_minus"], "link")
-    b = build_link(LINKS["middle_switched_plus_minus"], "link")
+    a = build_link(LINKS["middle_crossing_plus_minus"], "link")
+    b = build_link(LINKS["middle_crossing_plus_minus"], "link")
     assert np.array_equal(a.vertices_mm, b.vertices_mm) and np.array_equal(a.faces, b.faces)
 
 
@@ -135,13 +155,13 @@ def test_channel_leaves_distal_end_on_exit_side(built, name):
 
 
 @pytest.mark.parametrize("name", LINKS)
-def test_mid_length_axis_is_empty_only_when_switched(built, name):
+def test_mid_length_axis_is_empty_only_when_crossing(built, name):
     part, s = built[name], LINKS[name]
     assert is_solid(part, (7.0, 0.0, 0.0)) == (s.channel_kind == "straight")
 
 
-@pytest.mark.parametrize("name", ["middle_switched_plus_minus", "middle_switched_minus_plus", "tip_switched_anchor"])
-def test_switched_channel_follows_the_diagonal(built, name):
+@pytest.mark.parametrize("name", ["middle_crossing_plus_minus", "middle_crossing_minus_plus", "tip_crossing_anchor"])
+def test_crossing_channel_follows_the_diagonal(built, name):
     part, s = built[name], LINKS[name]
     y0, y1 = 6.0 * s.entry_side, 6.0 * s.exit_side
     a, end = 4.15, 14.0 - 4.15
@@ -172,7 +192,7 @@ def test_mouths_are_chamfered(built, name):
 
 
 def test_tip_anchor_pocket(built):
-    for name in ("tip_anchor", "tip_switched_anchor"):
+    for name in ("tip_anchor", "tip_crossing_anchor"):
         part, s = built[name], LINKS[name]
         y = 6.0 * s.exit_side
         assert not is_solid(part, (14.0 - 2.5, y + 1.0, 0.0))  # inside the 3 mm anchor, outside the channel
@@ -224,13 +244,13 @@ def test_impossible_link_raises(overrides, match):
         link_shape(1, 1, **overrides)
 
 
-def test_switched_link_that_is_too_short_raises():
+def test_crossing_link_that_is_too_short_raises():
     with pytest.raises(GeometryError, match="length_mm"):
         link_shape(1, -1, proximal=False, length_mm=8.3)
     link_shape(1, 1, proximal=False, length_mm=8.3)  # one pocket, straight: fine
 
 
-def test_switched_crossing_that_would_cut_a_pocket_raises():
+def test_crossing_channel_that_would_cut_a_pocket_raises():
     with pytest.raises(GeometryError, match="crossing"):
         link_shape(1, -1, length_mm=8.6, tendon_offset_mm=2.6, chamfer_mm=0.2)
 
@@ -301,7 +321,7 @@ def test_check_part_catches_a_volume_mismatch():
 
 
 def test_check_part_on_built_parts_with_a_face_removed(built):
-    part = built["middle_switched_plus_minus"]
+    part = built["middle_crossing_plus_minus"]
     with pytest.raises(GeometryError, match="closed"):
         check_part(make_part(part.name, part.vertices_mm, part.faces[:-1], part.expected_volume_mm3))
 

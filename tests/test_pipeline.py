@@ -109,8 +109,9 @@ def test_channel_side_and_kind_follow_the_routing(built):
         entry = routing[max(index - 1, 0)] if index else routing[0]
         exit_ = routing[index] if index < len(routing) else routing[-1]
         kind = path.stem.split("-")[-1]
-        if kind in ("straight", "switched"):
-            assert (kind == "switched") == (entry != exit_), path.name
+        assert kind in ("base", "straight", "crossing", "tip"), path.name
+        if kind in ("straight", "crossing"):
+            assert (kind == "crossing") == (entry != exit_), path.name
         # just inside each face the channel is on its side of the mid-plane
         assert not solid_at(mesh, (0.5, 6.0 * entry, 0.0)), path.name
         assert solid_at(mesh, (0.5, -6.0 * entry, 0.0)), path.name

@@ -1,0 +1,272 @@
+"""The shapes of a finger's printed parts: frozen records, their checks and their exact measures.
+
+Pure (numpy only, no manifold3d): the manifest reads these records back, so
+they import cheaply. :mod:`fabgen.geometry.parts` builds the meshes.
+
+Every part lives in its own local frame (mm): x along the finger (proximal ->
+distal), y the bending direction (the straight tendon side is +y), z across
+the width. The flexure mid-plane is y = 0, centred on z = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from fabgen.enums import ChannelKind
+from fabgen.errors import GeometryError
+
+
+@dataclass(frozen=True)
+class FlexureShape:
+    """A TPU flexure plate: x in [0, l + 2 tab], y in [-t/2, t/2], z in [-w/2, w/2].
+
+    Attributes:
+        length_mm: Free bending length l.
+        tab_mm: Length of each end that sits in a link pocket.
+        thickness_mm: Plate thickness t (along y).
+        width_mm: Plate width w (along z).
+    """
+
+    length_mm: float
+    tab_mm: float
+    thickness_mm: float
+    width_mm: float
+
+    def __post_init__(self) -> None:
+        _require_positive(self, ("length_mm", "tab_mm", "thickness_mm", "width_mm"))
+
+    @property
+    def total_length_mm(self) -> float:
+        """Length of the plate including both tabs."""
+        return self.length_mm + 2 * self.tab_mm
+
+
+@dataclass(frozen=True)
+class LinkShape:
+    """An ABS link: a block with flexure pockets, a tendon channel and optionally a tendon anchor.
+
+    The body is x in [0, L], y in [-H/2, H/2], z in [-W/2, W/2]. The tendon
+    channel enters the proximal face at y = entry_side * h and leaves the
+    distal face (or ends in the anchor pocket) at y = exit_side * h, z = 0.
+    Invalid combinations raise GeometryError naming the parameter.
+
+    Attributes:
+        length_mm: Body length L (along x).
+        height_mm: Body height H (along y).
+        width_mm: Body width W (along z).
+        flexure_thickness_mm: Thickness t of the flexures held in the pockets.
+        flexure_width_mm: Width w of those flexures.
+        tab_mm: Flexure tab length; pockets are tab + clearance deep.
+        pocket_clearance_mm: Clearance c added to every pocket size.
+        tendon_offset_mm: Distance h from the flexure mid-plane to the channel axis.
+        channel_diameter_mm: Channel diameter d (tendon diameter plus clearance).
+        chamfer_mm: Depth (and radial size) of the 45 degree chamfer at each channel mouth; 0 for none.
+        entry_side: +1 or -1, side of the channel at the proximal face.
+        exit_side: +1 or -1, side of the channel at the distal face or anchor.
+        has_proximal_pocket: Pocket on the proximal face (False for the base link).
+        has_distal_pocket: Pocket on the distal face (False for the tip link).
+        has_anchor: The channel ends in an anchor pocket opened on the distal face (tip link).
+        anchor_diameter_mm: Anchor pocket diameter.
+        anchor_depth_mm: Anchor pocket depth.
+    """
+
+    length_mm: float
+    height_mm: float
+    width_mm: float
+    flexure_thickness_mm: float
+    flexure_width_mm: float
+    tab_mm: float
+    pocket_clearance_mm: float
+    tendon_offset_mm: float
+    channel_diameter_mm: float
+    chamfer_mm: float
+    entry_side: int
+    exit_side: int
+    has_proximal_pocket: bool
+    has_distal_pocket: bool
+    has_anchor: bool = False
+    anchor_diameter_mm: float = 3.0
+    anchor_depth_mm: float = 3.0
+
+    def __post_init__(self) -> None:
+        problems = _link_problems(self)
+        if problems:
+            raise GeometryError("invalid LinkShape: " + "; ".join(problems))
+
+    @property
+    def channel_kind(self) -> ChannelKind:
+        """``STRAIGHT`` when the tendon stays on one side, ``CROSSING`` when it crosses the mid-plane."""
+        return ChannelKind.STRAIGHT if self.entry_side == self.exit_side else ChannelKind.CROSSING
+
+    @property
+    def pocket_depth_mm(self) -> float:
+        """Depth a = tab + clearance of a pocket; also the straight run of a crossing channel."""
+        return self.tab_mm + self.pocket_clearance_mm
+
+    @property
+    def pocket_count(self) -> int:
+        """Number of flexure pockets (0, 1 or 2)."""
+        return int(self.has_proximal_pocket) + int(self.has_distal_pocket)
+
+    @property
+    def channel_end_x_mm(self) -> float:
+        """Where the channel leaves the body: the distal face, or the anchor pocket bottom."""
+        return self.length_mm - (self.anchor_depth_mm if self.has_anchor else 0.0)
+
+
+# ---------------------------------------------------------------- validation
+
+
+def _require_positive(shape: object, names: tuple[str, ...], allow_zero: tuple[str, ...] = ()) -> None:
+    """Raise GeometryError unless every named field is finite and > 0 (>= 0 for allow_zero)."""
+    for name in names + allow_zero:
+        value = getattr(shape, name)
+        ok = (isinstance(value, (int, float)) and math.isfinite(value)
+              and (value >= 0 if name in allow_zero else value > 0))
+        if not ok:
+            bound = ">= 0" if name in allow_zero else "> 0"
+            raise GeometryError(f"{type(shape).__name__}.{name} must be a finite number {bound}, got {value!r}")
+
+
+def _point_segment_distance(p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
+    """Distance in the plane from point p to the segment a-b."""
+    pa, ba = np.subtract(p, a), np.subtract(b, a)
+    s = float(np.clip(np.dot(pa, ba) / np.dot(ba, ba), 0.0, 1.0))
+    return float(np.linalg.norm(pa - s * ba))
+
+
+def _diagonal_pocket_clearance(s: LinkShape) -> float:
+    """Smallest distance from the diagonal of a crossing channel to a pocket's inner corners."""
+    a, half = s.pocket_depth_mm, s.flexure_thickness_mm / 2 + s.pocket_clearance_mm
+    start, end = (a, s.entry_side * s.tendon_offset_mm), (s.length_mm - a, s.exit_side * s.tendon_offset_mm)
+    corners = [(a, y) for y in (-half, half)] * s.has_proximal_pocket
+    corners += [(s.length_mm - a, y) for y in (-half, half)] * s.has_distal_pocket
+    return min((_point_segment_distance(c, start, end) for c in corners), default=math.inf)
+
+
+def _link_problems(s: LinkShape) -> list[str]:
+    """Every reason why the link cannot be built, as messages naming the parameters."""
+    sizes = ("length_mm", "height_mm", "width_mm", "flexure_thickness_mm", "flexure_width_mm", "tab_mm",
+             "tendon_offset_mm", "channel_diameter_mm")
+    _require_positive(s, sizes + ("anchor_diameter_mm", "anchor_depth_mm") * s.has_anchor,
+                      allow_zero=("pocket_clearance_mm", "chamfer_mm"))
+    for name in ("entry_side", "exit_side"):
+        if getattr(s, name) not in (1, -1):
+            return [f"{name} must be +1 or -1, got {getattr(s, name)!r}"]
+
+    L, H, W, h, a = s.length_mm, s.height_mm, s.width_mm, s.tendon_offset_mm, s.pocket_depth_mm
+    r = s.channel_diameter_mm / 2
+    mouth = r + s.chamfer_mm
+    pocket_y = s.flexure_thickness_mm + 2 * s.pocket_clearance_mm
+    pocket_z = s.flexure_width_mm + 2 * s.pocket_clearance_mm
+    anchor_r = s.anchor_diameter_mm / 2
+    crossing = s.channel_kind is ChannelKind.CROSSING
+    checks = [
+        (s.has_anchor and s.has_distal_pocket,
+         "has_anchor and has_distal_pocket exclude each other (the tip has no distal pocket)"),
+        (s.pocket_count and pocket_y >= H,
+         f"pocket height flexure_thickness_mm + 2*pocket_clearance_mm = {pocket_y:g} must be < height_mm = {H:g}"),
+        (s.pocket_count and pocket_z >= W,
+         f"pocket width flexure_width_mm + 2*pocket_clearance_mm = {pocket_z:g} must be < width_mm = {W:g}"),
+        (s.pocket_count * a >= L,
+         f"length_mm = {L:g} must exceed {s.pocket_count} x pocket depth (tab_mm + pocket_clearance_mm = {a:g})"),
+        (h + r >= H / 2,
+         f"tendon_offset_mm + channel_diameter_mm/2 = {h + r:g} must be < height_mm/2 = {H / 2:g}"
+         " (channel would break through the outer wall)"),
+        (h + mouth >= H / 2,
+         f"tendon_offset_mm + channel_diameter_mm/2 + chamfer_mm = {h + mouth:g} must be < height_mm/2 = {H / 2:g}"
+         " (chamfer would break through the outer wall)"),
+        (mouth >= W / 2,
+         f"channel_diameter_mm/2 + chamfer_mm = {mouth:g} must be < width_mm/2 = {W / 2:g}"),
+        (s.pocket_count and h - mouth <= pocket_y / 2,
+         f"tendon_offset_mm - channel_diameter_mm/2 - chamfer_mm = {h - mouth:g} must exceed the pocket"
+         f" half-height {pocket_y / 2:g} (channel would cut the flexure pocket)"),
+        (crossing and L <= 2 * a,
+         f"length_mm = {L:g} must exceed 2*(tab_mm + pocket_clearance_mm) = {2 * a:g} for a crossing channel"),
+        (crossing and s.chamfer_mm >= a,
+         f"chamfer_mm = {s.chamfer_mm:g} must be < tab_mm + pocket_clearance_mm = {a:g} for a crossing channel"),
+        (crossing and L > 2 * a and _diagonal_pocket_clearance(s) <= r,
+         "the crossing channel would cut a flexure pocket (increase length_mm or tendon_offset_mm)"),
+    ]
+    if s.has_anchor:
+        checks += [
+            (anchor_r <= r,
+             f"anchor_diameter_mm = {s.anchor_diameter_mm:g} must exceed channel_diameter_mm = {2 * r:g}"),
+            (h + anchor_r >= H / 2,
+             f"tendon_offset_mm + anchor_diameter_mm/2 = {h + anchor_r:g} must be < height_mm/2 = {H / 2:g}"),
+            (anchor_r >= W / 2,
+             f"anchor_diameter_mm = {s.anchor_diameter_mm:g} must be < width_mm = {W:g}"),
+            (s.has_proximal_pocket and h - anchor_r <= pocket_y / 2,
+             f"tendon_offset_mm - anchor_diameter_mm/2 = {h - anchor_r:g} must exceed the pocket"
+             f" half-height {pocket_y / 2:g}"),
+            (crossing and s.anchor_depth_mm + r >= a,
+             f"anchor_depth_mm + channel_diameter_mm/2 = {s.anchor_depth_mm + r:g} must be"
+             f" < tab_mm + pocket_clearance_mm = {a:g} for a crossing channel"),
+            (not crossing and s.anchor_depth_mm + s.chamfer_mm >= L,
+             f"anchor_depth_mm + chamfer_mm = {s.anchor_depth_mm + s.chamfer_mm:g} must be < length_mm = {L:g}"),
+        ]
+    return [message for bad, message in checks if bad]
+
+
+# ---------------------------------------------------------------- measures
+
+
+def channel_sides(sides: Sequence[int], module: int) -> tuple[int, int]:
+    """(entry, exit) side of link ``module``'s channel (0 the base, n the tip) for the joints' ``sides``.
+
+    Link i sits between joints i and i + 1, so its channel enters on joint i's
+    side and leaves on joint i + 1's (Remark 3); the base runs on joint 1's
+    side throughout and the tip on joint n's.
+    """
+    n = len(sides)
+    return sides[max(module - 1, 0)], sides[min(module, n - 1)]
+
+
+def tendon_route_mm(s: LinkShape) -> np.ndarray:
+    """The tendon's axis through the link at rest, (K, 3) points in the link's frame.
+
+    From the proximal face (x = 0) to the distal face, or to the bottom of the
+    tip's anchor pocket; a crossing route crosses between the pockets.
+    """
+    y0, y1 = s.entry_side * s.tendon_offset_mm, s.exit_side * s.tendon_offset_mm
+    end = s.channel_end_x_mm
+    if s.channel_kind is ChannelKind.STRAIGHT:
+        points = [(0.0, y0), (end, y0)]
+    else:
+        a = s.pocket_depth_mm
+        points = [(0.0, y0), (a, y0), (s.length_mm - a, y1), (end, y1)]
+    route = np.array([(x, y, 0.0) for x, y in points])
+    route.setflags(write=False)
+    return route
+
+
+def link_channel_length_mm(s: LinkShape) -> float:
+    """Length of the channel axis inside the body (up to the anchor bottom for the tip)."""
+    if s.channel_kind is ChannelKind.STRAIGHT:
+        return s.channel_end_x_mm
+    a = s.pocket_depth_mm
+    diagonal = math.hypot(s.length_mm - 2 * a, 2 * s.tendon_offset_mm)
+    return a + diagonal + (s.channel_end_x_mm - (s.length_mm - a))
+
+
+def link_expected_volume_mm3(s: LinkShape) -> float:
+    """Analytic volume: box minus pockets, channel, mouth chamfers and anchor (exact circles).
+
+    A ball swept along a polyline has volume pi r^2 times the path length
+    (the gap outside a bend equals the overlap inside it), so the crossing
+    channel needs no bend correction.
+    """
+    r, k = s.channel_diameter_mm / 2, s.chamfer_mm
+    pocket = s.pocket_depth_mm * (s.flexure_thickness_mm + 2 * s.pocket_clearance_mm) * (
+        s.flexure_width_mm + 2 * s.pocket_clearance_mm)
+    cone_extra = math.pi * k / 3 * ((r + k) ** 2 + (r + k) * r + r * r) - math.pi * r * r * k
+    mouths = 1 if s.has_anchor else 2
+    anchor = math.pi * (s.anchor_diameter_mm / 2) ** 2 * s.anchor_depth_mm if s.has_anchor else 0.0
+    body = s.length_mm * s.height_mm * s.width_mm
+    return body - s.pocket_count * pocket - math.pi * r * r * link_channel_length_mm(s) - mouths * cone_extra - anchor
+
+
