@@ -4,22 +4,28 @@
 shapes of the base, every flexure and link, and the tip; :func:`build_part`
 meshes one with manifold3d; :func:`print_files` lays them out for printing
 (STLs in print orientation, the TPU and ABS 3MF plates, slicer profiles) and
-:func:`finger_manifest` says what was made. :func:`finger_files` runs them for
-one finger. Nothing here writes to disk.
+:func:`finger_manifest` says what was made, as a
+:class:`~fabgen.manifest.FingerManifest`. :func:`finger_files` runs them for
+one finger. Nothing here writes to disk, and the report is the pipeline's.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import json
 from dataclasses import dataclass
-from typing import Callable
+from types import MappingProxyType
+from typing import Callable, Mapping
 
 import numpy as np
 
 from .design import Design
-from .drawing import report_files
-from .mechanics.stiffness import ROUTING_OF
+from .enums import (DesignMethod, InfillMapping, Match, PartRole, PrintMaterial, ScaleMode, Side,
+                    Slicer, TendonModel)
+from .geometry.shapes import FlexureShape, LinkShape, channel_sides
+from .manifest import (FRAME, ActuationRecord, ChecksRecord, DesignMethodRecord, DesignRecord,
+                       ErrorMetrics, FingerManifest, FitRecord, IKRecord, JointRecord,
+                       MaterialRecord, MetricsRecord, PartRecord, PlateObject, PlateRecord, PlateRef,
+                       PredictionRecord, StiffnessSpread, TendonRecord, frozen, manifest_json,
+                       read_manifest)
 from .mechanics.tendon import routed_delta_length_mm
 from .solution import FingerSolution, finger_geometry
 
@@ -37,21 +43,26 @@ class PartPlan:
     """One printed part: its file stem, role and the shape to build."""
 
     name: str  # file stem, e.g. "link-03-crossing"
-    role: str  # "base", "link", "tip" or "flexure"
+    role: PartRole
     index: int  # module index (0 for the base)
-    shape: object  # geometry.LinkShape or geometry.FlexureShape
+    shape: LinkShape | FlexureShape
 
 
 def plan_parts(solution: FingerSolution) -> tuple[PartPlan, ...]:
-    """Shapes of the base link, every module's flexure and link, and the tip (proximal first)."""
-    from .geometry import FlexureShape, LinkShape
+    """Shapes of the base link, every module's flexure and link, and the tip (proximal first).
 
+    Link i's channel enters on joint i's side and leaves on joint i + 1's
+    (:func:`~fabgen.geometry.shapes.channel_sides`): it crosses the mid-plane
+    between a straight and a switched joint (Remark 3) and is named
+    ``link-NN-crossing``.
+    """
     finger = solution.finger
     sides = solution.stiffness.sides
     n = finger.n_joints
     section = finger.modules[0].flexure
 
-    def link_shape(link, tendon, entry: int, exit_: int, proximal: bool, distal: bool, tip: bool):
+    def link_shape(link, tendon, module: int, proximal: bool, distal: bool, tip: bool):
+        entry, exit_ = channel_sides(sides, module)
         return LinkShape(
             length_mm=link.length_mm, height_mm=link.height_mm, width_mm=link.width_mm,
             flexure_thickness_mm=section.thickness_mm, flexure_width_mm=section.width_mm,
@@ -61,24 +72,23 @@ def plan_parts(solution: FingerSolution) -> tuple[PartPlan, ...]:
             has_proximal_pocket=proximal, has_distal_pocket=distal, has_anchor=tip,
             anchor_diameter_mm=tendon.anchor_diameter_mm, anchor_depth_mm=tendon.anchor_depth_mm)
 
-    plans = [PartPlan("link-00-base", "base", 0, link_shape(
-        finger.base_link, finger.modules[0].tendon, sides[0], sides[0], False, True, False))]
+    plans = [PartPlan("link-00-base", PartRole.BASE, 0, link_shape(
+        finger.base_link, finger.modules[0].tendon, 0, False, True, False))]
     for i, module in enumerate(finger.modules, start=1):
         f = module.flexure
-        plans.append(PartPlan(f"flexure-{i:02d}", "flexure", i, FlexureShape(
+        plans.append(PartPlan(f"flexure-{i:02d}", PartRole.FLEXURE, i, FlexureShape(
             length_mm=f.length_mm, tab_mm=f.tab_mm, thickness_mm=f.thickness_mm,
             width_mm=f.width_mm)))
         tip = i == n
-        entry, exit_ = sides[i - 1], sides[i - 1] if tip else sides[i]
-        shape = link_shape(module.link, module.tendon, entry, exit_, True, not tip, tip)
-        kind = "tip" if tip else shape.channel_kind.value  # "crossing" between straight and switched
-        plans.append(PartPlan(f"link-{i:02d}-{kind}", "tip" if tip else "link", i, shape))
+        shape = link_shape(module.link, module.tendon, i, True, not tip, tip)
+        kind = "tip" if tip else shape.channel_kind.value
+        plans.append(PartPlan(f"link-{i:02d}-{kind}", PartRole.TIP if tip else PartRole.LINK, i, shape))
     return tuple(plans)
 
 
 def build_part(plan: PartPlan):
     """The mesh of one planned part (a checked, closed :class:`geometry.Part`)."""
-    from .geometry import FlexureShape, build_flexure, build_link
+    from .geometry import build_flexure, build_link
 
     if isinstance(plan.shape, FlexureShape):
         return build_flexure(plan.shape, plan.name)
@@ -87,157 +97,166 @@ def build_part(plan: PartPlan):
 
 # ---------------------------------------------------------------- manifest
 
+ASSEMBLY = (
+    "Print the ABS links and the TPU flexures (each flexure at its joints[].infill_pct).",
+    "From link-00-base, push each flexure's tabs into the pockets of the links on both "
+    "sides, in file order: base, flexure-01, link-01, flexure-02, ... tip.",
+    "Thread the tendon from the base's proximal face through every channel and knot or "
+    "crimp it in the tip's anchor pocket.",
+)
+
+
 def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
-                    printed: "PrintFiles") -> dict:
-    """The assembly manifest of one finger (plain data; see README for the fields)."""
-    from .geometry import link_channel_length_mm, tendon_route_mm
+                    printed: "PrintFiles") -> FingerManifest:
+    """The assembly manifest of one finger (see README for the fields)."""
+    finger = solution.finger
+    plan = solution.infill
+    act = finger.actuation
+    return FingerManifest(
+        design=DesignRecord(name=design.name, file=design.path.name, sha256=design.sha256,
+                            target_file=finger.target.source, target_sha256=finger.target.sha256),
+        finger=finger.name,
+        modules=finger.n_joints,
+        tendon_model=TendonModel(finger.tendon_model),
+        material=MaterialRecord(table=design.material.table.name, mapping=InfillMapping(plan.mapping),
+                                infill_step_pct=float(plan.step_pct),
+                                table_print_settings=design.material.table.print_settings),
+        actuation=ActuationRecord(
+            scale=ScaleMode(act.scale),
+            max_force_n=None if act.max_force_n is None else float(act.max_force_n),
+            scale_factor=float(solution.scaling.factor),
+            force_needed_at_last_sample_n=float(solution.scaling.max_force_n)),
+        checks=ChecksRecord(min_wall_mm=float(design.min_wall_mm)),
+        joints=_joint_records(solution, parts, printed),
+        tendon=_tendon_record(solution, parts),
+        prediction=_prediction_record(solution),
+        metrics=MetricsRecord(before_quantisation=_metrics(solution.designed),
+                              after_quantisation=_metrics(solution.quantised)),
+        design_method=_method_record(solution),
+        assembly=ASSEMBLY,
+        parts=tuple(_part_record(plan_, part, solution, printed) for plan_, part in parts.values()),
+        plates=printed.plates,
+        profiles=printed.profiles,
+        warnings=tuple(solution.warnings),
+    )
+
+
+def _links(parts: dict) -> dict[int, PartPlan]:
+    return {plan.index: plan for plan, _ in parts.values() if plan.role is not PartRole.FLEXURE}
+
+
+def _joint_records(solution: FingerSolution, parts: dict, printed: "PrintFiles") -> tuple[JointRecord, ...]:
+    plan, factor = solution.infill, solution.scaling.factor
+    k, k_eq9 = solution.stiffness_nmm_per_rad, solution.eq9_nmm_per_rad
+    links = _links(parts)
+    on_plate = {o.name: PlateRef(file=p.file, object_id=o.id, object=o.name)
+                for p in printed.plates for o in p.objects}
+    joints = []
+    for i, spread in enumerate(solution.stiffness.spread):
+        flexure = f"flexure-{i + 1:02d}"
+        joints.append(JointRecord(
+            index=i + 1,
+            routing=Side(solution.stiffness.sides[i]),
+            stiffness_nmm_per_rad=float(k[i]),
+            stiffness_eq9_nmm_per_rad=float(k_eq9[i]),
+            stiffness_eq9_difference_pct=float(100.0 * (k_eq9[i] - k[i]) / k[i]),
+            stiffness_quantised_nmm_per_rad=float(plan.stiffness_quantised_nmm_per_rad[i]),
+            infill_exact_pct=float(plan.infill_exact_pct[i]),
+            infill_pct=float(plan.infill_pct[i]),
+            young_modulus_mpa=float(plan.young_modulus_mpa[i]),
+            lateral_stiffness_nmm_per_rad=float(plan.lateral_stiffness_nmm_per_rad[i]),
+            torsional_stiffness_nmm_per_rad=float(plan.torsional_stiffness_nmm_per_rad[i]),
+            stiffness_spread=StiffnessSpread(
+                min_nmm_per_rad=float(factor * spread.min_nmm_per_rad),
+                max_nmm_per_rad=float(factor * spread.max_nmm_per_rad),
+                cv=float(spread.cv), samples_used=spread.samples_used,
+                samples_left_out=spread.samples_left_out),
+            max_angle_rad=float(np.max(np.abs(solution.quantised.angle_rad[:, i]))),
+            flexure_part=f"parts/{flexure}.stl",
+            link_part=f"parts/{links[i + 1].name}.stl",
+            plate=on_plate[flexure],
+            print_settings=printed.flexure_settings,
+        ))
+    return tuple(joints)
+
+
+def _tendon_record(solution: FingerSolution, parts: dict) -> TendonRecord:
+    """Travel at the last sample (sum of eq. 10 over the joints) and the length inside the finger."""
+    from .geometry.shapes import link_channel_length_mm
 
     finger = solution.finger
-    n = finger.n_joints
     l, h, _ = finger_geometry(finger)
     sides = np.array(solution.stiffness.sides)
-    plan = solution.infill
-    k = solution.stiffness_nmm_per_rad
-    k_eq9 = solution.eq9_nmm_per_rad
     q_full = solution.quantised.angle_rad[-1]
     travel = float(np.sum(routed_delta_length_mm(q_full, sides, l, h, finger.tendon_model)))
-    links = {plan_.index: plan_ for plan_, _ in parts.values() if plan_.role != "flexure"}
-    rest_length = float(sum(link_channel_length_mm(p.shape) for p in links.values()) + np.sum(l))
-    joints = []
-    for i in range(n):
-        spread = solution.stiffness.spread[i]
-        table = solution.tables[i]
-        joints.append({
-            "index": i + 1,
-            "routing": ROUTING_OF[int(sides[i])],
-            "stiffness_nmm_per_rad": k[i],
-            "stiffness_eq9_nmm_per_rad": k_eq9[i],
-            "stiffness_eq9_difference_pct": 100.0 * (k_eq9[i] - k[i]) / k[i],
-            "stiffness_quantised_nmm_per_rad": plan.stiffness_quantised_nmm_per_rad[i],
-            "infill_exact_pct": plan.infill_exact_pct[i],
-            "infill_pct": plan.infill_pct[i],
-            "young_modulus_mpa": plan.young_modulus_mpa[i],
-            "lateral_stiffness_nmm_per_rad": plan.lateral_stiffness_nmm_per_rad[i],
-            "torsional_stiffness_nmm_per_rad": plan.torsional_stiffness_nmm_per_rad[i],
-            "stiffness_spread": {
-                "min_nmm_per_rad": solution.scaling.factor * spread.min_nmm_per_rad,
-                "max_nmm_per_rad": solution.scaling.factor * spread.max_nmm_per_rad,
-                "cv": spread.cv,
-                "samples_used": spread.samples_used,
-                "samples_left_out": spread.samples_left_out,
-            },
-            "flexure_geometry_mm": {"length": table.geometry.length_mm,
-                                    "thickness": table.geometry.thickness_mm,
-                                    "width": table.geometry.width_mm},
-            "max_angle_rad": float(np.max(np.abs(solution.quantised.angle_rad[:, i]))),
-            "flexure_part": f"parts/flexure-{i + 1:02d}.stl",
-            "plate": {"file": printed.plates[0]["file"], "object_id": i + 1,
-                      "object": f"flexure-{i + 1:02d}"},
-            "print_settings": printed.flexure_settings,
-            "link_part": f"parts/{links[i + 1].name}.stl",
-        })
-    part_rows = []
-    for plan_, part in parts.values():
-        part_rows.append({
-            "file": f"parts/{plan_.name}.stl",
-            "role": plan_.role,
-            "module": plan_.index,
-            "material": "TPU" if plan_.role == "flexure" else "ABS",
-            "infill_pct": plan.infill_pct[plan_.index - 1] if plan_.role == "flexure" else None,
-            "channel": None if plan_.role == "flexure" else plan_.shape.channel_kind.value,
-            "volume_mm3": part.volume_mm3,
-            "bounds_mm": [list(part.bounds_mm[0]), list(part.bounds_mm[1])],
-            "triangles": int(part.faces.shape[0]),
-            "shape": dataclasses.asdict(plan_.shape),
-            "print_transform": printed.transforms[plan_.name],
-            "tendon_route_mm": None if plan_.role == "flexure" else tendon_route_mm(plan_.shape),
-        })
+    inside = sum(link_channel_length_mm(p.shape) for p in _links(parts).values())
     tendon = finger.modules[0].tendon
-    act = finger.actuation
-    return {
-        "fabgen_manifest": 1,
-        "design": {"name": design.name, "file": design.path.name, "sha256": design.sha256,
-                   "target_file": finger.target.source, "target_sha256": finger.target.sha256},
-        "finger": finger.name,
-        "modules": n,
-        "tendon_model": finger.tendon_model,
-        "material": {
-            "table": design.material.table.name,
-            "mapping": plan.mapping,
-            "infill_step_pct": plan.step_pct,
-            "table_print_settings": design.material.table.print_settings,
-        },
-        "scale": {"mode": act.scale, "factor": solution.scaling.factor},
-        "checks": {"min_wall_mm": design.min_wall_mm},
-        "joints": joints,
-        "tendon": {
-            "required_force_n": solution.scaling.max_force_n,
-            "travel_mm": travel,
-            "rest_length_mm": rest_length,
-            "diameter_mm": tendon.diameter_mm,
-            "channel_diameter_mm": tendon.channel_diameter_mm,
-        },
-        "prediction": {
-            "frame": "origin on the flexure mid-plane at the distal face of the base link; "
-                     "x along the straight finger, y toward the side straight routing curls it",
-            "force_n": solution.force_n,
-            "target_fingertip_mm": solution.target_fingertip_mm,
-            "fingertip_mm": solution.quantised.fingertip_mm,
-            "error_mm": solution.quantised.error_mm,
-            "rms_error_mm": solution.quantised.rms_error_mm,
-            "max_error_mm": solution.quantised.max_error_mm,
-            "designed_rms_error_mm": solution.designed.rms_error_mm,
-            "designed_max_error_mm": solution.designed.max_error_mm,
-            "designed_fingertip_mm": solution.designed.fingertip_mm,
-            "designed_error_mm": solution.designed.error_mm,
-            "joint_angles_rad": solution.quantised.angle_rad,
-            "per_sample_stiffness_nmm_per_rad":
-                solution.scaling.factor * solution.stiffness.per_sample_nmm_per_rad,
-        },
-        "metrics": {
-            "before_quantisation": solution.designed.metrics(),
-            "after_quantisation": solution.quantised.metrics(),
-        },
-        "design_method": _method_record(solution),
-        "assembly": [
-            "Print the ABS links and the TPU flexures (each flexure at its joints[].infill_pct).",
-            "From link-00-base, push each flexure's tabs into the pockets of the links on both "
-            "sides, in file order: base, flexure-01, link-01, flexure-02, ... tip.",
-            "Thread the tendon from the base's proximal face through every channel and knot or "
-            "crimp it in the tip's anchor pocket.",
-        ],
-        "parts": part_rows,
-        "plates": list(printed.plates),
-        "profiles": list(printed.profiles),
-        "warnings": list(solution.warnings),
-    }
+    return TendonRecord(travel_mm=travel, rest_length_mm=float(inside + np.sum(l)),
+                        diameter_mm=float(tendon.diameter_mm),
+                        channel_diameter_mm=float(tendon.channel_diameter_mm))
 
 
-def _method_record(solution: FingerSolution) -> dict:
+def _prediction_record(solution: FingerSolution) -> PredictionRecord:
+    return PredictionRecord(
+        frame=FRAME,
+        force_n=frozen(solution.force_n),
+        target_fingertip_mm=frozen(solution.target_fingertip_mm),
+        fingertip_mm=frozen(solution.quantised.fingertip_mm),
+        error_mm=frozen(solution.quantised.error_mm),
+        designed_fingertip_mm=frozen(solution.designed.fingertip_mm),
+        designed_error_mm=frozen(solution.designed.error_mm),
+        joint_angles_rad=frozen(solution.quantised.angle_rad),
+        per_sample_stiffness_nmm_per_rad=frozen(
+            solution.scaling.factor * solution.stiffness.per_sample_nmm_per_rad, missing_as_none=True),
+    )
+
+
+def _metrics(prediction) -> ErrorMetrics:
+    return ErrorMetrics(rms_error_mm=prediction.rms_error_mm, max_error_mm=prediction.max_error_mm,
+                        end_error_mm=prediction.end_error_mm)
+
+
+def _part_record(plan: PartPlan, part, solution: FingerSolution, printed: "PrintFiles") -> PartRecord:
+    from .geometry.shapes import tendon_route_mm
+
+    flexure = plan.role is PartRole.FLEXURE
+    return PartRecord(
+        file=f"parts/{plan.name}.stl",
+        role=plan.role,
+        module=plan.index,
+        material=PrintMaterial.TPU if flexure else PrintMaterial.ABS,
+        infill_pct=float(solution.infill.infill_pct[plan.index - 1]) if flexure else None,
+        volume_mm3=float(part.volume_mm3),
+        bounds_mm=frozen(part.bounds_mm),
+        triangles=int(part.faces.shape[0]),
+        shape=plan.shape,
+        print_transform=frozen(printed.transforms[plan.name]),
+        tendon_route_mm=None if flexure else frozen(tendon_route_mm(plan.shape)),
+    )
+
+
+def _method_record(solution: FingerSolution) -> DesignMethodRecord:
     """How the stiffness was designed, with what the method says about its own result."""
-    finger = solution.finger
-    record: dict = {"method": solution.method}
+    ik = fit = None
     if solution.ik is not None:
-        record["ik_residual_mm"] = solution.ik.residual_mm
-        record["ik_max_residual_mm"] = solution.ik.max_residual_mm
-        record["samples_left_out"] = [s.samples_left_out for s in solution.stiffness.spread]
+        ik = IKRecord(residual_mm=frozen(solution.ik.residual_mm),
+                      max_residual_mm=float(solution.ik.max_residual_mm))
     if solution.fit is not None:
-        fit = solution.fit
-        record.update({
-            "match": finger.match,
-            "sensitivity_mm_per_log_k": fit.sensitivity_mm,
-            "sensitivity_normalised": fit.sensitivity,
-            "identifiability_mm_per_log_k": fit.identifiability_mm,
-            "poorly_determined_joints": [i + 1 for i in fit.poorly_determined],
-            "routing_changed_from_papers_method": [i + 1 for i in fit.flipped],
-            "ratio_span_at_material_limit": fit.span_limited,
-            "warning": fit.warning,
-        })
-    return record
+        result = solution.fit
+        fit = FitRecord(
+            match=Match(solution.finger.match),
+            sensitivity_mm_per_log_k=frozen(result.sensitivity_mm),
+            sensitivity_normalised=frozen(result.sensitivity),
+            identifiability_mm_per_log_k=frozen(result.identifiability_mm),
+            poorly_determined_joints=tuple(i + 1 for i in result.poorly_determined),
+            routing_changed_from_papers_method=tuple(i + 1 for i in result.flipped),
+            ratio_span_at_material_limit=bool(result.span_limited),
+            warning=result.warning)
+    return DesignMethodRecord(method=DesignMethod(solution.method), ik=ik, fit=fit)
 
 
-ORIENTATION = {"flexure": "flat-flexure", "base": "link-upright", "link": "link-upright",
-               "tip": "link-upright"}
+ORIENTATION = {PartRole.FLEXURE: "flat-flexure", PartRole.BASE: "link-upright",
+               PartRole.LINK: "link-upright", PartRole.TIP: "link-upright"}
 BED_MM = (200.0, 200.0)
 
 
@@ -257,16 +276,16 @@ class PrintFiles:
 
     files: dict[str, bytes]
     transforms: dict[str, np.ndarray]  # part name -> local-to-STL transform
-    plates: tuple[dict, ...]
+    plates: tuple[PlateRecord, ...]
     profiles: tuple[str, ...]
-    flexure_settings: dict[str, dict[str, str]]  # slicer -> settings the table assumes
+    flexure_settings: Mapping[Slicer, Mapping[str, str]]  # the settings the table assumes
 
 
 def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
                 thickness_mm: float) -> PrintFiles:
     """STLs in print orientation, the TPU and ABS 3MF plates and the slicer profiles of a finger."""
     from .export.plate import layout_plate
-    from .export.slicer_profile import (SLICERS, export_orca_json, export_prusa_ini,
+    from .export.slicer_profile import (export_orca_json, export_prusa_ini,
                                         flexure_print_settings, plate_print_config,
                                         profile_template, profile_values)
     from .export.stl import export_stl
@@ -280,8 +299,9 @@ def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
         placed = part.vertices_mm @ transform[:3, :3].T + transform[:3, 3]
         files[f"parts/{name}.stl"] = export_stl(placed, part.faces, header=f"fabgen {name}")
     plates = []
-    for material, roles, orientation in (("tpu", ("flexure",), "flat-flexure"),
-                                         ("abs", ("base", "link", "tip"), "link-upright")):
+    for material, roles, orientation in (
+            ("tpu", (PartRole.FLEXURE,), "flat-flexure"),
+            ("abs", (PartRole.BASE, PartRole.LINK, PartRole.TIP), "link-upright")):
         chosen = [(name, part.vertices_mm, part.faces) for name, (plan, part) in parts.items()
                   if plan.role in roles]
         plate_name = f"{finger_name}-{material}"
@@ -291,12 +311,12 @@ def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
         files[f"{plate_name}.3mf"] = export_3mf(
             items, plate_name=plate_name,
             print_config=plate_print_config(material, thickness_mm if material == "tpu" else None))
-        plates.append({
-            "file": f"{plate_name}.3mf", "material": material.upper(), "bed_mm": list(BED_MM),
-            "orientation": orientation,
-            "objects": [{"id": i, "name": item.name, "infill_pct": item.infill_pct,
-                         "transform": item.transform} for i, item in enumerate(items, start=1)],
-        })
+        plates.append(PlateRecord(
+            file=f"{plate_name}.3mf", material=PrintMaterial(material.upper()), bed_mm=BED_MM,
+            orientation=orientation,
+            objects=tuple(PlateObject(id=i, name=item.name, infill_pct=_pct(item.infill_pct),
+                                      transform=frozen(item.transform))
+                          for i, item in enumerate(items, start=1))))
     writers = {"prusaslicer": ("ini", export_prusa_ini), "orcaslicer": ("json", export_orca_json)}
     for slicer, (ext, write) in writers.items():
         jobs = [(f"{slicer}-tpu-plate", "tpu", None), (f"{slicer}-abs", "abs", None)]
@@ -308,30 +328,37 @@ def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
     return PrintFiles(
         files=files, transforms=transforms, plates=tuple(plates),
         profiles=tuple(sorted(n for n in files if n.startswith("profiles/"))),
-        flexure_settings={s: flexure_print_settings(s, thickness_mm) for s in SLICERS})
+        flexure_settings=MappingProxyType({s: MappingProxyType(flexure_print_settings(s, thickness_mm))
+                                           for s in Slicer}))
+
+
+@dataclass(frozen=True, eq=False)
+class FingerFiles:
+    """The files of one finger (by path relative to its folder) and its manifest as written."""
+
+    files: dict[str, bytes]
+    manifest: FingerManifest  # read back from manifest.json's bytes, as `fabgen report` reads it
+
+
+def _pct(value: float | None) -> float | None:
+    return None if value is None else float(value)
 
 
 def finger_files(design: Design, solution: FingerSolution,
-                 progress: Progress = no_progress, with_report: bool = False) -> dict[str, bytes]:
-    """All files of one finger, by path relative to the finger's folder."""
+                 progress: Progress = no_progress) -> FingerFiles:
+    """All files of one finger but its report (the pipeline draws that from ``.manifest``)."""
     from .export.jsondoc import export_json
 
+    name = solution.finger.name
     plans = plan_parts(solution)
     parts = {}
     for done, plan in enumerate(plans):
-        progress(f"{solution.finger.name}: {plan.name}", done, len(plans))
+        progress(f"{name}: {plan.name}", done, len(plans))
         parts[plan.name] = (plan, build_part(plan))
-    progress(f"{solution.finger.name}: plates and profiles", len(plans), len(plans))
+    progress(f"{name}: plates and profiles", len(plans), len(plans))
     infill = {plan.name: float(solution.infill.infill_pct[plan.index - 1])
-              for plan, _ in parts.values() if plan.role == "flexure"}
-    printed = print_files(solution.finger.name, parts, infill,
-                          solution.finger.modules[0].flexure.thickness_mm)
+              for plan, _ in parts.values() if plan.role is PartRole.FLEXURE}
+    printed = print_files(name, parts, infill, solution.finger.modules[0].flexure.thickness_mm)
     files = dict(printed.files)
-    manifest = finger_manifest(design, solution, parts, printed)
-    files["manifest.json"] = export_json(manifest)
-    if with_report:
-        progress(f"{solution.finger.name}: report", len(plans), len(plans))
-        # drawn from the manifest as written, exactly as `fabgen report` redraws it
-        rendered = report_files(json.loads(files["manifest.json"]))
-        files.update({f"report/{name}": data for name, data in rendered.items()})
-    return files
+    files["manifest.json"] = export_json(manifest_json(finger_manifest(design, solution, parts, printed)))
+    return FingerFiles(files=files, manifest=read_manifest(files["manifest.json"], f"{name}/manifest.json"))

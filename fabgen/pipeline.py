@@ -2,7 +2,8 @@
 
 A build runs, per finger, :func:`fabgen.solution.solve_finger` (stiffness,
 routing, scale, infill, predicted motion), :func:`fabgen.fabrication.finger_files`
-(meshes, plates, profiles, manifest, report) and then
+(meshes, plates, profiles, manifest), :func:`fabgen.drawing.report_files` (the
+report, from the manifest as written) and then
 :func:`fabgen.validation.validate_files` on everything it made. Only when every
 check passes does :func:`build` write, into a temporary folder that is renamed
 into place, so a failed build leaves the previous output as it was.
@@ -10,7 +11,6 @@ into place, so a failed build leaves the previous output as it was.
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import tempfile
@@ -21,6 +21,7 @@ from .design import FingertipTrajectory, load_design
 from .drawing import report_files
 from .errors import ChecksFailed, ValidationInputError
 from .fabrication import Progress, no_progress, finger_files
+from .manifest import read_manifest
 from .solution import FingerSolution, solve_finger
 from .validation import ValidationReport, validate_files
 
@@ -43,11 +44,8 @@ def report(folder: str | Path, progress: Progress = no_progress) -> tuple[Path, 
     written = []
     for done, prefix in enumerate(prefixes):
         progress(f"report {prefix or root.name}", done, len(prefixes))
-        try:
-            manifest = json.loads(tree[f"{prefix}manifest.json"])
-            files = report_files(manifest)
-        except (KeyError, TypeError, ValueError) as error:
-            raise ValidationInputError(f"{prefix}manifest.json: cannot draw a report from it ({error})") from None
+        name = f"{prefix}manifest.json"
+        files = report_files(read_manifest(tree[name], name))
         target = root / prefix / "report"
         _write_tree(target, files)
         written += [target / name for name in sorted(files)]
@@ -104,8 +102,12 @@ def build(design_path: str | Path, out_dir: str | Path = "out",
         solution = solve_finger(design, finger)
         solutions.append(solution)
         with_report = report if report is not None else isinstance(finger.target, FingertipTrajectory)
-        for relative, data in finger_files(design, solution, progress, with_report).items():
-            files[f"{finger.name}/{relative}"] = data
+        made = finger_files(design, solution, progress)
+        files.update({f"{finger.name}/{relative}": data for relative, data in made.files.items()})
+        if with_report:
+            progress(f"{finger.name}: report", 0, 1)
+            drawn = report_files(made.manifest)  # as `fabgen report` redraws it
+            files.update({f"{finger.name}/report/{name}": data for name, data in drawn.items()})
     progress("checking parts", 0, 1)
     report = validate_files(files, progress)
     if not report.passed:

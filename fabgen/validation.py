@@ -10,14 +10,15 @@ validate`` runs them on a folder.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from typing import Callable, Iterator, Mapping
 
 import numpy as np
 
+from .enums import PartRole, PrintMaterial, Side, Slicer
 from .errors import FabgenError, ValidationInputError
+from .manifest import FingerManifest, PartRecord, PlateRecord, read_manifest
 
 #: largest relative difference of bounds and volume from the manifest's
 DIMENSION_TOLERANCE_FRAC = 1e-3
@@ -74,42 +75,35 @@ def _mm(value: float) -> str:
 
 @dataclass(frozen=True, eq=False)
 class _Part:
-    row: dict  # the manifest's parts[] entry
-    vertices: np.ndarray
+    record: PartRecord  # what the manifest says about the part
+    vertices: np.ndarray  # the STL's mesh, back in the part's local frame
     faces: np.ndarray
 
     @property
     def stem(self) -> str:
-        return self.row["file"].rsplit("/", 1)[-1].removesuffix(".stl")
+        return self.record.stem
 
     @property
-    def shape(self) -> dict:
-        return self.row["shape"]
+    def shape(self):
+        return self.record.shape
 
 
-def _load_finger(prefix: str, files: Mapping[str, bytes]) -> tuple[dict, list[_Part]]:
+def _load_finger(prefix: str, files: Mapping[str, bytes]) -> tuple[FingerManifest, dict[str, _Part]]:
+    """A finger's manifest and its parts' meshes (in their local frames), by file stem."""
     from .export.stl import read_stl
 
-    name = f"{prefix}manifest.json"
-    try:
-        manifest = json.loads(files[name].decode("utf-8"))
-        rows = manifest["parts"]
-        manifest["joints"], manifest["finger"], manifest["prediction"]["joint_angles_rad"]
-    except (KeyError, TypeError, UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise ValidationInputError(f"{name}: not a fabgen manifest ({error})") from None
-    parts = []
-    for row in rows:
-        path = f"{prefix}{row['file']}"
+    manifest = read_manifest(files[f"{prefix}manifest.json"], f"{prefix}manifest.json")
+    parts = {}
+    for record in manifest.parts:
+        path = f"{prefix}{record.file}"
         if path not in files:
             raise ValidationInputError(f"{path}: listed in the manifest but missing")
         try:
             vertices, faces = read_stl(files[path])
         except FabgenError as error:
             raise ValidationInputError(f"{path}: {error}") from None
-        if row.get("print_transform") is not None:  # STLs are stored in print orientation
-            transform = np.array(row["print_transform"], dtype=float)
-            vertices = (vertices - transform[:3, 3]) @ transform[:3, :3]
-        parts.append(_Part(row, vertices, faces))
+        transform = np.array(record.print_transform)  # STLs are stored in print orientation
+        parts[record.stem] = _Part(record, (vertices - transform[:3, 3]) @ transform[:3, :3], faces)
     return manifest, parts
 
 
@@ -142,7 +136,7 @@ def _mesh_checks(part: _Part) -> Iterator[tuple]:
 
 def _dimension_checks(part: _Part) -> Iterator[tuple]:
     lo, hi = part.vertices.min(axis=0), part.vertices.max(axis=0)
-    want = np.array(part.row["bounds_mm"], dtype=float)
+    want = np.array(part.record.bounds_mm)
     scale = float(np.max(want[1] - want[0]))
     bound_error = float(np.max(np.abs(np.stack([lo, hi]) - want))) / scale
     yield ("dimensions.bounds", bound_error <= DIMENSION_TOLERANCE_FRAC,
@@ -152,9 +146,9 @@ def _dimension_checks(part: _Part) -> Iterator[tuple]:
     from .geometry.mesh import mesh_volume
 
     volume = mesh_volume(part.vertices, part.faces)
-    volume_error = abs(volume / part.row["volume_mm3"] - 1)
+    volume_error = abs(volume / part.record.volume_mm3 - 1)
     yield ("dimensions.volume", volume_error <= DIMENSION_TOLERANCE_FRAC,
-           f"{volume:.6g} mm³", f"{part.row['volume_mm3']:.6g} mm³ (±{DIMENSION_TOLERANCE_FRAC:g} rel)",
+           f"{volume:.6g} mm³", f"{part.record.volume_mm3:.6g} mm³ (±{DIMENSION_TOLERANCE_FRAC:g} rel)",
            {"volume_mm3": volume, "volume_error_frac": volume_error})
 
 
@@ -181,20 +175,20 @@ def _route_samples(route: np.ndarray, keep_out_mm: float) -> list[np.ndarray]:
 
 def _wall_checks(part: _Part, min_wall_mm: float) -> Iterator[tuple]:
     s = part.shape
-    route = np.array(part.row["tendon_route_mm"], dtype=float)
-    channel = _thinnest_wall(part, _route_samples(route, s["chamfer_mm"] + s["channel_diameter_mm"]))
+    route = np.array(part.record.tendon_route_mm)
+    channel = _thinnest_wall(part, _route_samples(route, s.chamfer_mm + s.channel_diameter_mm))
     yield ("wall.channel", channel >= min_wall_mm, _mm(channel), f">= {min_wall_mm:g} mm",
            {"wall_mm": channel})
-    depth = s["tab_mm"] + s["pocket_clearance_mm"]
-    pockets = [(depth / 2, 0.0, 0.0)] * s["has_proximal_pocket"] + \
-        [(s["length_mm"] - depth / 2, 0.0, 0.0)] * s["has_distal_pocket"]
+    depth = s.pocket_depth_mm
+    pockets = [(depth / 2, 0.0, 0.0)] * s.has_proximal_pocket + \
+        [(s.length_mm - depth / 2, 0.0, 0.0)] * s.has_distal_pocket
     if pockets:
         wall = _thinnest_wall(part, pockets)
         yield ("wall.pocket", wall >= min_wall_mm, _mm(wall), f">= {min_wall_mm:g} mm",
                {"wall_mm": wall})
-    if s["has_anchor"]:
-        y = s["exit_side"] * s["tendon_offset_mm"]
-        wall = _thinnest_wall(part, [(s["length_mm"] - s["anchor_depth_mm"] / 2, y, 0.0)])
+    if s.has_anchor:
+        y = s.exit_side * s.tendon_offset_mm
+        wall = _thinnest_wall(part, [(s.length_mm - s.anchor_depth_mm / 2, y, 0.0)])
         yield ("wall.anchor", wall >= min_wall_mm, _mm(wall), f">= {min_wall_mm:g} mm",
                {"wall_mm": wall})
 
@@ -203,16 +197,16 @@ def _tendon_checks(part: _Part, tendon_diameter_mm: float, entry: int, exit_: in
     from .geometry.measure import is_inside, tube_overlap_mm3
 
     s = part.shape
-    route = np.array(part.row["tendon_route_mm"], dtype=float)
+    route = np.array(part.record.tendon_route_mm)
     extended = route.copy()
     extended[0, 0] -= 1.0
-    if not s["has_anchor"]:
+    if not s.has_anchor:
         extended[-1, 0] += 1.0
     cut = tube_overlap_mm3(part.vertices, part.faces, extended, tendon_diameter_mm)
     yield ("tendon.path", cut <= CONTACT_VOLUME_MM3,
            f"a {tendon_diameter_mm:g} mm tendon along the route cuts {cut:.3g} mm³",
            f"<= {CONTACT_VOLUME_MM3:g} mm³", {"cut_volume_mm3": cut})
-    h, length = s["tendon_offset_mm"], s["length_mm"]
+    h, length = s.tendon_offset_mm, s.length_mm
     probes = {"proximal": (0.3, entry), "distal": (length - 0.3, exit_)}
     wrong = []
     for face, (x, side) in probes.items():
@@ -221,7 +215,7 @@ def _tendon_checks(part: _Part, tendon_diameter_mm: float, entry: int, exit_: in
         route_side = int(np.sign(route[0 if face == "proximal" else -1][1]))
         if not (open_here and solid_there and route_side == side):
             wrong.append(face)
-    side_text = {1: "straight (+y)", -1: "switched (-y)"}
+    side_text = {Side.STRAIGHT: "straight (+y)", Side.SWITCHED: "switched (-y)"}
     yield ("tendon.side", not wrong,
            "channel on the wrong side at the " + " and ".join(wrong) + " face" if wrong
            else f"enters {side_text[entry]}, leaves {side_text[exit_]}",
@@ -234,8 +228,7 @@ def _pocket_size(part: _Part, proximal: bool) -> tuple[float, float, float]:
     """Measured (thickness, width, depth) of a link's flexure pocket."""
     from .geometry.measure import free_distance_mm
 
-    s = part.shape
-    x_face = 0.0 if proximal else s["length_mm"]
+    x_face = 0.0 if proximal else part.shape.length_mm
     inward = 1.0 if proximal else -1.0
     centre = (x_face + inward * 0.5, 0.0, 0.0)
     v, f = part.vertices, part.faces
@@ -245,11 +238,11 @@ def _pocket_size(part: _Part, proximal: bool) -> tuple[float, float, float]:
     return thickness, width, depth
 
 
-def _fit_check(flexure: _Part, joint: dict, links: tuple[_Part, _Part]) -> tuple:
+def _fit_check(flexure: _Part, links: tuple[_Part, _Part]) -> tuple:
     lo, hi = flexure.vertices.min(axis=0), flexure.vertices.max(axis=0)
     thickness, width = hi[1] - lo[1], hi[2] - lo[2]
-    tab = ((hi[0] - lo[0]) - joint["flexure_geometry_mm"]["length"]) / 2
-    clearance = links[1].shape["pocket_clearance_mm"]
+    tab = ((hi[0] - lo[0]) - flexure.shape.length_mm) / 2
+    clearance = links[1].shape.pocket_clearance_mm
     worst, measured = 0.0, []
     for link, proximal in ((links[0], False), (links[1], True)):
         pt, pw, pd = _pocket_size(link, proximal)
@@ -261,19 +254,25 @@ def _fit_check(flexure: _Part, joint: dict, links: tuple[_Part, _Part]) -> tuple
             f"{clearance:g} ± {FIT_TOLERANCE_MM:g} mm", {"worst_deviation_mm": worst})
 
 
-def _relative_pose(link_length_mm: float, flexure_length_mm: float, angle_rad: float) -> np.ndarray:
-    from .geometry.measure import planar_pose
+def _flexure_end_mm(flexure_length_mm: float, angle_rad: float) -> tuple[float, float, float]:
+    """(x, y, heading) of a flexure's distal end bent by ``angle_rad``: the one kinematics call."""
     from .mechanics.statics import chain_poses_mm
 
     points, heading = chain_poses_mm(np.array([[angle_rad]]), flexure_length_mm, 0.0)
-    x, y = points[0, 1]
-    return planar_pose(link_length_mm + x, y, heading[0, 1])
+    return float(points[0, 1, 0]), float(points[0, 1, 1]), float(heading[0, 1])
+
+
+def _relative_pose(link_length_mm: float, flexure_length_mm: float, angle_rad: float) -> np.ndarray:
+    from .geometry.measure import planar_pose
+
+    x, y, heading = _flexure_end_mm(flexure_length_mm, angle_rad)
+    return planar_pose(link_length_mm + x, y, heading)
 
 
 def _contact_mm3(proximal: _Part, distal: _Part, flexure_length_mm: float, angle_rad: float) -> float:
     from .geometry.measure import overlap_volume_mm3, transform_points
 
-    pose = _relative_pose(proximal.shape["length_mm"], flexure_length_mm, angle_rad)
+    pose = _relative_pose(proximal.shape.length_mm, flexure_length_mm, angle_rad)
     moved = (transform_points(distal.vertices, pose), distal.faces)
     return overlap_volume_mm3((proximal.vertices, proximal.faces), moved)
 
@@ -295,10 +294,10 @@ def touch_angle_rad(proximal: _Part, distal: _Part, flexure_length_mm: float, si
     return hi
 
 
-def _motion_check(proximal: _Part, distal: _Part, joint: dict, angles: np.ndarray) -> tuple:
-    side = 1 if joint["routing"] == "straight" else -1
+def _motion_check(proximal: _Part, distal: _Part, flexure: _Part, side: Side,
+                  angles: np.ndarray) -> tuple:
     largest = float(angles[np.argmax(np.abs(angles))])
-    l = joint["flexure_geometry_mm"]["length"]
+    l = flexure.shape.length_mm
     contact = _contact_mm3(proximal, distal, l, largest)
     touch = touch_angle_rad(proximal, distal, l, side)
     return ("motion.collision", contact <= CONTACT_VOLUME_MM3,
@@ -317,7 +316,7 @@ def _percent(text: str | None, slicer: str) -> float | None:
     if text is None:
         return None
     text = text.strip()
-    if slicer != "cura":
+    if slicer != Slicer.CURA:
         if not text.endswith("%"):
             return None  # PrusaSlicer would read a bare number as a fraction
         text = text[:-1]
@@ -327,14 +326,14 @@ def _percent(text: str | None, slicer: str) -> float | None:
         return None
 
 
-def _plate_checks(plate: dict, data: bytes, parts: dict[str, "_Part"],
+def _plate_checks(plate: PlateRecord, data: bytes, parts: dict[str, _Part],
                   infill_by_name: dict[str, float]) -> Iterator[tuple]:
     from .export.threemf import read_3mf
     from .geometry.measure import transform_points
     from .geometry.mesh import mesh_volume
 
     objects = read_3mf(data)
-    listed = {o["name"] for o in plate["objects"]}
+    listed = {o.name for o in plate.objects}
     names = {o.name for o in objects}
     mismatch = []
     worst_volume = worst_bounds = 0.0
@@ -358,7 +357,7 @@ def _plate_checks(plate: dict, data: bytes, parts: dict[str, "_Part"],
            "; ".join(mismatch) if mismatch else f"{len(objects)} objects match their STLs",
            "every object's mesh equals its part's (volume 1e-6, bounds 1e-3 rel)",
            {"worst_volume_error_frac": worst_volume, "worst_bounds_error_frac": worst_bounds})
-    if plate["material"] == "TPU":
+    if plate.material is PrintMaterial.TPU:
         wrong = []
         for obj in objects:
             want = infill_by_name.get(obj.name)
@@ -371,7 +370,7 @@ def _plate_checks(plate: dict, data: bytes, parts: dict[str, "_Part"],
                else "PrusaSlicer, Orca and Cura infill equal the manifest's for every object",
                "each object's infill = its joint's infill_pct (with '%' for PrusaSlicer and Orca)",
                {"disagreements": len(wrong)})
-    bed = np.array(plate["bed_mm"], dtype=float)
+    bed = np.array(plate.bed_mm)
     boxes = []
     for obj in objects:
         placed = transform_points(obj.vertices_mm, obj.transform)
@@ -410,43 +409,45 @@ def validate_files(files: Mapping[str, bytes],
         raise ValidationInputError("no manifest.json found: not a fabgen build output")
     results: list[CheckResult] = []
     for prefix in prefixes:
-        manifest, parts = _load_finger(prefix, files)
-        finger = manifest["finger"]
-        min_wall = float(manifest.get("checks", {}).get("min_wall_mm", 0.8))
-        sides = [1 if j["routing"] == "straight" else -1 for j in manifest["joints"]]
-        n = len(sides)
-        links = {p.row["module"]: p for p in parts if p.row["role"] != "flexure"}
-        flexures = {p.row["module"]: p for p in parts if p.row["role"] == "flexure"}
-        total = len(parts) + n
-        for done, part in enumerate(parts):
-            if progress:
-                progress(f"{finger}: {part.stem}", done, total)
-            rows = list(_mesh_checks(part)) + list(_dimension_checks(part))
-            if part.row["role"] != "flexure":
-                index = part.row["module"]
-                entry = sides[max(index - 1, 0)]
-                exit_ = sides[min(index, n - 1)] if index < n else sides[-1]
-                rows += list(_wall_checks(part, min_wall))
-                rows += list(_tendon_checks(part, manifest["tendon"]["diameter_mm"], entry, exit_))
-            results += [_result(finger, part.stem, row) for row in rows]
-        angles = np.array(manifest["prediction"]["joint_angles_rad"], dtype=float)
-        for i, joint in enumerate(manifest["joints"]):
-            if progress:
-                progress(f"{finger}: joint {i + 1}", len(parts) + i, total)
-            item = f"joint-{i + 1:02d}"
-            pair = (links[i], links[i + 1])
-            results.append(_result(finger, item, _fit_check(flexures[i + 1], joint, pair)))
-            results.append(_result(finger, item, _motion_check(*pair, joint, angles[:, i])))
-        by_name = {p.stem: p for p in parts}
-        infill = {j["plate"]["object"]: float(j["infill_pct"]) for j in manifest["joints"]
-                  if "plate" in j}
-        for plate in manifest.get("plates", []):
-            path = f"{prefix}{plate['file']}"
-            if path not in files:
-                raise ValidationInputError(f"{path}: listed in the manifest but missing")
-            try:
-                rows = list(_plate_checks(plate, files[path], by_name, infill))
-            except FabgenError as error:
-                rows = [("plate.objects", False, str(error), "a readable 3MF package", {})]
-            results += [_result(finger, plate["file"], row) for row in rows]
+        results += _finger_results(prefix, files, progress)
     return ValidationReport(tuple(results))
+
+
+def _finger_results(prefix: str, files: Mapping[str, bytes],
+                    progress: Callable[[str, int, int], None] | None) -> list[CheckResult]:
+    """Every check of one finger: its parts, its joints and its plates."""
+    from .geometry.shapes import channel_sides
+
+    manifest, parts = _load_finger(prefix, files)
+    finger, sides, n = manifest.finger, manifest.sides, manifest.modules
+    links = [parts[p.stem] for p in manifest.link_parts]
+    flexures = [parts[p.stem] for p in manifest.flexure_parts]
+    total = len(parts) + n
+    results = []
+    for done, part in enumerate(parts.values()):
+        if progress:
+            progress(f"{finger}: {part.stem}", done, total)
+        rows = list(_mesh_checks(part)) + list(_dimension_checks(part))
+        if part.record.role is not PartRole.FLEXURE:
+            entry, exit_ = channel_sides(sides, part.record.module)
+            rows += list(_wall_checks(part, manifest.checks.min_wall_mm))
+            rows += list(_tendon_checks(part, manifest.tendon.diameter_mm, entry, exit_))
+        results += [_result(finger, part.stem, row) for row in rows]
+    angles = np.array(manifest.prediction.joint_angles_rad)
+    for i in range(n):
+        if progress:
+            progress(f"{finger}: joint {i + 1}", len(parts) + i, total)
+        item, pair = f"joint-{i + 1:02d}", (links[i], links[i + 1])
+        results.append(_result(finger, item, _fit_check(flexures[i], pair)))
+        results.append(_result(finger, item, _motion_check(*pair, flexures[i], sides[i], angles[:, i])))
+    infill = {j.plate.object: j.infill_pct for j in manifest.joints}
+    for plate in manifest.plates:
+        path = f"{prefix}{plate.file}"
+        if path not in files:
+            raise ValidationInputError(f"{path}: listed in the manifest but missing")
+        try:
+            rows = list(_plate_checks(plate, files[path], parts, infill))
+        except FabgenError as error:
+            rows = [("plate.objects", False, str(error), "a readable 3MF package", {})]
+        results += [_result(finger, plate.file, row) for row in rows]
+    return results

@@ -16,25 +16,32 @@ import json
 import shutil
 import tempfile
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 from manifold3d import Manifold
 
+from fabgen.export.jsondoc import export_json
 from fabgen.export.stl import export_stl, read_stl
 from fabgen.geometry.measure import to_manifold
+from fabgen.manifest import frozen, manifest_json, read_manifest
 from fabgen.pipeline import build
 
 ROOT = Path(__file__).resolve().parent.parent
 TEMPLATE = ROOT / "templates" / "soft-sixthfinger.yaml"
 CORPUS = ROOT / "tests" / "data" / "broken"
 PARTS = "sixth/parts"
+MANIFEST = "sixth/manifest.json"
+
+
+def _manifest(files):
+    return read_manifest(files[MANIFEST], MANIFEST)
 
 
 def _transform(files, name) -> np.ndarray:
-    manifest = json.loads(files["sixth/manifest.json"])
-    row = next(r for r in manifest["parts"] if r["file"] == f"parts/{name}.stl")
-    return np.array(row["print_transform"], dtype=float)
+    part = next(p for p in _manifest(files).parts if p.stem == name)
+    return np.array(part.print_transform)
 
 
 def _stl(files, name):
@@ -88,10 +95,12 @@ def blocked_channel(files):
 
 
 def colliding_links(files):
-    manifest = json.loads(files["sixth/manifest.json"])
-    for row in manifest["prediction"]["joint_angles_rad"]:
-        row[2] = 2.0 * row[2] / manifest["prediction"]["joint_angles_rad"][-1][2]  # joint 3 to 2 rad
-    return {"sixth/manifest.json": (json.dumps(manifest, indent=2) + "\n").encode()}
+    """The manifest predicts joint 3 bending to 2 rad at full force, past where its links touch."""
+    manifest = _manifest(files)
+    q = np.array(manifest.prediction.joint_angles_rad)
+    q[:, 2] *= 2.0 / q[-1, 2]
+    prediction = replace(manifest.prediction, joint_angles_rad=frozen(q))
+    return {MANIFEST: export_json(manifest_json(replace(manifest, prediction=prediction)))}
 
 
 def wrong_3mf_infill(files):

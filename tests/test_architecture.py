@@ -19,16 +19,20 @@ ALLOWED = {
     "mechanics": LEAVES | {"mechanics"},
     "geometry": LEAVES | {"geometry"},
     "export": LEAVES | {"export"},
+    "manifest": LEAVES | {"manifest", "geometry"},  # the shape records only: see ONLY_SUBMODULES
     "design": LEAVES | {"materials"},
     "solution": LEAVES | {"design", "materials", "mechanics"},
-    "drawing": LEAVES | {"mechanics", "export"},
-    "validation": LEAVES | {"geometry", "export", "mechanics"},
-    "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "drawing"},
-    "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export"},
+    "drawing": LEAVES | {"mechanics", "export", "manifest"},
+    "validation": LEAVES | {"geometry", "export", "mechanics", "manifest"},
+    "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest"},
+    "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
+                          "manifest"},
     "cli": LEAVES | {"pipeline"},
     "__init__": LEAVES | {"design", "pipeline"},
     "__main__": {"cli"},
 }
+# where a layer may reach into a package only for some of its modules
+ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"}}
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
                        "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(), "scipy": set()}
 
@@ -64,6 +68,8 @@ def test_imports_flow_one_way(path):
         top = target.split(".")
         if top[0] == "fabgen" and len(top) > 1:
             assert top[1] in ALLOWED[own], f"{path.name} ({own}) imports {target}"
+            only = ONLY_SUBMODULES.get((own, top[1]))
+            assert only is None or target in only, f"{path.name} ({own}) imports {target}"
         elif top[0] in THIRD_PARTY_ONLY_IN:
             assert own in THIRD_PARTY_ONLY_IN[top[0]], f"{path.name} ({own}) imports {target}"
 

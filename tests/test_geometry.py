@@ -114,7 +114,7 @@ def test_shapes_import_no_mesh_kernel():
     import subprocess
     import sys
 
-    code = ("import sys; import fabgen.geometry.shapes; "
+    code = ("import sys; import fabgen.geometry.shapes, fabgen.manifest; "
             "print(sorted(m for m in ('manifold3d', 'fabgen.geometry.parts') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=pathlib.Path(__file__).resolve().parents[1])

@@ -64,7 +64,10 @@ def test_manifest_fields(built):
         assert (built["soft-sixthfinger"].out_dir / "sixth" / joint["flexure_part"]).is_file()
         assert (built["soft-sixthfinger"].out_dir / "sixth" / joint["link_part"]).is_file()
     tendon = m["tendon"]
-    assert tendon["required_force_n"] == pytest.approx(46.052 / 46.1, rel=1e-6)
+    # the user's actuation (max_force_n: 1.5, scale: fit-material) next to what the finger needs
+    assert m["actuation"]["scale"] == "fit-material" and m["actuation"]["max_force_n"] == 1.5
+    assert m["actuation"]["force_needed_at_last_sample_n"] == pytest.approx(46.052 / 46.1, rel=1e-6)
+    assert m["actuation"]["scale_factor"] == pytest.approx(46.052 / 46.1, rel=1e-6)  # target at 1 N
     # travel: sum of eq. (10) over the joints at full force, by hand
     q = np.array(m["prediction"]["joint_angles_rad"][-1])
     by_hand = np.sum(13 - 2 * (13 / q) * np.sin(q / 2) * (13 / q - 6) / (13 / q))
@@ -73,8 +76,26 @@ def test_manifest_fields(built):
     assert tendon["rest_length_mm"] == pytest.approx(7 * 14 + 11 + 7 * 13)
     prediction = m["prediction"]
     assert len(prediction["fingertip_mm"]) == len(prediction["target_fingertip_mm"]) == 21
-    assert prediction["rms_error_mm"] == pytest.approx(
+    assert m["metrics"]["after_quantisation"]["rms_error_mm"] == pytest.approx(
         np.sqrt(np.mean(np.square(prediction["error_mm"]))), rel=1e-9)
+
+
+def test_actuation_records_the_users_force_or_null(design_copy):
+    """Issue 8: the design's actuation reaches the manifest: max_force_n as given, null when not."""
+    from fabgen.design import load_design
+    from fabgen.fabrication import finger_files
+    from fabgen.solution import solve_finger
+
+    cases = {"scale: fit-material": (None, "fit-material", 46.052 / 46.1),
+             "max_force_n: 1.5, scale: fit-material": (1.5, "fit-material", 46.052 / 46.1),
+             "max_force_n: 0.99, scale: fixed-force": (0.99, "fixed-force", 0.99)}
+    for text, (given, scale, needed) in cases.items():
+        design = load_design(design_copy(SIXTH, {"max_force_n: 1.5, scale: fit-material": text}))
+        made = finger_files(design, solve_finger(design, design.fingers[0]))
+        assert json.loads(made.files["manifest.json"])["actuation"]["max_force_n"] == given  # null
+        record = made.manifest.actuation
+        assert (record.max_force_n, record.scale) == (given, scale)
+        assert record.force_needed_at_last_sample_n == pytest.approx(needed, rel=1e-6)
 
 
 def test_every_part_is_a_valid_volume(built):

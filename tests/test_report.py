@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 from fabgen.cli import app
 from fabgen.export.report import DPI, FIGSIZE_IN, report_figures
 from fabgen.drawing import report_data
+from fabgen.manifest import read_manifest
 from fabgen.pipeline import build, report
 
 from conftest import TEMPLATES
@@ -85,7 +86,8 @@ def test_fit_beats_the_papers_method_on_the_template(both):
     assert fit <= paper and fit < 0.01
     assert both["fit"][1]["design_method"]["method"] == "fit"
     assert both["paper"][1]["design_method"]["method"] == "paper"
-    assert max(both["paper"][1]["design_method"]["ik_residual_mm"]) < 1e-6
+    assert max(both["paper"][1]["design_method"]["ik"]["residual_mm"]) < 1e-6
+    assert both["paper"][1]["design_method"]["fit"] is None and both["fit"][1]["design_method"]["ik"] is None
 
 
 def test_report_files_exist_with_the_expected_size(both):
@@ -107,8 +109,8 @@ def line(figure, gid):
 
 
 def test_plotted_data_is_the_manifests(both):
-    for method, (_, manifest) in both.items():
-        figures = report_figures(report_data(manifest))
+    for method, (folder, manifest) in both.items():
+        figures = report_figures(report_data(read_manifest((folder / "manifest.json").read_bytes())))
         prediction = manifest["prediction"]
         path = figures["fingertip-path"]
         assert np.allclose(line(path, "target"), prediction["target_fingertip_mm"])

@@ -123,6 +123,39 @@ def test_unreadable_folder_or_manifest_exits_2(good, tmp_path):
     assert runner.invoke(app, ["validate", str(tmp_path / "empty")]).exit_code == 2
 
 
+@pytest.mark.parametrize("version, which", [(1, "manifest version 1"), (None, "no manifest version")])
+@pytest.mark.parametrize("command", ["validate", "report"])
+def test_an_older_manifest_says_to_rebuild(good, tmp_path, command, version, which):
+    """Issue 8: validate and report refuse a manifest of an older layout in one line, exit 2."""
+    old = tmp_path / "old"
+    shutil.copytree(good, old)
+    path = old / "sixth" / "manifest.json"
+    document = json.loads(path.read_text())
+    document.pop("fabgen_manifest")
+    if version is not None:
+        document = {"fabgen_manifest": version, **document}
+    path.write_text(json.dumps(document))
+    result = runner.invoke(app, [command, str(old)])
+    assert result.exit_code == 2
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1, result.output
+    assert lines[0].endswith(f"sixth/manifest.json: written by an older fabgen ({which}); "
+                             "rebuild with fabgen build")
+    assert not (old / "sixth" / "report").exists()  # nothing half-written
+
+
+def test_a_bad_manifest_field_is_named_by_validate(good, tmp_path):
+    broken = tmp_path / "broken"
+    shutil.copytree(good, broken)
+    path = broken / "sixth" / "manifest.json"
+    document = json.loads(path.read_text())
+    del document["parts"][3]["bounds_mm"]
+    path.write_text(json.dumps(document))
+    result = runner.invoke(app, ["validate", str(broken)])
+    assert result.exit_code == 2
+    assert result.output.strip().splitlines()[-1].endswith("sixth/manifest.json: parts[3].bounds_mm: missing")
+
+
 def test_build_refuses_to_write_an_invalid_part(tmp_path, monkeypatch):
     import fabgen.fabrication as fabrication
     real = fabrication.build_part

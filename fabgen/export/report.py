@@ -13,9 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fabgen.enums import Side
+
 FIGSIZE_IN = (8.0, 6.0)
 DPI = 100
-ROUTING_COLOURS = {"straight": "#3572b0", "switched": "#d9822b"}
+ROUTING_COLOURS = {Side.STRAIGHT: "#3572b0", Side.SWITCHED: "#d9822b"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -34,7 +36,7 @@ class ReportData:
     stiffness_nmm_per_rad: np.ndarray  # joints
     stiffness_quantised_nmm_per_rad: np.ndarray
     infill_pct: np.ndarray
-    routing: tuple[str, ...]
+    routing: tuple[Side, ...]  # joints
     per_sample_force_n: np.ndarray | None = None  # samples - 1
     per_sample_nmm_per_rad: np.ndarray | None = None  # (samples - 1) × joints
     spread_cv: np.ndarray | None = None  # joints: Remark 2's coefficient of variation
@@ -80,10 +82,10 @@ def stiffness_figure(data: ReportData):
     ax.plot(joints, data.stiffness_quantised_nmm_per_rad, "_", color="black", markersize=20,
             markeredgewidth=2, label="printed (quantised infill)", gid="quantised")
     for bar, infill, routing in zip(bars, data.infill_pct, data.routing):
-        ax.annotate(f"{infill:g} %\n{routing}", (bar.get_x() + bar.get_width() / 2, bar.get_height()),
+        ax.annotate(f"{infill:g} %\n{routing.label}", (bar.get_x() + bar.get_width() / 2, bar.get_height()),
                     xytext=(0, 3), textcoords="offset points", ha="center", va="bottom", fontsize=8)
     for routing, colour in ROUTING_COLOURS.items():
-        ax.bar([0], [0], color=colour, label=routing)
+        ax.bar([0], [0], color=colour, label=routing.label)
     ax.set_xlim(0.4, len(joints) + 0.6)
     ax.set_xticks(joints)
     ax.set_xlabel("joint (proximal to distal)")

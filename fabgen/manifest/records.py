@@ -1,0 +1,268 @@
+"""The manifest's frozen records: one finger, its joints, parts, plates and predicted motion.
+
+Arrays are nested tuples of floats (immutable, comparable with ``==``, and what
+JSON holds); :func:`frozen` makes them from numpy arrays. A per-sample value
+that does not exist (a joint that did not move) is ``None``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import PurePosixPath
+from typing import Literal, Mapping, Union
+
+import numpy as np
+
+from fabgen.enums import (ChannelKind, DesignMethod, InfillMapping, Match, PartRole, PrintMaterial,
+                          ScaleMode, Side, Slicer, TendonModel)
+from fabgen.geometry.shapes import FlexureShape, LinkShape
+
+Floats = tuple[float, ...]
+Vec2 = tuple[float, float]
+Vec3 = tuple[float, float, float]
+Row4 = tuple[float, float, float, float]
+Matrix4 = tuple[Row4, Row4, Row4, Row4]  # acts on column vectors: out = M @ [x, y, z, 1]
+Shape = Union[LinkShape, FlexureShape]
+
+FRAME = ("origin on the flexure mid-plane at the distal face of the base link; "
+         "x along the straight finger, y toward the side straight routing curls it")
+
+
+# ---------------------------------------------------------------- records
+
+@dataclass(frozen=True)
+class DesignRecord:
+    """The design file a finger was built from, pinned by SHA-256 (and its target file's)."""
+
+    name: str
+    file: str
+    sha256: str
+    target_file: str
+    target_sha256: str  # "" for inline rows, which the design's hash covers
+
+
+@dataclass(frozen=True)
+class MaterialRecord:
+    table: str
+    mapping: InfillMapping
+    infill_step_pct: float
+    table_print_settings: str  # what the table says it was printed with
+
+
+@dataclass(frozen=True)
+class ActuationRecord:
+    """The user's actuation (Remark 1) and the tendon force the designed finger needs."""
+
+    scale: ScaleMode  # design's actuation.scale
+    max_force_n: float | None  # design's actuation.max_force_n; None when not given
+    scale_factor: float  # stiffness and force = factor x the target's (Remark 1)
+    force_needed_at_last_sample_n: float  # tendon force at the last, fullest target sample
+
+
+@dataclass(frozen=True)
+class ChecksRecord:
+    min_wall_mm: float
+
+
+@dataclass(frozen=True)
+class StiffnessSpread:
+    """Remark 2: how much one joint's per-sample stiffness varies (at the finger's scale).
+
+    The file's own copy of :class:`fabgen.mechanics.stiffness.JointSpread`, scaled by
+    Remark 1's factor: the manifest does not import mechanics, so a change there
+    cannot change the file's layout without a version bump here.
+    """
+
+    min_nmm_per_rad: float
+    max_nmm_per_rad: float
+    cv: float  # standard deviation / |mean|
+    samples_used: int
+    samples_left_out: int
+
+
+@dataclass(frozen=True)
+class PlateRef:
+    """Where a joint's flexure is on the TPU plate."""
+
+    file: str
+    object_id: int
+    object: str
+
+
+@dataclass(frozen=True)
+class JointRecord:
+    index: int  # 1-based, proximal to distal
+    routing: Side
+    stiffness_nmm_per_rad: float  # designed (consistent form of eq. 9)
+    stiffness_eq9_nmm_per_rad: float  # eq. (9) as printed
+    stiffness_eq9_difference_pct: float
+    stiffness_quantised_nmm_per_rad: float  # what the printed infill gives
+    infill_exact_pct: float
+    infill_pct: float  # to print
+    young_modulus_mpa: float
+    lateral_stiffness_nmm_per_rad: float
+    torsional_stiffness_nmm_per_rad: float
+    stiffness_spread: StiffnessSpread
+    max_angle_rad: float
+    flexure_part: str
+    link_part: str
+    plate: PlateRef
+    print_settings: Mapping[Slicer, Mapping[str, str]]  # the settings the table assumes
+
+
+@dataclass(frozen=True)
+class TendonRecord:
+    travel_mm: float  # pulled at the last sample: sum of eq. (10)
+    rest_length_mm: float  # inside the straight finger, base face to anchor
+    diameter_mm: float
+    channel_diameter_mm: float
+
+
+@dataclass(frozen=True)
+class PartRecord:
+    """One printed part: its file, what it is, its measures and the shape it was built from."""
+
+    file: str  # "parts/<stem>.stl", relative to the finger's folder
+    role: PartRole
+    module: int  # 0 for the base, the joint index for a flexure
+    material: PrintMaterial
+    infill_pct: float | None  # flexures; None for links
+    volume_mm3: float
+    bounds_mm: tuple[Vec3, Vec3]  # in the part's local frame
+    triangles: int
+    shape: Shape
+    print_transform: Matrix4  # local frame -> the STL's print orientation
+    tendon_route_mm: tuple[Vec3, ...] | None  # links: the tendon's axis at rest, local frame
+
+    @property
+    def stem(self) -> str:
+        return PurePosixPath(self.file).stem
+
+    @property
+    def channel(self) -> ChannelKind | None:
+        return self.shape.channel_kind if isinstance(self.shape, LinkShape) else None
+
+
+@dataclass(frozen=True)
+class PlateObject:
+    id: int
+    name: str
+    infill_pct: float | None
+    transform: Matrix4  # placement on the bed
+
+
+@dataclass(frozen=True)
+class PlateRecord:
+    file: str
+    material: PrintMaterial
+    bed_mm: Vec2
+    orientation: Literal["flat-flexure", "link-upright"]
+    objects: tuple[PlateObject, ...]
+
+
+@dataclass(frozen=True)
+class PredictionRecord:
+    """Forward statics at the target's (scaled) forces, per sample, in the finger frame."""
+
+    frame: str
+    force_n: Floats
+    target_fingertip_mm: tuple[Vec2, ...]
+    fingertip_mm: tuple[Vec2, ...]  # the printed (quantised) finger
+    error_mm: Floats
+    designed_fingertip_mm: tuple[Vec2, ...]  # before quantisation
+    designed_error_mm: Floats
+    joint_angles_rad: tuple[Floats, ...]  # samples x joints, printed finger
+    per_sample_stiffness_nmm_per_rad: tuple[tuple[float | None, ...], ...]  # (samples - 1) x joints
+
+
+@dataclass(frozen=True)
+class ErrorMetrics:
+    rms_error_mm: float
+    max_error_mm: float
+    end_error_mm: float
+
+
+@dataclass(frozen=True)
+class MetricsRecord:
+    before_quantisation: ErrorMetrics
+    after_quantisation: ErrorMetrics
+
+
+@dataclass(frozen=True)
+class IKRecord:
+    """The paper's method: how well its inverse kinematics met each sample."""
+
+    residual_mm: Floats
+    max_residual_mm: float
+
+
+@dataclass(frozen=True)
+class FitRecord:
+    """The constant-stiffness fit: what the path determines (joint numbers are 1-based)."""
+
+    match: Match
+    sensitivity_mm_per_log_k: Floats
+    sensitivity_normalised: Floats
+    identifiability_mm_per_log_k: Floats
+    poorly_determined_joints: tuple[int, ...]
+    routing_changed_from_papers_method: tuple[int, ...]
+    ratio_span_at_material_limit: bool
+    warning: str | None
+
+
+@dataclass(frozen=True)
+class DesignMethodRecord:
+    method: DesignMethod
+    ik: IKRecord | None = None  # paper's method
+    fit: FitRecord | None = None  # fit
+
+
+@dataclass(frozen=True)
+class FingerManifest:
+    """Everything ``fabgen build`` says about one finger (``manifest.json``)."""
+
+    design: DesignRecord
+    finger: str
+    modules: int
+    tendon_model: TendonModel
+    material: MaterialRecord
+    actuation: ActuationRecord
+    checks: ChecksRecord
+    joints: tuple[JointRecord, ...]
+    tendon: TendonRecord
+    prediction: PredictionRecord
+    metrics: MetricsRecord
+    design_method: DesignMethodRecord
+    assembly: tuple[str, ...]
+    parts: tuple[PartRecord, ...]
+    plates: tuple[PlateRecord, ...]
+    profiles: tuple[str, ...]
+    warnings: tuple[str, ...]
+
+    @property
+    def sides(self) -> tuple[Side, ...]:
+        """Each joint's routing side, proximal to distal."""
+        return tuple(j.routing for j in self.joints)
+
+    @property
+    def link_parts(self) -> tuple[PartRecord, ...]:
+        """The base, every link and the tip, by module (0 to n)."""
+        return tuple(sorted((p for p in self.parts if p.role is not PartRole.FLEXURE),
+                            key=lambda p: p.module))
+
+    @property
+    def flexure_parts(self) -> tuple[PartRecord, ...]:
+        """Every joint's flexure, by joint (1 to n)."""
+        return tuple(sorted((p for p in self.parts if p.role is PartRole.FLEXURE),
+                            key=lambda p: p.module))
+
+
+def frozen(array, missing_as_none: bool = False):
+    """A number or numpy array as a float or nested tuples of floats (NaN as None if asked)."""
+    def freeze(value):
+        if isinstance(value, list):
+            return tuple(freeze(v) for v in value)
+        return None if missing_as_none and not math.isfinite(value) else value
+
+    return freeze(np.asarray(array, dtype=float).tolist())

@@ -1,0 +1,176 @@
+"""Issue 8 §1: the manifest as typed records, one JSON conversion, one error type naming the field."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import re
+import types
+
+import pytest
+
+from fabgen.design import load_design
+from fabgen.enums import ChannelKind, DesignMethod, PartRole, Side, Slicer, TendonModel
+from fabgen.errors import ManifestError
+from fabgen.export.jsondoc import export_json
+from fabgen.fabrication import finger_files
+from fabgen.geometry.shapes import FlexureShape, LinkShape
+from fabgen.manifest import (MANIFEST_VERSION, FingerManifest, manifest_json, read_manifest,
+                             record_fields)
+from fabgen.solution import solve_finger
+
+from conftest import ROOT, SECOND, SIXTH, TEMPLATES
+
+NAME = "sixth/manifest.json"
+
+
+def made(path):
+    design = load_design(path)
+    return finger_files(design, solve_finger(design, design.fingers[0]))
+
+
+@pytest.fixture(scope="module")
+def builds(tmp_path_factory):
+    """The manifest of every design method, and switched joints with crossing links."""
+    folder = tmp_path_factory.mktemp("designs")
+    first = TEMPLATES / "fingertip-first-synergy.yaml"
+    for csv in TEMPLATES.glob("*.csv"):
+        (folder / csv.name).write_bytes(csv.read_bytes())
+    paper = folder / "paper.yaml"
+    paper.write_text(first.read_text().replace("design_method: fit", "design_method: paper"))
+    return {name: made(path) for name, path in
+            (("sixth", SIXTH), ("second", SECOND), ("fit", first), ("paper", paper))}
+
+
+def document(builds, name="sixth") -> dict:
+    return json.loads(builds[name].files["manifest.json"])
+
+
+def test_record_to_json_to_record_is_equal(builds):
+    for name, result in builds.items():
+        record = result.manifest
+        data = export_json(manifest_json(record))
+        assert data == result.files["manifest.json"], name  # the bytes fabrication wrote
+        again = read_manifest(data, NAME)
+        assert again == record and export_json(manifest_json(again)) == data, name
+        assert json.loads(data)["fabgen_manifest"] == MANIFEST_VERSION == 2
+
+
+def test_records_come_back_as_their_types(builds):
+    m = builds["second"].manifest
+    assert isinstance(m, FingerManifest) and m.tendon_model is TendonModel.EXACT
+    assert m.sides == (Side.SWITCHED,) + (Side.STRAIGHT,) * 6
+    for part in m.parts:
+        assert isinstance(part.shape, FlexureShape if part.role is PartRole.FLEXURE else LinkShape)
+    assert [p.stem for p in m.link_parts][:2] == ["link-00-base", "link-01-crossing"]
+    assert m.link_parts[1].channel is ChannelKind.CROSSING and m.flexure_parts[0].channel is None
+    assert document(builds, "second")["parts"][2]["shape"]["kind"] == "link"
+    settings = m.joints[0].print_settings
+    assert isinstance(settings, types.MappingProxyType) and set(settings) == set(Slicer)
+    with pytest.raises(TypeError):
+        settings[Slicer.CURA] = {}
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        m.joints[0].infill_pct = 50.0
+    assert isinstance(m.prediction.joint_angles_rad, tuple)
+    methods = {name: r.manifest.design_method for name, r in builds.items()}
+    assert methods["fit"].method is DesignMethod.FIT and methods["fit"].ik is None
+    assert methods["fit"].fit.poorly_determined_joints  # 1-based joint numbers
+    assert methods["paper"].method is DesignMethod.PAPER and methods["paper"].fit is None
+    assert methods["paper"].ik.max_residual_mm < 1e-6
+    assert methods["sixth"] == dataclasses.replace(methods["sixth"], ik=None, fit=None)
+    # samples where a joint did not move are None (JSON null), not NaN
+    per_sample = builds["fit"].manifest.prediction.per_sample_stiffness_nmm_per_rad
+    assert all(v is None or v == v for row in per_sample for v in row)
+
+
+def decode_error(builds, edit) -> str:
+    doc = copy.deepcopy(document(builds))
+    edit(doc)
+    with pytest.raises(ManifestError) as caught:
+        read_manifest(json.dumps(doc).encode(), NAME)
+    message = str(caught.value)
+    assert "\n" not in message and message.startswith(f"{NAME}: ") and len(message) < 400
+    return message.removeprefix(f"{NAME}: ")
+
+
+def _set(path: str, value):
+    def edit(doc):
+        *parents, last = re.findall(r"\w+|\[\d+\]", path)
+        for key in parents:
+            doc = doc[int(key[1:-1])] if key.startswith("[") else doc[key]
+        key = int(last[1:-1]) if last.startswith("[") else last
+        if value is KeyError:
+            del doc[key]
+        else:
+            doc[key] = value
+    return edit
+
+
+@pytest.mark.parametrize("path, value, message", [
+    ("parts[3].bounds_mm", KeyError, "parts[3].bounds_mm: missing"),
+    ("joints[0].infill_pct", "abc", "joints[0].infill_pct: must be a number, got 'abc'"),
+    ("joints[0].infill_pct", None, "joints[0].infill_pct: must be a number, got null"),
+    ("joints[2].stiffness_spread.samples_used", 2.5,
+     "joints[2].stiffness_spread.samples_used: must be an integer, got 2.5"),
+    ("parts[0].print_transform", [[1, 0, 0, 0]] * 3,
+     "parts[0].print_transform: must be a list of 4 lists of 4 numbers, got a list of 3"),
+    ("parts[0].print_transform[1]", [0, 1, 0],
+     "parts[0].print_transform[1]: must be a list of 4 numbers, got a list of 3"),
+    ("parts[0].print_transform", "identity",
+     "parts[0].print_transform: must be a list of 4 lists of 4 numbers, got 'identity'"),
+    ("parts[1].shape.kind", "cube", "parts[1].shape.kind: must be one of flexure, link, got 'cube'"),
+    ("parts[1].shape.kind", KeyError, "parts[1].shape.kind: missing"),
+    ("parts[1].shape.kind", ["link"], "parts[1].shape.kind: must be one of flexure, link, got a list of 1"),
+    ("joints[0].infill_pct", "y" * 500, "joints[0].infill_pct: must be a number, got 'yyyy"),
+    ("parts[1].shape.kind", "link", "parts[1].shape.thickness_mm: unknown field"),  # read as a link
+    ("joints[0].routing", "sideways", "joints[0].routing: must be one of straight, switched, got 'sideways'"),
+    ("parts[0].role", "wheel", "parts[0].role: must be one of base, flexure, link, tip, got 'wheel'"),
+    ("parts[0].colour", "red", "parts[0].colour: unknown field"),
+    ("parts[0].shape.tendon_offset_mm", 7.5, "parts[0].shape: invalid LinkShape: tendon_offset_mm"),
+    ("joints[0].print_settings.prusaslicer.perimeters", 1,
+     "joints[0].print_settings.prusaslicer.perimeters: must be text, got 1"),
+    ("joints[0].print_settings.bambu", {}, "joints[0].print_settings.bambu: must be one of"),
+    ("design_method.fit", {"match": "points"}, "design_method.fit.sensitivity_mm_per_log_k: missing"),
+    ("prediction.joint_angles_rad[4]", [0.0] * 6,
+     "prediction.joint_angles_rad[4]: must have 7 values (one per joint), got 6"),
+    ("prediction.error_mm", [0.0], "prediction.error_mm: must have 21 samples (as force_n), got 1"),
+    ("joints[1].index", 5, "joints[1].index: must be 2 (joints in order from 1), got 5"),
+    ("parts[2].module", 9, "parts: must hold one link per module 0 to 7"),
+    ("parts[0].role", "tip", "parts[0].role: module 0 must be base, got tip"),
+    ("modules", 6, "joints: must list 6 joints (modules), got 7"),
+])
+def test_a_bad_field_is_named_in_one_line(builds, path, value, message):
+    assert decode_error(builds, _set(path, value)).startswith(message)
+
+
+@pytest.mark.parametrize("version, message", [
+    (1, "written by an older fabgen (manifest version 1); rebuild with fabgen build"),
+    (KeyError, "written by an older fabgen (no manifest version); rebuild with fabgen build"),
+    (3, "written by a newer fabgen (manifest version 3); this fabgen reads version 2"),
+    ("2", "fabgen_manifest: must be an integer, got '2'"),
+    (True, "fabgen_manifest: must be an integer, got true"),
+])
+def test_another_version_is_refused(builds, version, message):
+    assert decode_error(builds, _set("fabgen_manifest", version)) == message
+
+
+def test_unreadable_json_is_not_a_manifest():
+    for data in (b"{not json", b"[1, 2]", b'{"fabgen_manifest": NaN}', b"\xff\xfe", b"[" * 100_000):
+        with pytest.raises(ManifestError, match=f"^{NAME}: not a fabgen manifest"):
+            read_manifest(data, NAME)
+
+
+def readme_fields() -> set[str]:
+    """Field paths in the first column of the README's manifest table."""
+    text = (ROOT / "README.md").read_text()
+    table = text.split("<!-- manifest fields -->")[1]
+    rows = [line for line in table.splitlines() if line.startswith("| `")]
+    return {path for row in rows for path in re.findall(r"`([^`]+)`", row.split(" | ")[0])}
+
+
+def test_readme_documents_every_manifest_field():
+    fields = {"fabgen_manifest", *record_fields()}
+    documented = readme_fields()
+    assert not fields - documented, f"add to the README's manifest table: {sorted(fields - documented)}"
+    assert not documented - fields, f"not manifest fields: {sorted(documented - fields)}"
