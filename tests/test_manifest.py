@@ -164,8 +164,9 @@ def test_unreadable_json_is_not_a_manifest():
 def readme_fields() -> set[str]:
     """Field paths in the first column of the README's manifest table."""
     text = (ROOT / "README.md").read_text()
-    table = text.split("<!-- manifest fields -->")[1]
-    rows = [line for line in table.splitlines() if line.startswith("| `")]
+    after = text.split("<!-- manifest fields -->\n")[1].splitlines()
+    table = after[: next(i for i, line in enumerate(after) if not line.startswith("|"))]
+    rows = [line for line in table if line.startswith("| `")]
     return {path for row in rows for path in re.findall(r"`([^`]+)`", row.split(" | ")[0])}
 
 
