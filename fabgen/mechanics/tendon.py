@@ -23,18 +23,16 @@ below ``h`` and the error reaches 24 % at ``q = -0.8``.
 
 A *switched* joint has its tendon on the other side: it is the mirror image of
 a straight one, ``J(q) = s T(s q)`` with ``s = +1`` straight, ``-1`` switched,
-and its length change is ``dl(s q)``.
+and its length change is ``dl(s q)``. ``model`` is a :class:`~fabgen.enums.TendonModel`
+(or its text).
 """
 
 from __future__ import annotations
 
-from typing import Literal
-
 import numpy as np
 
+from ..enums import TendonModel
 from ..units import TOLERANCES
-
-TendonModel = Literal["exact", "linear"]
 
 # Taylor coefficients of g(q) = 1 - 2 sin(q/2)/q = sum_n c_n q^(2n), n >= 1,
 # c_n = -(-1)^n / (4^n (2n+1)!).
@@ -79,48 +77,51 @@ def _g(q: np.ndarray, derivative: int) -> np.ndarray:
 
 
 def delta_length_mm(
-    angle_rad, length_mm: float, offset_mm: float, model: TendonModel = "exact"
+    angle_rad, length_mm: float, offset_mm: float, model: TendonModel = TendonModel.EXACT
 ) -> np.ndarray:
     """Tendon shortening across one straight-routed joint, eq. (10) (``exact``) or (12)."""
     q = np.asarray(angle_rad, dtype=float)
-    if model == "linear":
+    if model == TendonModel.LINEAR:
         return offset_mm * q
     return 2.0 * offset_mm * np.sin(q / 2.0) + length_mm * _g(q, 0)
 
 
 def jacobian_mm(
-    angle_rad, length_mm: float, offset_mm: float, model: TendonModel = "exact"
+    angle_rad, length_mm: float, offset_mm: float, model: TendonModel = TendonModel.EXACT
 ) -> np.ndarray:
     """Tendon Jacobian ``T = d dl / dq`` of one straight joint, eq. (11) or (12), in mm/rad."""
     q = np.asarray(angle_rad, dtype=float)
-    if model == "linear":
+    if model == TendonModel.LINEAR:
         return np.full_like(q, offset_mm)
     return offset_mm * np.cos(q / 2.0) + length_mm * _g(q, 1)
 
 
 def jacobian_slope_mm(
-    angle_rad, length_mm: float, offset_mm: float, model: TendonModel = "exact"
+    angle_rad, length_mm: float, offset_mm: float, model: TendonModel = TendonModel.EXACT
 ) -> np.ndarray:
     """``dT/dq`` of one straight joint (derivative of eq. 11), in mm/rad²."""
     q = np.asarray(angle_rad, dtype=float)
-    if model == "linear":
+    if model == TendonModel.LINEAR:
         return np.zeros_like(q)
     return -0.5 * offset_mm * np.sin(q / 2.0) + length_mm * _g(q, 2)
 
 
-def routed_delta_length_mm(angle_rad, side, length_mm, offset_mm, model: TendonModel = "exact"):
+def routed_delta_length_mm(angle_rad, side, length_mm, offset_mm,
+                           model: TendonModel = TendonModel.EXACT):
     """Length change of a joint routed on ``side`` (+1 straight, -1 switched): ``dl(s q)``."""
     s = np.asarray(side, dtype=float)
     return delta_length_mm(s * np.asarray(angle_rad, dtype=float), length_mm, offset_mm, model)
 
 
-def routed_jacobian_mm(angle_rad, side, length_mm, offset_mm, model: TendonModel = "exact"):
+def routed_jacobian_mm(angle_rad, side, length_mm, offset_mm,
+                       model: TendonModel = TendonModel.EXACT):
     """Jacobian of a joint routed on ``side``: ``J(q) = s T(s q)``."""
     s = np.asarray(side, dtype=float)
     return s * jacobian_mm(s * np.asarray(angle_rad, dtype=float), length_mm, offset_mm, model)
 
 
-def routed_jacobian_slope_mm(angle_rad, side, length_mm, offset_mm, model: TendonModel = "exact"):
+def routed_jacobian_slope_mm(angle_rad, side, length_mm, offset_mm,
+                             model: TendonModel = TendonModel.EXACT):
     """``dJ/dq = T'(s q)`` for a joint routed on ``side`` (``s**2 = 1``)."""
     s = np.asarray(side, dtype=float)
     return jacobian_slope_mm(s * np.asarray(angle_rad, dtype=float), length_mm, offset_mm, model)

@@ -1,0 +1,205 @@
+"""The planar finger chain: one record, one set of kinematics (Sec. II, eqs. 10-11).
+
+A finger of ``n`` modules. Flexure ``i`` is a circular arc of length ``l_i``
+turning by the joint angle ``q_i``; link ``i`` is rigid, of length ``a_i``; the
+tendon runs at the offset ``h_i`` from the flexure's mid-plane (eq. 10). Frame:
+origin on the flexure mid-plane at the distal face of the base link, x along
+the straight finger, y toward the side to which straight routing curls it. The
+fingertip is the distal end of the tip link; its heading is ``phi = sum_i q_i``.
+
+The arc turning by ``q`` from heading ``theta`` moves its end by
+``R(theta) c(q)``, with the chord (:func:`arc_chord_mm`)::
+
+    c(q)  = l (sin q / q, (1 - cos q) / q)
+    c'(q) = l ((q cos q - sin q) / q**2, (q sin q - 1 + cos q) / q**2)
+
+Fingertip Jacobian. Let ``theta_j = q_1 + ... + q_j`` and ``E_j`` the distal
+end of arc ``j``; everything distal of ``E_j`` turns rigidly with ``q_j``, so::
+
+    d p / d q_j = R(theta_(j-1)) c'(q_j) + perp(p - E_j),   perp(x, y) = (-y, x)
+    d phi / d q_j = 1
+
+``c`` and ``c'`` are 0/0 at ``q = 0``: ``c`` is written with ``sinc``, which is
+exact there, and ``c'`` uses its Taylor series below ``|q| < TOLERANCES.series_rad``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..enums import TendonModel
+from ..errors import SolveError
+from ..units import TOLERANCES
+from .tendon import routed_delta_length_mm, routed_jacobian_mm, routed_jacobian_slope_mm
+
+# Taylor coefficients of c'(q) / l: odd powers of q for x, even powers for y.
+_DX_COEFFS = (-1.0 / 3.0, 1.0 / 30.0, -1.0 / 840.0, 1.0 / 45360.0, -1.0 / 3991680.0)
+_DY_COEFFS = (0.5, -1.0 / 8.0, 1.0 / 144.0, -1.0 / 5760.0, 1.0 / 403200.0)
+
+
+def arc_chord_mm(angle_rad, length_mm) -> tuple[np.ndarray, np.ndarray]:
+    """Local displacement of an arc of length ``l`` turning by ``q``: (l sin q / q, l (1 - cos q) / q).
+
+    Exact at ``q = 0`` (``sinc``): ``(1 - cos q) / q = (q / 2) sinc(q / 2)**2``.
+    """
+    q = np.asarray(angle_rad, dtype=float)
+    sinc_q = np.sinc(q / np.pi)  # sin(q)/q
+    half = np.sinc(q / (2.0 * np.pi))  # sin(q/2)/(q/2)
+    return length_mm * sinc_q, length_mm * 0.5 * q * half**2
+
+
+def arc_chord_slope_mm(angle_rad, length_mm) -> tuple[np.ndarray, np.ndarray]:
+    """``c'(q)`` of :func:`arc_chord_mm`, (x, y), by its Taylor series near ``q = 0``."""
+    q = np.asarray(angle_rad, dtype=float)
+    small = np.abs(q) < TOLERANCES.series_rad
+    safe = np.where(small, 1.0, q)
+    s, c = np.sin(safe), np.cos(safe)
+    dx = (safe * c - s) / safe**2
+    dy = (safe * s - 1.0 + c) / safe**2
+    q2 = q * q
+    series_x = np.zeros_like(q)
+    series_y = np.zeros_like(q)
+    for cx, cy in zip(reversed(_DX_COEFFS), reversed(_DY_COEFFS)):  # Horner in q**2
+        series_x = series_x * q2 + cx
+        series_y = series_y * q2 + cy
+    return (length_mm * np.where(small, series_x * q, dx),
+            length_mm * np.where(small, series_y, dy))
+
+
+def _joint_count(values, n_joints: int | None) -> int:
+    sizes = {np.asarray(v).size for v in values if np.ndim(v) > 0}
+    if n_joints is not None:
+        sizes.add(int(n_joints))
+    if len(sizes) != 1:
+        raise SolveError("", "the number of joints is ambiguous: give n_joints or per-joint "
+                         f"arrays of one length (got lengths {sorted(sizes)})")
+    return sizes.pop()
+
+
+def _read_only(value, name: str, n: int, minimum: float, strict: bool) -> np.ndarray:
+    array = np.array(np.broadcast_to(np.asarray(value, dtype=float), (n,)) if np.ndim(value) == 0
+                     else np.asarray(value, dtype=float))
+    if array.shape != (n,):
+        raise SolveError("", f"{name} has {array.size} values for {n} joints")
+    if not np.all(np.isfinite(array)):
+        raise SolveError("", f"{name} has non-finite values")
+    low = array <= minimum if strict else array < minimum
+    if np.any(low):
+        joint = int(np.argmax(low)) + 1
+        raise SolveError("", f"{name} must be {'>' if strict else '>='} {minimum:g}, "
+                         f"got {array[joint - 1]:g}", joint=joint)
+    array.flags.writeable = False
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class Chain:
+    """Planar finger chain: flexure i is a circular arc of length l_i turning by q_i, link i rigid."""
+
+    flexure_length_mm: np.ndarray  # (n,) read-only
+    offset_mm: np.ndarray  # (n,) tendon offset h_i of eq. (10)
+    link_length_mm: np.ndarray  # (n,)
+    model: TendonModel = TendonModel.EXACT
+
+    def __post_init__(self) -> None:
+        n = np.asarray(self.flexure_length_mm).size
+        for name, minimum, strict in (("flexure_length_mm", 0.0, True), ("offset_mm", 0.0, False),
+                                      ("link_length_mm", 0.0, False)):
+            object.__setattr__(self, name, _read_only(getattr(self, name), name, n, minimum, strict))
+        if n < 1:
+            raise SolveError("", "a finger needs at least one joint")
+        try:
+            object.__setattr__(self, "model", TendonModel(self.model))
+        except ValueError:
+            raise SolveError("", f"tendon model must be one of {', '.join(TendonModel.values())}, "
+                             f"got {self.model!r}") from None
+
+    @classmethod
+    def of(cls, flexure_length_mm, offset_mm, link_length_mm, model=TendonModel.EXACT,
+           n_joints: int | None = None) -> "Chain":
+        """The chain; scalars broadcast to the length of the array arguments (or ``n_joints``)."""
+        values = (flexure_length_mm, offset_mm, link_length_mm)
+        n = _joint_count(values, n_joints)
+        l, h, link = (v if np.ndim(v) else np.full(n, float(v)) for v in values)
+        return cls(l, h, link, model)
+
+    @property
+    def n_joints(self) -> int:
+        return int(self.flexure_length_mm.size)
+
+    @property
+    def length_mm(self) -> float:
+        """Straight finger: ``sum(l + a)``; the rest fingertip is ``(length_mm, 0)``."""
+        return float(np.sum(self.flexure_length_mm + self.link_length_mm))
+
+    def angles(self, angle_rad) -> np.ndarray:
+        """``angle_rad`` as samples × joints, checked against the chain."""
+        q = np.atleast_2d(np.asarray(angle_rad, dtype=float))
+        if q.ndim != 2 or q.shape[1] != self.n_joints:
+            raise SolveError("", f"joint angles of shape {np.shape(angle_rad)} for a chain of "
+                             f"{self.n_joints} joints")
+        return q
+
+    def poses_mm(self, angle_rad) -> tuple[np.ndarray, np.ndarray]:
+        """Points (S, 2n+1, 2): the origin, then per module the end of its flexure and of its
+        link (the last point is the fingertip); and their headings (S, 2n+1)."""
+        q = self.angles(angle_rad)
+        samples, n = q.shape
+        theta = np.cumsum(q, axis=1)
+        before = np.concatenate([np.zeros((samples, 1)), theta[:, :-1]], axis=1)
+        dx, dy = arc_chord_mm(q, self.flexure_length_mm)
+        cb, sb = np.cos(before), np.sin(before)
+        steps = np.empty((samples, 2 * n, 2))
+        steps[:, 0::2] = np.stack([cb * dx - sb * dy, sb * dx + cb * dy], axis=-1)
+        steps[:, 1::2] = self.link_length_mm[None, :, None] * np.stack([np.cos(theta), np.sin(theta)],
+                                                                       axis=-1)
+        points = np.zeros((samples, 2 * n + 1, 2))
+        points[:, 1:] = np.cumsum(steps, axis=1)  # in chain order: arc 1, link 1, arc 2, ...
+        heading = np.zeros((samples, 2 * n + 1))
+        heading[:, 1::2] = theta
+        heading[:, 2::2] = theta
+        return points, heading
+
+    def tip_pose_mm(self, angle_rad) -> tuple[np.ndarray, np.ndarray]:
+        """Fingertip (S, 2) and its heading ``phi = sum q`` (S,)."""
+        points, heading = self.poses_mm(angle_rad)
+        return points[:, -1], heading[:, -1]
+
+    def tip_jacobian_mm(self, angle_rad) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Fingertip (S, 2), ``d tip / d q`` (S, 2, n, mm/rad) and heading (S,).
+
+        ``d p / d q_j = R(theta_(j-1)) c'(q_j) + perp(p - E_j)`` (module docstring).
+        """
+        q = self.angles(angle_rad)
+        points, heading = self.poses_mm(q)
+        tip = points[:, -1]
+        dx, dy = arc_chord_slope_mm(q, self.flexure_length_mm)
+        before = heading[:, 0:-1:2]
+        cb, sb = np.cos(before), np.sin(before)
+        lever = tip[:, None, :] - points[:, 1::2]
+        jx = cb * dx - sb * dy - lever[..., 1]
+        jy = sb * dx + cb * dy + lever[..., 0]
+        return tip, np.stack([jx, jy], axis=1), heading[:, -1]
+
+    # ---------------------------------------------------------------- the tendon, eqs. (10)-(11)
+
+    def tendon_shortening_mm(self, angle_rad, sides) -> np.ndarray:
+        """Per joint, the tendon's length change ``dl(s_i q_i)`` (S, n), eq. (10) or (12)."""
+        return routed_delta_length_mm(self.angles(angle_rad), _sides(sides),
+                                      self.flexure_length_mm, self.offset_mm, self.model)
+
+    def tendon_jacobian_mm(self, angle_rad, sides) -> np.ndarray:
+        """Per joint, ``J_i(q_i) = s_i T(s_i q_i)`` (S, n), eq. (11) or (12), mm/rad."""
+        return routed_jacobian_mm(self.angles(angle_rad), _sides(sides),
+                                  self.flexure_length_mm, self.offset_mm, self.model)
+
+    def tendon_slope_mm(self, angle_rad, sides) -> np.ndarray:
+        """Per joint, ``dJ_i/dq_i = T'(s_i q_i)`` (S, n), mm/rad²."""
+        return routed_jacobian_slope_mm(self.angles(angle_rad), _sides(sides),
+                                        self.flexure_length_mm, self.offset_mm, self.model)
+
+
+def _sides(sides) -> np.ndarray:
+    return np.asarray(sides, dtype=float)[None, :]
