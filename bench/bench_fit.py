@@ -1,19 +1,24 @@
 """Time the constant-stiffness fit and the forward simulation behind it.
 
-    python bench/bench_fit.py [--runs 5]
+    python bench/bench_fit.py [--runs 5] [--method trf|dogbox|lm]
 
-Reference finger (7 modules, l = 13 mm, h = 6 mm, links 14 mm), tendon force
-0 -> 1 N. Prints the median wall time of:
+Reference finger (7 modules, l = 13 mm, h = 6 mm, links 14 mm), the three
+fingertip targets of ``tests/data`` (41 samples, tendon force 0 -> 1 N): (a) the
+first synergy's path, (b) the proximal-switched design's path, both exactly
+reachable, and (c) the logarithmic spiral that constant stiffness can only
+approximate (the worst case: every start, refinement and routing flip runs).
+Prints per target and match mode the median wall time of ``fit_stiffness``, the
+forward-model evaluations it made and its RMS error. Targets (issue 8/11):
+(a) points <= 0.3 s at ~6e-10 mm RMS, (c) points <= 1.5 s at 3.08 mm RMS.
 
-- ``fit_stiffness`` on 50 samples (target: under 2 s on a 2-core machine), for an
-  exactly reachable path (the first synergy's) and for the logarithmic spiral
-  that constant stiffness can only approximate (the worst case: every start,
-  refinement and routing flip runs), in both match modes;
-- a forward simulation of 1,000 force samples, equilibrium
-  (``solve_joint_angles_rad``) plus fingertip (target: under 10 ms).
+``--method`` swaps the SciPy method behind :mod:`fabgen.mechanics.lsq` for the
+comparison its docstring cites (``lm`` has no bounds: it runs unbounded, the
+model clipping its parameters into the box, and without the stopping rules).
 
-Each figure is the median of ``--runs`` runs (the forward simulation: 20x as
-many) after one warm-up run.
+Then a forward simulation of 1,000 force samples, equilibrium
+(``solve_joint_angles_rad``) plus fingertip (target: under 10 ms). Each figure
+is the median of ``--runs`` runs (the forward simulation: 20x as many) after one
+warm-up run.
 """
 
 from __future__ import annotations
@@ -21,15 +26,25 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from pathlib import Path
 
 import numpy as np
+import scipy.optimize
 
+import fabgen.mechanics.fitmodel as fitmodel
+from fabgen.errors import SolveError
+from fabgen.mechanics.chain import Chain
 from fabgen.mechanics.fit import fit_stiffness
-from fabgen.mechanics.ik import fingertip_pose
-from fabgen.mechanics.statics import fingertip_mm, solve_joint_angles_rad
+from fabgen.mechanics.statics import solve_joint_angles_rad
 
-N, L_MM, H_MM, LINK_MM = 7, 13.0, 6.0, 14.0
+DATA = Path(__file__).resolve().parent.parent / "tests" / "data"
+TARGETS = {"(a) first synergy": "fingertip_first_synergy.csv",
+           "(b) proximal switched": "fingertip_proximal_switched.csv",
+           "(c) log spiral": "fingertip_log_spiral.csv"}
+N = 7
+CHAIN = Chain.of(13.0, 6.0, 14.0, n_joints=N)
 FIRST_SYNERGY = np.array([6.6, 7.7, 9.2, 11.5, 15.3, 23.1, 46.1])
+EVALUATIONS = [0]
 
 
 def median_seconds(work, runs: int) -> float:
@@ -42,49 +57,75 @@ def median_seconds(work, runs: int) -> float:
     return statistics.median(times)
 
 
-def spiral(force: np.ndarray, r0=140.0, b=0.2) -> np.ndarray:
-    t, t0 = np.pi * force, -np.arctan(b)
-    pole = np.array([N * (L_MM + LINK_MM), 0.0]) - r0 * np.array([np.cos(t0), np.sin(t0)])
-    r = r0 * np.exp(-b * t)
-    return pole + r[:, None] * np.stack([np.cos(t0 + t), np.sin(t0 + t)], axis=1)
+def load(name: str):
+    lines = [line for line in (DATA / name).read_text().splitlines() if not line.startswith("#")]
+    rows = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    return rows[:, 0], rows[:, 1:]
+
+
+def use_method(method: str) -> None:
+    """Make every ``scipy.optimize.least_squares`` call of the fit use ``method``."""
+    original = scipy.optimize.least_squares
+
+    def swapped(*args, **kwargs):
+        kwargs["method"] = method
+        if method == "lm":  # no bounds, no callback
+            kwargs.pop("bounds")
+            kwargs.pop("callback")
+        return original(*args, **kwargs)
+
+    scipy.optimize.least_squares = swapped
+
+
+def count_evaluations() -> None:
+    """Count the fit's forward-model evaluations (each one solves the statics once)."""
+    solve = fitmodel.solve_joint_angles_rad
+
+    def counted(*args, **kwargs):
+        EVALUATIONS[0] += 1
+        return solve(*args, **kwargs)
+
+    fitmodel.solve_joint_angles_rad = counted
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--runs", type=int, default=5)
-    runs = parser.parse_args().runs
+    parser.add_argument("--method", default="trf", choices=("trf", "dogbox", "lm"))
+    args = parser.parse_args()
+    if args.method != "trf":
+        use_method(args.method)
+    count_evaluations()
 
-    force = np.linspace(0.0, 1.0, 50)
-    flexures = np.full(N, L_MM)
-    synergy = fingertip_mm(solve_joint_angles_rad(FIRST_SYNERGY, np.ones(N), force, L_MM, H_MM),
-                           L_MM, LINK_MM)
-    targets = {"first-synergy path": synergy, "log spiral": spiral(force)}
-    print(f"fit_stiffness, {N} joints, {force.size} samples (target < 2 s), median of {runs}:")
-    for name, xy in targets.items():
+    print(f"fit_stiffness ({args.method}), {N} joints, median of {args.runs}:")
+    for label, name in TARGETS.items():
+        force, xy = load(name)
         for match in ("points", "path"):
-            fit = fit_stiffness(xy, force, flexures, H_MM, LINK_MM, match=match)
+            EVALUATIONS[0] = 0
+            try:
+                fit = fit_stiffness(CHAIN, xy, force, match=match)
+            except SolveError as error:  # lm, unbounded, can leave the material's range
+                print(f"  {label:<22} {match:<6} failed: {error}")
+                continue
+            evaluations = EVALUATIONS[0]
             seconds = median_seconds(
-                lambda xy=xy, match=match: fit_stiffness(xy, force, flexures, H_MM, LINK_MM,
-                                                         match=match), runs)
-            print(f"  {name:<19} {match:<6} {seconds:6.3f} s   (RMS {fit.rms_error_mm:.3g} mm)")
+                lambda xy=xy, force=force, match=match: fit_stiffness(CHAIN, xy, force, match=match),
+                args.runs)
+            print(f"  {label:<22} {match:<6} {seconds:6.3f} s  {evaluations:5d} evaluations  "
+                  f"RMS {fit.rms_error_mm:.3g} mm  routing {''.join('+-'[s < 0] for s in fit.sides)}")
 
     many = np.linspace(0.0, 1.0, 1000)
 
-    def forward_statics():
-        fingertip_mm(solve_joint_angles_rad(FIRST_SYNERGY, np.ones(N), many, L_MM, H_MM), L_MM, LINK_MM)
-
-    def forward_vectorised():
-        fingertip_pose(solve_joint_angles_rad(FIRST_SYNERGY, np.ones(N), many, L_MM, H_MM),
-                       L_MM, LINK_MM)
+    def forward():
+        CHAIN.tip_pose_mm(solve_joint_angles_rad(CHAIN, FIRST_SYNERGY, np.ones(N), many))
 
     def equilibrium_only():
-        solve_joint_angles_rad(FIRST_SYNERGY, np.ones(N), many, L_MM, H_MM)
+        solve_joint_angles_rad(CHAIN, FIRST_SYNERGY, np.ones(N), many)
 
-    print(f"forward simulation, {many.size} force samples (target < 10 ms), median of {20 * runs}:")
-    for name, work in (("equilibrium + statics.fingertip_mm", forward_statics),
-                       ("equilibrium + ik.fingertip_pose", forward_vectorised),
+    print(f"forward simulation, {many.size} force samples (target < 10 ms), median of {20 * args.runs}:")
+    for name, work in (("equilibrium + Chain.tip_pose_mm", forward),
                        ("equilibrium alone", equilibrium_only)):
-        print(f"  {name:<36} {1e3 * median_seconds(work, 20 * runs):6.2f} ms")
+        print(f"  {name:<32} {1e3 * median_seconds(work, 20 * args.runs):6.2f} ms")
 
 
 if __name__ == "__main__":

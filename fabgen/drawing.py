@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .mechanics.statics import arc_chord_mm, chain_poses_mm
+from .mechanics.chain import Chain, arc_chord_mm
 
 
 def _finger_outline(q: np.ndarray, flexure_mm: np.ndarray, links: list[dict], base: dict):
     """Outline polylines of the finger at joint angles ``q``: link rectangles and flexure arcs."""
-    points, heading = chain_poses_mm(q[None, :], flexure_mm, np.array([k["length_mm"] for k in links]))
+    points, heading = Chain.of(flexure_mm, 0.0, [k["length_mm"] for k in links]).poses_mm(q)
 
     def rectangle(x, y, theta, length, height):
         corners = np.array([[0, -height / 2], [length, -height / 2], [length, height / 2],

@@ -19,9 +19,9 @@ import numpy as np
 
 from .design import Design
 from .drawing import report_files
-from .mechanics.stiffness import ROUTING_OF
+from .enums import Side
 from .mechanics.tendon import routed_delta_length_mm
-from .solution import FingerSolution, finger_geometry
+from .solution import FingerSolution
 
 Progress = Callable[[str, int, int], None]  # (what, done, total)
 
@@ -70,7 +70,7 @@ def plan_parts(solution: FingerSolution) -> tuple[PartPlan, ...]:
             width_mm=f.width_mm)))
         tip = i == n
         entry, exit_ = sides[i - 1], sides[i - 1] if tip else sides[i]
-        kind = "tip" if tip else ROUTING_OF[1 if entry == exit_ else -1]
+        kind = "tip" if tip else Side(1 if entry == exit_ else -1).label
         plans.append(PartPlan(f"link-{i:02d}-{kind}", "tip" if tip else "link", i, link_shape(
             module.link, module.tendon, entry, exit_, True, not tip, tip)))
     return tuple(plans)
@@ -94,7 +94,7 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
 
     finger = solution.finger
     n = finger.n_joints
-    l, h, _ = finger_geometry(finger)
+    l, h = solution.chain.flexure_length_mm, solution.chain.offset_mm
     sides = np.array(solution.stiffness.sides)
     plan = solution.infill
     k = solution.stiffness_nmm_per_rad
@@ -109,7 +109,7 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
         table = solution.tables[i]
         joints.append({
             "index": i + 1,
-            "routing": ROUTING_OF[int(sides[i])],
+            "routing": Side(int(sides[i])).label,
             "stiffness_nmm_per_rad": k[i],
             "stiffness_eq9_nmm_per_rad": k_eq9[i],
             "stiffness_eq9_difference_pct": 100.0 * (k_eq9[i] - k[i]) / k[i],

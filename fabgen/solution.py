@@ -4,24 +4,32 @@ Joint stiffness from the target (eq. 9 and its consistent form, the paper's
 IK method, or the constant-stiffness fit), routing (Remark 3), scale (Remark 1),
 infill on the material table, and the predicted motion of the designed and of
 the quantised finger (forward statics). Pure: no files, no meshes.
+
+The finger's geometry is built once, :func:`finger_chain`. The fit already
+returns the designed finger's motion, eq. (9) along it and its window of
+scales; only the paper's method and joint targets need forward statics for the
+designed finger.
 """
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 
 from .design import Design, FingerSpec, FingertipTrajectory, JointTrajectory
+from .enums import DesignMethod, InfillMapping, ScaleMode
 from .errors import SolveError
 from .materials import (FlexureGeometry, InfillPlan, MaterialTable, plan_infill, scale_to_geometry,
                         stiffness_range)
-from .mechanics.fit import (WARN_RMS_FRACTION_OF_LENGTH, FitResult, fit_stiffness, paper_method,
-                            tracking_error)
+from .mechanics.chain import Chain
+from .mechanics.fit import WARN_RMS_FRACTION_OF_LENGTH, FitResult, fit_stiffness
 from .mechanics.ik import IKResult
-from .mechanics.scale import Scaling, scale_stiffness
-from .mechanics.statics import fingertip_mm, solve_joint_angles_rad
-from .mechanics.stiffness import ROUTING_OF, SIDE_OF, StiffnessDesign, design_stiffness
+from .mechanics.paper import paper_method
+from .mechanics.path import FingertipTarget, TrackingError, tracking_error
+from .mechanics.scale import Scaling, material_window
+from .mechanics.stiffness import StiffnessDesign, design_stiffness
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,6 +39,11 @@ class Prediction:
     angle_rad: np.ndarray  # samples × joints
     fingertip_mm: np.ndarray  # samples × 2
     error_mm: np.ndarray  # distance to the target fingertip (or path, for match: path), per sample
+
+    @classmethod
+    def of(cls, tracking: TrackingError) -> "Prediction":
+        return cls(angle_rad=tracking.angle_rad, fingertip_mm=tracking.predicted_xy_mm,
+                   error_mm=tracking.error_mm)
 
     @property
     def rms_error_mm(self) -> float:
@@ -54,6 +67,7 @@ class FingerSolution:
     """Everything fabgen decides for one finger, before any mesh."""
 
     finger: FingerSpec
+    chain: Chain
     stiffness: StiffnessDesign  # in the trajectory's own force units
     scaling: Scaling
     tables: tuple[MaterialTable, ...]  # per joint, for its flexure geometry
@@ -62,7 +76,7 @@ class FingerSolution:
     target_fingertip_mm: np.ndarray
     designed: Prediction
     quantised: Prediction
-    method: str = "joint-trajectory"  # or "paper" / "fit" for a fingertip target
+    method: DesignMethod = DesignMethod.JOINT_TRAJECTORY  # or paper / fit for a fingertip target
     ik: IKResult | None = None  # paper's method: inverse kinematics per sample
     fit: FitResult | None = None  # the constant-stiffness fit
 
@@ -78,100 +92,104 @@ class FingerSolution:
     def warnings(self) -> tuple[str, ...]:
         """What the user should know although the design went through."""
         out = [self.fit.warning] if self.fit is not None and self.fit.warning else []
-        length = self.finger.rest_fingertip_mm[0]
-        if self.method == "paper" and self.designed.rms_error_mm > WARN_RMS_FRACTION_OF_LENGTH * length:
+        length = self.chain.length_mm
+        if self.method == DesignMethod.PAPER \
+                and self.designed.rms_error_mm > WARN_RMS_FRACTION_OF_LENGTH * length:
             out.append(
                 f"the paper's method misses the target by {self.designed.rms_error_mm:.3g} mm RMS "
                 f"({self.designed.max_error_mm:.3g} mm at worst): the inverse kinematics of a "
                 "redundant finger need not pick the motion the finger makes; design_method: fit "
                 "searches the stiffness against the path itself")
         act = self.finger.actuation
-        if act.scale == "fit-material" and act.max_force_n is not None \
+        if ScaleMode(act.scale) is ScaleMode.FIT_MATERIAL and act.max_force_n is not None \
                 and self.scaling.max_force_n > act.max_force_n:
             out.append(f"the scaled finger needs {self.scaling.max_force_n:.3g} N, more than "
                        f"actuation.max_force_n = {act.max_force_n:g} N")
         return tuple(out)
 
 
-def finger_geometry(finger: FingerSpec):
-    l = np.array([m.flexure.length_mm for m in finger.modules])
-    h = np.array([m.tendon.offset_mm for m in finger.modules])
-    link = np.array([m.link.length_mm for m in finger.modules])
-    return l, h, link
+def finger_chain(finger: FingerSpec) -> Chain:
+    """The finger's planar chain: flexure lengths, tendon offsets, link lengths, tendon model."""
+    return Chain.of([m.flexure.length_mm for m in finger.modules],
+                    [m.tendon.offset_mm for m in finger.modules],
+                    [m.link.length_mm for m in finger.modules], finger.tendon_model)
 
 
-def _predict(stiffness, sides, force_n, finger: FingerSpec, target_tip: np.ndarray) -> Prediction:
-    l, h, link = finger_geometry(finger)
-    if isinstance(finger.target, FingertipTrajectory):  # the fit's own measure (points or path)
-        tracked = tracking_error(stiffness, sides, target_tip, force_n, l, h, link,
-                                 finger.tendon_model, finger.match, finger.target.phi_rad)
-        return Prediction(angle_rad=tracked.angle_rad, fingertip_mm=tracked.predicted_xy_mm,
-                          error_mm=tracked.error_mm)
-    q = solve_joint_angles_rad(stiffness, sides, force_n, l, h, finger.tendon_model)
-    tip = fingertip_mm(q, l, link)
-    return Prediction(angle_rad=q, fingertip_mm=tip,
-                      error_mm=np.linalg.norm(tip - target_tip, axis=1))
+@contextmanager
+def _within(field: str):
+    """Mechanics errors name joints; here they get the design field they belong to."""
+    try:
+        yield
+    except SolveError as error:
+        raise error.within(field) from None
 
 
-def _design_from_target(finger: FingerSpec, k_range: tuple[float, float]):
-    """Relative stiffness and routing from the target: eq. (9), the paper's IK method, or the fit."""
-    l, h, link = finger_geometry(finger)
-    target, model = finger.target, finger.tendon_model
+def _checked_target(finger: FingerSpec, chain: Chain) -> FingertipTarget:
+    """What every prediction is compared with: the target fingertip (the fit's own measure)."""
+    target = finger.target
     if isinstance(target, JointTrajectory):
-        return design_stiffness(target.angle_rad, target.force_n, l, h, model, finger.routing), None, None
-    if finger.design_method == "paper":
-        ik, stiffness = paper_method(target.xy_mm, target.force_n, l, h, link, model, target.phi_rad,
-                                     routing=finger.routing)
-        return stiffness, ik, None
-    forced = [SIDE_OF.get(r, 0) for r in finger.routing]  # auto: the fit searches the routing
-    fit = fit_stiffness(target.xy_mm, target.force_n, l, h, link, model, finger.match,
-                        target.phi_rad, k_range_nmm_per_rad=k_range, sides=forced)
-    # eq. (9) and Remark 2 along the fitted finger's own motion (consistent form returns the fit)
-    q = solve_joint_angles_rad(fit.fitted_nmm_per_rad, fit.sides, target.force_n, l, h, model)
-    stiffness = design_stiffness(q, target.force_n, l, h, model, [ROUTING_OF[s] for s in fit.sides])
-    return stiffness, None, fit
+        return FingertipTarget.of(chain.tip_pose_mm(target.angle_rad)[0], target.force_n)
+    return FingertipTarget.of(target.xy_mm, target.force_n, finger.match, target.phi_rad)
 
 
-def _plan_per_joint(tables, stiffness, mapping: str, step_pct: float) -> InfillPlan:
+def _design_from_target(finger: FingerSpec, chain: Chain, ranges: np.ndarray):
+    """Stiffness, routing and the window of scales: eq. (9), the paper's IK method, or the fit."""
+    target = finger.target
+    if isinstance(target, FingertipTrajectory) \
+            and DesignMethod(finger.design_method) is DesignMethod.FIT:
+        fit = fit_stiffness(chain, target.xy_mm, target.force_n, finger.match, target.phi_rad,
+                            k_range_nmm_per_rad=(ranges[:, 0], ranges[:, 1]),
+                            routing=finger.routing)
+        return fit.design, fit.window, None, fit
+    ik = None
+    if isinstance(target, JointTrajectory):
+        stiffness = design_stiffness(chain, target.angle_rad, target.force_n, finger.routing)
+    else:
+        ik, stiffness = paper_method(chain, target.xy_mm, target.force_n, target.phi_rad,
+                                     finger.routing)
+    window = material_window(stiffness.stiffness_nmm_per_rad, float(target.force_n[-1]),
+                             ranges[:, 0], ranges[:, 1])
+    return stiffness, window, ik, None
+
+
+def _plan_per_joint(tables, stiffness, mapping: InfillMapping, step_pct: float) -> InfillPlan:
     plans = [plan_infill(t, np.array([k]), mapping, step_pct) for t, k in zip(tables, stiffness)]
     stack = {name: np.concatenate([getattr(p, name) for p in plans])
              for name in ("infill_exact_pct", "infill_pct", "stiffness_quantised_nmm_per_rad",
                           "young_modulus_mpa", "lateral_stiffness_nmm_per_rad",
                           "torsional_stiffness_nmm_per_rad")}
-    return InfillPlan(mapping=mapping, step_pct=step_pct, **stack)
+    return InfillPlan(mapping=InfillMapping(mapping), step_pct=step_pct, **stack)
 
 
 def solve_finger(design: Design, finger: FingerSpec) -> FingerSolution:
     """Stage 1: stiffness, routing, scale, infill and predicted motion of one finger."""
-    l, h, link = finger_geometry(finger)
-    target = finger.target
+    chain = finger_chain(finger)
     material = design.material
     tables = tuple(
         scale_to_geometry(material.table, FlexureGeometry(
             m.flexure.length_mm, m.flexure.thickness_mm, m.flexure.width_mm))
         for m in finger.modules)
     ranges = np.array([stiffness_range(t, material.mapping) for t in tables])
-    try:
-        stiffness, ik, fit = _design_from_target(
-            finger, (float(ranges[:, 0].max()), float(ranges[:, 1].min())))
-        scaling = scale_stiffness(stiffness.stiffness_nmm_per_rad, float(target.force_n[-1]),
-                                  ranges[:, 0], ranges[:, 1], finger.actuation.scale,
-                                  finger.actuation.max_force_n)
-    except SolveError as error:
-        field = f"{finger.field}.{error.field}" if error.field else f"{finger.field}"
-        raise SolveError(field, error.reason) from None
+    with _within(finger.field):
+        checked = _checked_target(finger, chain)
+        stiffness, window, ik, fit = _design_from_target(finger, chain, ranges)
+    with _within(f"{finger.field}.actuation.max_force_n"):
+        scaling = window.scaling(finger.actuation.scale, finger.actuation.max_force_n)
     infill = _plan_per_joint(tables, scaling.stiffness_nmm_per_rad, material.mapping,
                              material.infill_step_pct)
-    force = scaling.factor * target.force_n
-    if isinstance(target, JointTrajectory):
-        target_tip, method = fingertip_mm(target.angle_rad, l, link), "joint-trajectory"
-    else:
-        target_tip, method = np.asarray(target.xy_mm), finger.design_method
-    sides = np.array(stiffness.sides)
+    force = scaling.factor * finger.target.force_n
+    at_force = checked.with_force(force)
+    with _within(finger.field):
+        designed = fit.tracking if fit is not None else tracking_error(
+            chain, scaling.stiffness_nmm_per_rad, stiffness.sides, at_force)
+        quantised = tracking_error(chain, infill.stiffness_quantised_nmm_per_rad, stiffness.sides,
+                                   at_force)
+    joint_target = isinstance(finger.target, JointTrajectory)
     return FingerSolution(
-        finger=finger, stiffness=stiffness, scaling=scaling, tables=tables, infill=infill,
-        force_n=force, target_fingertip_mm=target_tip,
-        designed=_predict(scaling.stiffness_nmm_per_rad, sides, force, finger, target_tip),
-        quantised=_predict(infill.stiffness_quantised_nmm_per_rad, sides, force, finger, target_tip),
-        method=method, ik=ik, fit=fit,
+        finger=finger, chain=chain, stiffness=stiffness, scaling=scaling, tables=tables,
+        infill=infill, force_n=force, target_fingertip_mm=checked.xy_mm,
+        designed=Prediction.of(designed), quantised=Prediction.of(quantised),
+        method=DesignMethod.JOINT_TRAJECTORY if joint_target else DesignMethod(finger.design_method),
+        ik=ik, fit=fit,
     )
+

@@ -263,9 +263,9 @@ def _fit_check(flexure: _Part, joint: dict, links: tuple[_Part, _Part]) -> tuple
 
 def _relative_pose(link_length_mm: float, flexure_length_mm: float, angle_rad: float) -> np.ndarray:
     from .geometry.measure import planar_pose
-    from .mechanics.statics import chain_poses_mm
+    from .mechanics.chain import Chain
 
-    points, heading = chain_poses_mm(np.array([[angle_rad]]), flexure_length_mm, 0.0)
+    points, heading = Chain.of(flexure_length_mm, 0.0, 0.0, n_joints=1).poses_mm([angle_rad])
     x, y = points[0, 1]
     return planar_pose(link_length_mm + x, y, heading[0, 1])
 

@@ -26,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from fabgen.mechanics.statics import fingertip_mm, solve_joint_angles_rad
+from fabgen.mechanics.chain import Chain
+from fabgen.mechanics.statics import solve_joint_angles_rad
 
 N_JOINTS = 7
 FLEXURE_LENGTH_MM = 13.0
@@ -47,8 +48,8 @@ def forces() -> np.ndarray:
 
 
 def forward_path(stiffness: np.ndarray, sides: np.ndarray) -> np.ndarray:
-    q = solve_joint_angles_rad(stiffness, sides, forces(), FLEXURE_LENGTH_MM, TENDON_OFFSET_MM)
-    return fingertip_mm(q, FLEXURE_LENGTH_MM, LINK_LENGTH_MM)
+    chain = Chain.of(FLEXURE_LENGTH_MM, TENDON_OFFSET_MM, LINK_LENGTH_MM, n_joints=N_JOINTS)
+    return chain.tip_pose_mm(solve_joint_angles_rad(chain, stiffness, sides, forces()))[0]
 
 
 def spiral_path() -> np.ndarray:

@@ -30,7 +30,8 @@ ALLOWED = {
     "__main__": {"cli"},
 }
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
-                       "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(), "scipy": set()}
+                       "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(),
+                       "scipy": {"mechanics"}}
 
 
 def layer(path: Path) -> str:

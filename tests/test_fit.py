@@ -13,20 +13,21 @@ import numpy as np
 import pytest
 
 from fabgen.errors import SolveError
+from fabgen.mechanics.chain import Chain
 from fabgen.mechanics.fit import (
     IDENTIFY_RMS_MM,
     IDENTIFY_STEP,
     TABLE_I_RANGE_NMM_PER_RAD,
     fit_stiffness,
-    paper_method,
-    recheck,
-    tracking_error,
 )
-from fabgen.mechanics.statics import fingertip_mm, solve_joint_angles_rad
+from fabgen.mechanics.paper import paper_method
+from fabgen.mechanics.path import FingertipTarget, tracking_error
+from fabgen.mechanics.statics import solve_joint_angles_rad
+from fabgen.mechanics.stiffness import design_stiffness
 
 DATA = Path(__file__).resolve().parent / "data"
 L_MM, H_MM, LINK_MM, N = 13.0, 6.0, 14.0, 7
-FLEXURES = np.full(N, L_MM)  # per-joint arrays fix the number of joints
+CHAIN = Chain.of(L_MM, H_MM, LINK_MM, n_joints=N)
 A, B, C = "fingertip_first_synergy.csv", "fingertip_proximal_switched.csv", "fingertip_log_spiral.csv"
 GENERATING = {
     A: (np.array([6.6, 7.7, 9.2, 11.5, 15.3, 23.1, 46.1]), np.ones(N, dtype=int)),
@@ -44,24 +45,24 @@ def load(name: str):
 @cache
 def fitted(name: str, match: str = "points"):
     force, xy = load(name)
-    return fit_stiffness(xy, force, FLEXURES, H_MM, LINK_MM, match=match)
+    return fit_stiffness(CHAIN, xy, force, match=match)
 
 
 @cache
 def paper(name: str, match: str = "points"):
     """The paper's design and its RMS fingertip error (inf when its finger snaps)."""
     force, xy = load(name)
-    ik, design = paper_method(xy, force, FLEXURES, H_MM, LINK_MM)
+    ik, design = paper_method(CHAIN, xy, force)
     try:
-        error = tracking_error(design.stiffness_nmm_per_rad, design.sides, xy, force, FLEXURES,
-                               H_MM, LINK_MM, match=match).rms_error_mm
+        error = tracking_error(CHAIN, design.stiffness_nmm_per_rad, design.sides,
+                               FingertipTarget.of(xy, force, match)).rms_error_mm
     except SolveError:
         error = np.inf
     return ik, design, error
 
 
 def forward_tip(stiffness, sides, force):
-    return fingertip_mm(solve_joint_angles_rad(stiffness, sides, force, L_MM, H_MM), L_MM, LINK_MM)
+    return CHAIN.tip_pose_mm(solve_joint_angles_rad(CHAIN, stiffness, sides, force))[0]
 
 
 # --------------------------------------------------------------------------- the data
@@ -191,19 +192,51 @@ def test_stiffness_is_scaled_into_the_material_range(name):
 
 
 @pytest.mark.parametrize("name", [A, C])
-def test_quantise_and_recheck(name):
+def test_quantise_and_check(name):
     fit = fitted(name)
     force, xy = load(name)
     # at the material scale with the force factor, the unquantised design tracks as fitted
-    same = recheck(fit, fit.stiffness_nmm_per_rad)
+    scaled = FingertipTarget.of(xy, force * fit.force_factor)
+    same = tracking_error(CHAIN, fit.stiffness_nmm_per_rad, fit.sides, scaled)
     assert same.rms_error_mm == pytest.approx(fit.rms_error_mm, rel=1e-6, abs=1e-9)
     quantised = np.round(fit.stiffness_nmm_per_rad * 2) / 2  # a 0.5 N·mm/rad step
-    after = recheck(fit, quantised)
-    by_hand = tracking_error(quantised, fit.sides, xy, force * fit.force_factor, L_MM, H_MM, LINK_MM)
+    after = tracking_error(CHAIN, quantised, fit.sides, scaled)
+    by_hand = np.linalg.norm(forward_tip(quantised, np.array(fit.sides), force * fit.force_factor) - xy,
+                             axis=1)
     print(f"\n{name}: RMS before quantising {fit.rms_error_mm:.3g} mm, after {after.rms_error_mm:.3g} mm")
-    assert np.array_equal(after.error_mm, by_hand.error_mm)
+    assert np.allclose(after.error_mm, by_hand, rtol=1e-12, atol=1e-12)
     if name == A:
         assert after.rms_error_mm > 1e3 * fit.rms_error_mm
+
+
+@pytest.mark.parametrize("name", [A, B, C])
+def test_fit_returns_eq9_along_its_own_motion_and_its_scale_window(name):
+    fit = fitted(name)
+    force, _ = load(name)
+    q = solve_joint_angles_rad(CHAIN, fit.fitted_nmm_per_rad, np.array(fit.sides), force)
+    assert np.allclose(fit.tracking.angle_rad, q, rtol=1e-12, atol=1e-14)
+    redesigned = design_stiffness(CHAIN, q, force, fit.routing)  # eq. (9) on the fitted motion
+    assert fit.design.sides == redesigned.sides == fit.sides
+    assert np.array_equal(fit.design.stiffness_nmm_per_rad, fit.fitted_nmm_per_rad)
+    assert np.allclose(redesigned.stiffness_nmm_per_rad, fit.fitted_nmm_per_rad, rtol=1e-9)
+    assert np.allclose(fit.design.eq9_nmm_per_rad, redesigned.eq9_nmm_per_rad, rtol=1e-9)
+    low, high = fit.window.factor_range
+    k_lo, k_hi = TABLE_I_RANGE_NMM_PER_RAD
+    assert high == pytest.approx(k_hi / np.max(fit.fitted_nmm_per_rad), rel=1e-12)
+    assert low == pytest.approx(k_lo / np.min(fit.fitted_nmm_per_rad), rel=1e-12)
+    assert fit.window.reference_max_force_n == force[-1]
+
+
+def test_fit_takes_a_range_per_joint():
+    force, xy = load(A)
+    k_lo, k_hi = TABLE_I_RANGE_NMM_PER_RAD
+    highs = np.full(N, k_hi)
+    highs[0] = 20.0  # joint 1's flexure tops out lower: the shared span is 20 / 4.693
+    fit = fit_stiffness(CHAIN, xy, force, k_range_nmm_per_rad=(k_lo, highs))
+    assert np.max(fit.ratios) / np.min(fit.ratios) <= 20.0 / k_lo * (1 + 1e-9)
+    scaled = fit.stiffness_nmm_per_rad
+    assert np.all(scaled <= highs * (1 + 1e-12)) and np.all(scaled >= k_lo * (1 - 1e-12))
+    assert np.any(np.isclose(scaled, highs, rtol=1e-12))  # the tightest joint at its top
 
 
 # --------------------------------------------------------------------------- routing, modes
@@ -214,8 +247,8 @@ def test_routing_search_finds_a_switch_the_papers_method_misses():
     sides = np.array([1, 1, 1, -1, 1, 1, 1])
     force = np.linspace(0.0, 1.0, 31)
     xy = forward_tip(k, sides, force)
-    _, design = paper_method(xy, force, FLEXURES, H_MM, LINK_MM)
-    fit = fit_stiffness(xy, force, FLEXURES, H_MM, LINK_MM)
+    _, design = paper_method(CHAIN, xy, force)
+    fit = fit_stiffness(CHAIN, xy, force)
     print(f"\nmid-joint switch: paper's routing {design.sides}, fit {fit.sides}, "
           f"RMS {fit.rms_error_mm:.2e} mm, flipped {[j + 1 for j in fit.flipped]}")
     assert design.sides == (1,) * N  # the IK bends joint 4 forwards, so eq. (9) says straight
@@ -225,7 +258,7 @@ def test_routing_search_finds_a_switch_the_papers_method_misses():
 
 def test_forced_routing_is_kept():
     force, xy = load(B)
-    fit = fit_stiffness(xy, force, FLEXURES, H_MM, LINK_MM, sides=[1] * N)
+    fit = fit_stiffness(CHAIN, xy, force, routing=["straight"] * N)
     print(f"\n(b) forced straight: RMS {fit.rms_error_mm:.3g} mm")
     assert fit.sides == (1,) * N
     assert fit.rms_error_mm > 0.05  # the proximal joint really needs switched routing
@@ -237,8 +270,8 @@ def test_path_mode_matches_the_shape():
     spiral, points_fit = fitted(C, "path"), fitted(C)
     _, _, paper_rms = paper(C, "path")
     force, xy = load(C)
-    points_fit_as_path = tracking_error(points_fit.fitted_nmm_per_rad, points_fit.sides, xy, force,
-                                        L_MM, H_MM, LINK_MM, match="path").rms_error_mm
+    points_fit_as_path = tracking_error(CHAIN, points_fit.fitted_nmm_per_rad, points_fit.sides,
+                                        FingertipTarget.of(xy, force, "path")).rms_error_mm
     print(f"\n(c) distance to the path: path fit {spiral.rms_error_mm:.3g} mm, points fit "
           f"{points_fit_as_path:.3g} mm, paper's method {paper_rms:.3g} mm")
     assert spiral.rms_error_mm <= points_fit_as_path
@@ -248,16 +281,16 @@ def test_path_mode_matches_the_shape():
 def test_orientation_target_is_followed():
     k, sides = GENERATING[A]
     force, xy = load(A)
-    q = solve_joint_angles_rad(k, sides, force, L_MM, H_MM)
-    fit = fit_stiffness(xy, force, FLEXURES, H_MM, LINK_MM, phi_rad=q.sum(axis=1))
+    q = solve_joint_angles_rad(CHAIN, k, sides, force)
+    fit = fit_stiffness(CHAIN, xy, force, phi_rad=q.sum(axis=1))
     assert fit.rms_error_mm < 0.01
     assert np.max(np.abs(fit.tracking.heading_error_rad)) < 1e-4
 
 
 def test_fit_is_deterministic():
     force, xy = load(C)
-    one = fit_stiffness(xy, force, FLEXURES, H_MM, LINK_MM, starts=3, seed=5)
-    two = fit_stiffness(xy, force, FLEXURES, H_MM, LINK_MM, starts=3, seed=5)
+    one = fit_stiffness(CHAIN, xy, force, starts=3, seed=5)
+    two = fit_stiffness(CHAIN, xy, force, starts=3, seed=5)
     assert np.array_equal(one.stiffness_nmm_per_rad, two.stiffness_nmm_per_rad)
     assert one.sides == two.sides
 
@@ -265,12 +298,16 @@ def test_fit_is_deterministic():
 def test_bad_input_is_refused():
     force, xy = load(A)
     with pytest.raises(SolveError, match="forces for"):
-        fit_stiffness(xy, force[:-1], FLEXURES, H_MM, LINK_MM)
+        fit_stiffness(CHAIN, xy, force[:-1])
     with pytest.raises(SolveError, match=">= 0"):
-        fit_stiffness(xy, -force, FLEXURES, H_MM, LINK_MM)
-    with pytest.raises(SolveError, match="match"):
-        fit_stiffness(xy, force, FLEXURES, H_MM, LINK_MM, match="shape")
-    with pytest.raises(SolveError, match="sides"):
-        fit_stiffness(xy, force, FLEXURES, H_MM, LINK_MM, sides=[2] * N)
-    with pytest.raises(SolveError, match="ambiguous"):
-        fit_stiffness(xy, force, L_MM, H_MM, LINK_MM)
+        fit_stiffness(CHAIN, xy, -force)
+    with pytest.raises(SolveError, match="match must be points or path"):
+        fit_stiffness(CHAIN, xy, force, match="shape")
+    with pytest.raises(SolveError, match="routing must be 7 values of auto, straight, switched"):
+        fit_stiffness(CHAIN, xy, force, routing=["sideways"] * N)
+    with pytest.raises(SolveError, match="routing must be 7 values"):
+        fit_stiffness(CHAIN, xy, force, routing=["auto"] * 3)
+    with pytest.raises(SolveError, match="0 < min < max"):
+        fit_stiffness(CHAIN, xy, force, k_range_nmm_per_rad=(50.0, 40.0))
+    with pytest.raises(SolveError, match="at least 2 samples"):
+        fit_stiffness(CHAIN, xy[:1], force[:1])

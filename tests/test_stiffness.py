@@ -5,17 +5,27 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from fabgen.enums import Side
 from fabgen.errors import SolveError
-from fabgen.mechanics.scale import scale_stiffness
+from fabgen.mechanics.chain import Chain
+from fabgen.mechanics.scale import material_window
 from fabgen.mechanics.statics import solve_joint_angles_rad
-from fabgen.mechanics.stiffness import design_stiffness
+from fabgen.mechanics.stiffness import design_stiffness, stiffness_along
 from fabgen.mechanics.tendon import jacobian_mm
 
 L_MM, H_MM = 13.0, 6.0
 
 
+def chain(n, model="exact"):
+    return Chain.of(L_MM, H_MM, 14.0, model, n_joints=n)
+
+
 def trajectory(k, sides, model, force=np.linspace(0, 1.0, 11)):
-    return force, solve_joint_angles_rad(k, sides, force, L_MM, H_MM, model)
+    return force, solve_joint_angles_rad(chain(len(k), model), k, sides, force)
+
+
+def scale_stiffness(k, reference_force_n, k_min, k_max, mode, max_force_n=None):
+    return material_window(k, reference_force_n, k_min, k_max).scaling(mode, max_force_n)
 
 
 @settings(max_examples=40, deadline=None)
@@ -28,7 +38,7 @@ def test_round_trip_recovers_a_constant_stiffness(k, switched, model):
     k = np.array(k)
     sides = np.where(np.array(switched[: k.size]), -1, 1)
     force, q = trajectory(k, sides, model)
-    design = design_stiffness(q, force, L_MM, H_MM, model)
+    design = design_stiffness(chain(k.size, model), q, force)
     assert design.sides == tuple(sides)
     assert np.allclose(design.stiffness_nmm_per_rad, k, rtol=1e-9, atol=0)
     if model == "linear":  # eq. (9) as printed is then exact
@@ -39,7 +49,7 @@ def test_round_trip_recovers_a_constant_stiffness(k, switched, model):
 def test_eq9_drops_the_tendon_stiffening_term_and_comes_out_low():
     k = np.array([6.6, 7.7, 9.2, 11.5, 15.3, 23.1, 46.1])
     force, q = trajectory(k, np.ones(7), "exact")
-    design = design_stiffness(q, force, L_MM, H_MM, "exact")
+    design = design_stiffness(chain(k.size), q, force)
     difference = design.eq9_nmm_per_rad / k - 1
     print("eq. (9) vs consistent, %:", np.round(100 * difference, 2))
     assert np.all(difference < 0) and np.all(difference > -0.03)
@@ -56,7 +66,7 @@ def test_a_still_sample_is_left_out_and_counted():
     force, q = trajectory(k, np.ones(2), "exact")
     q = q.copy()
     q[3, 1] = q[2, 1]  # joint 2 does not move between samples 2 and 3
-    design = design_stiffness(q, force, L_MM, H_MM, "exact")
+    design = design_stiffness(chain(k.size), q, force)
     assert design.spread[1].samples_left_out == 1
     assert design.spread[0].samples_left_out == 0
     assert np.isnan(design.per_sample_nmm_per_rad[2, 1])
@@ -67,19 +77,33 @@ def test_a_joint_that_never_moves_is_an_error():
     force, q = trajectory(np.array([8.0, 12.0]), np.ones(2), "exact")
     q = q.copy()
     q[:, 0] = 0.0
-    with pytest.raises(SolveError, match="joint 1 does not move"):
-        design_stiffness(q, force, L_MM, H_MM)
+    with pytest.raises(SolveError, match="joint 1: does not move"):
+        design_stiffness(chain(2), q, force)
 
 
 def test_remark3_negative_stiffness_switches_routing_and_forced_routing_is_checked():
     k, sides = np.array([12.0, 7.0, 9.0]), np.array([-1, 1, 1])
     force, q = trajectory(k, sides, "exact")
-    auto = design_stiffness(q, force, L_MM, H_MM, "exact", ["auto"] * 3)
+    auto = design_stiffness(chain(3), q, force, ["auto"] * 3)
     assert auto.routing == ("switched", "straight", "straight")
-    forced = design_stiffness(q, force, L_MM, H_MM, "exact", ["switched", "auto", "auto"])
+    forced = design_stiffness(chain(3), q, force, ["switched", "auto", "auto"])
     assert np.allclose(forced.stiffness_nmm_per_rad, k, rtol=1e-9)
-    with pytest.raises(SolveError, match="joint 1: straight routing gives a negative"):
-        design_stiffness(q, force, L_MM, H_MM, "exact", ["straight", "auto", "auto"])
+    assert auto.sides == (Side.SWITCHED, Side.STRAIGHT, Side.STRAIGHT)
+    with pytest.raises(SolveError, match="joint 1: straight routing gives a negative") as info:
+        design_stiffness(chain(3), q, force, ["straight", "auto", "auto"])
+    assert info.value.joint == 1
+
+
+def test_stiffness_along_a_known_motion_keeps_the_given_value_and_reports_eq9():
+    k, sides = np.array([12.0, 7.0, 9.0]), (Side.SWITCHED, Side.STRAIGHT, Side.STRAIGHT)
+    force, q = trajectory(k, np.array(sides), "exact")
+    given = stiffness_along(chain(3), q, force, sides, k)
+    solved = design_stiffness(chain(3), q, force)
+    assert np.array_equal(given.stiffness_nmm_per_rad, k)
+    assert given.sides == solved.sides == sides
+    # the consistent per-sample values of a constant-stiffness motion are that stiffness
+    assert np.allclose(given.per_sample_nmm_per_rad, k, rtol=1e-9)
+    assert np.array_equal(given.eq9_nmm_per_rad, solved.eq9_nmm_per_rad)
 
 
 def test_remark1_fit_material_puts_the_stiffest_joint_at_the_top():

@@ -2,9 +2,13 @@
 
 :func:`pchip` is the shape-preserving piecewise cubic Hermite interpolant of
 Fritsch and Carlson, with the same derivative rule as SciPy's
-``PchipInterpolator`` (tested against it); it is written out here so that the
-build does not pay SciPy's import time (about 0.6 s). :func:`invert_monotone`
-inverts any increasing interpolant by bisection.
+``PchipInterpolator`` (tested against it to 1e-12). It is written out so that a
+build does not pay SciPy's import. Measured (2-core machine, fastest of 11
+fresh processes each): ``python -c "import numpy"`` 0.15 s, ``import numpy,
+scipy.interpolate`` 0.58 s: 0.42 s more, on a template build whose target is
+0.45 s in all. Building and evaluating the interpolant on Table I costs 51 µs
+here, 233 µs with SciPy's. :func:`invert_monotone` inverts any increasing
+interpolant by bisection.
 """
 
 from __future__ import annotations

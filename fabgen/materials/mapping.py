@@ -18,28 +18,31 @@ the stiffness the quantised infill really gives.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Literal
+from typing import Callable
 
 import numpy as np
 
+from ..enums import InfillMapping
 from .interp import invert_monotone, linear, pchip
 from .table import COLUMNS, MaterialTable
 
-Mapping = Literal["pchip", "linear", "proportional"]
-MAPPINGS = ("pchip", "linear", "proportional")
+#: the mappings' names, as the design file spells them
+MAPPINGS = InfillMapping.values()
 
 
-def property_at(table: MaterialTable, column: str, infill_pct, mapping: Mapping) -> np.ndarray:
+def property_at(table: MaterialTable, column: str, infill_pct,
+                mapping: InfillMapping | str) -> np.ndarray:
     """Value of ``column`` of the table at ``infill_pct`` under ``mapping``."""
+    mapping = InfillMapping(mapping)
     x = table.column("infill_pct")
     y = table.column(column)
-    if mapping == "proportional":
+    if mapping is InfillMapping.PROPORTIONAL:
         return y[-1] * np.asarray(infill_pct, dtype=float) / x[-1]
-    interpolant: Callable = pchip(x, y) if mapping == "pchip" else linear(x, y)
+    interpolant: Callable = pchip(x, y) if mapping is InfillMapping.PCHIP else linear(x, y)
     return interpolant(infill_pct)
 
 
-def stiffness_at(table: MaterialTable, infill_pct, mapping: Mapping) -> np.ndarray:
+def stiffness_at(table: MaterialTable, infill_pct, mapping: InfillMapping | str) -> np.ndarray:
     """Bending stiffness (N·mm/rad) at ``infill_pct``."""
     return property_at(table, "stiffness_nmm_per_rad", infill_pct, mapping)
 
@@ -48,21 +51,23 @@ def infill_range_pct(table: MaterialTable) -> tuple[float, float]:
     return table.infill_pct[0], table.infill_pct[-1]
 
 
-def stiffness_range(table: MaterialTable, mapping: Mapping) -> tuple[float, float]:
+def stiffness_range(table: MaterialTable, mapping: InfillMapping | str) -> tuple[float, float]:
     """The stiffness (N·mm/rad) that the table's infill range can give under ``mapping``."""
     lo, hi = infill_range_pct(table)
     k = stiffness_at(table, np.array([lo, hi]), mapping)
     return float(k[0]), float(k[1])
 
 
-def infill_for(table: MaterialTable, stiffness_nmm_per_rad, mapping: Mapping) -> np.ndarray:
+def infill_for(table: MaterialTable, stiffness_nmm_per_rad,
+               mapping: InfillMapping | str) -> np.ndarray:
     """Infill % that gives ``stiffness_nmm_per_rad`` (inverse of :func:`stiffness_at`)."""
+    mapping = InfillMapping(mapping)
     k = np.asarray(stiffness_nmm_per_rad, dtype=float)
     x = table.column("infill_pct")
     y = table.column("stiffness_nmm_per_rad")
-    if mapping == "proportional":
+    if mapping is InfillMapping.PROPORTIONAL:
         return x[-1] * k / y[-1]
-    if mapping == "linear":
+    if mapping is InfillMapping.LINEAR:
         return np.interp(k, y, x)
     return invert_monotone(pchip(x, y), k, x[0], x[-1])
 
@@ -71,7 +76,7 @@ def infill_for(table: MaterialTable, stiffness_nmm_per_rad, mapping: Mapping) ->
 class InfillPlan:
     """Per joint: the infill to print and what it really gives."""
 
-    mapping: str
+    mapping: InfillMapping
     step_pct: float
     infill_exact_pct: np.ndarray
     infill_pct: np.ndarray  # quantised to step_pct, within the table
@@ -89,7 +94,7 @@ def quantise_pct(infill_pct, step_pct: float, lo: float, hi: float) -> np.ndarra
     return np.round(q, 6)
 
 
-def plan_infill(table: MaterialTable, stiffness_nmm_per_rad, mapping: Mapping,
+def plan_infill(table: MaterialTable, stiffness_nmm_per_rad, mapping: InfillMapping | str,
                 step_pct: float) -> InfillPlan:
     """Infill per joint for the designed stiffness, quantised to ``step_pct``."""
     exact = infill_for(table, stiffness_nmm_per_rad, mapping)
@@ -97,7 +102,7 @@ def plan_infill(table: MaterialTable, stiffness_nmm_per_rad, mapping: Mapping,
     quantised = quantise_pct(exact, step_pct, lo, hi)
     at = {c: property_at(table, c, quantised, mapping) for c in COLUMNS[1:]}
     return InfillPlan(
-        mapping=mapping,
+        mapping=InfillMapping(mapping),
         step_pct=step_pct,
         infill_exact_pct=exact,
         infill_pct=quantised,

@@ -147,16 +147,16 @@ class Chain:
         link (the last point is the fingertip); and their headings (S, 2n+1)."""
         q = self.angles(angle_rad)
         samples, n = q.shape
-        theta = np.cumsum(q, axis=1)
-        before = np.concatenate([np.zeros((samples, 1)), theta[:, :-1]], axis=1)
+        theta = np.cumsum(q, axis=1)  # heading after each joint; before joint i: theta_(i-1)
+        ct, st = np.cos(theta), np.sin(theta)
+        cb = np.concatenate([np.ones((samples, 1)), ct[:, :-1]], axis=1)
+        sb = np.concatenate([np.zeros((samples, 1)), st[:, :-1]], axis=1)
         dx, dy = arc_chord_mm(q, self.flexure_length_mm)
-        cb, sb = np.cos(before), np.sin(before)
-        steps = np.empty((samples, 2 * n, 2))
-        steps[:, 0::2] = np.stack([cb * dx - sb * dy, sb * dx + cb * dy], axis=-1)
-        steps[:, 1::2] = self.link_length_mm[None, :, None] * np.stack([np.cos(theta), np.sin(theta)],
-                                                                       axis=-1)
         points = np.zeros((samples, 2 * n + 1, 2))
-        points[:, 1:] = np.cumsum(steps, axis=1)  # in chain order: arc 1, link 1, arc 2, ...
+        for axis, (arc, bar) in enumerate(((cb * dx - sb * dy, ct), (sb * dx + cb * dy, st))):
+            steps = np.empty((samples, 2 * n))
+            steps[:, 0::2], steps[:, 1::2] = arc, self.link_length_mm * bar
+            points[:, 1:, axis] = np.cumsum(steps, axis=1)  # in chain order: arc 1, link 1, ...
         heading = np.zeros((samples, 2 * n + 1))
         heading[:, 1::2] = theta
         heading[:, 2::2] = theta

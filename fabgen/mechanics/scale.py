@@ -2,22 +2,22 @@
 
 The trajectory fixes only the *ratios* of the joint stiffnesses: scaling the
 tendon force by ``alpha`` and the stiffness by ``alpha`` gives the same motion
-(``k q = f J(q)`` is homogeneous in ``(k, f)``). The scale is fixed either by
-the actuator's force (``fixed-force``) or by the material (``fit-material``:
-the stiffest joint at the top of the material's range, as the paper does).
+(``k q = f J(q)`` is homogeneous in ``(k, f)``). The material's range admits a
+window of scale factors (:func:`material_window`); the scale is then fixed
+either by the actuator's force (``fixed-force``) or by the material
+(``fit-material``: the stiffest joint at the top of the material's range, as
+the paper does), :meth:`ScaleWindow.scaling`.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
+from ..enums import ScaleMode
 from ..errors import SolveError
-
-ScaleMode = Literal["fit-material", "fixed-force"]
 
 
 @dataclass(frozen=True)
@@ -42,49 +42,75 @@ def _joint_list(indices) -> str:
     return ", ".join(str(int(i) + 1) for i in indices)
 
 
-def scale_stiffness(
-    relative_nmm_per_rad: np.ndarray,
-    reference_max_force_n: float,
-    min_nmm_per_rad,
-    max_nmm_per_rad,
-    mode: ScaleMode,
-    max_force_n: float | None = None,
-) -> Scaling:
-    """Scale a stiffness vector designed for ``reference_max_force_n`` (Remark 1).
+@dataclass(frozen=True, eq=False)
+class ScaleWindow:
+    """The scale factors that keep every joint of a relative stiffness vector in its range."""
 
-    ``min_nmm_per_rad`` and ``max_nmm_per_rad`` are the material's range, per
-    joint or one for all. ``fixed-force`` scales the vector to ``max_force_n``;
-    ``fit-material`` takes the largest scale that keeps every joint at or below
-    its top (with one range: the stiffest joint at the top, as in the paper).
-    A joint outside its range raises :class:`SolveError` naming the joints.
-    """
-    k = np.asarray(relative_nmm_per_rad, dtype=float)
-    k_lo = np.broadcast_to(np.asarray(min_nmm_per_rad, dtype=float), k.shape)
-    k_hi = np.broadcast_to(np.asarray(max_nmm_per_rad, dtype=float), k.shape)
-    lowest, highest = k_lo / k, k_hi / k  # admissible scale factors per joint
-    factor_lo, factor_hi = float(lowest.max()), float(highest.min())
-    if factor_lo > factor_hi * (1 + 1e-12):
-        weak, stiff = int(np.argmax(lowest)), int(np.argmin(highest))
-        raise SolveError("", (
-            f"stiffness ratios span {k[stiff] / k[weak]:.3g}x (joint {weak + 1} to joint "
-            f"{stiff + 1}) but the material covers only {k_hi[stiff] / k_lo[weak]:.3g}x "
-            f"({k_lo[weak]:.4g} to {k_hi[stiff]:.4g} N·mm/rad)"))
-    if mode == "fit-material":
-        factor = factor_hi
-    else:
+    relative_nmm_per_rad: np.ndarray
+    reference_max_force_n: float  # the force the relative vector was designed for
+    lowest: np.ndarray  # per joint: the smallest admissible factor, k_min / k
+    highest: np.ndarray  # per joint: the largest, k_max / k
+
+    @property
+    def factor_range(self) -> tuple[float, float]:
+        return float(self.lowest.max()), float(self.highest.min())
+
+    def scaled(self, factor: float) -> Scaling:
+        return Scaling(factor=factor, stiffness_nmm_per_rad=factor * self.relative_nmm_per_rad,
+                       max_force_n=factor * self.reference_max_force_n)
+
+    def scaling(self, mode: ScaleMode | str, max_force_n: float | None = None) -> Scaling:
+        """The scale ``mode`` picks (Remark 1).
+
+        ``fit-material`` takes the largest factor of the window (with one range
+        for all joints: the stiffest joint at the top, as in the paper);
+        ``fixed-force`` the factor that makes the last sample's force
+        ``max_force_n``, and raises :class:`SolveError` naming the joints it
+        would put outside their range, and the forces that would fit.
+        """
+        factor_lo, factor_hi = self.factor_range
+        if ScaleMode(mode) is ScaleMode.FIT_MATERIAL:
+            return self.scaled(factor_hi)
         if max_force_n is None:
-            raise SolveError("actuation.max_force_n", "required with scale: fixed-force")
-        factor = max_force_n / reference_max_force_n
-        low = np.flatnonzero(factor < lowest * (1 - 1e-12))
-        high = np.flatnonzero(factor > highest * (1 + 1e-12))
+            raise SolveError("", "required with scale: fixed-force")
+        factor = max_force_n / self.reference_max_force_n
+        low = np.flatnonzero(factor < self.lowest * (1 - 1e-12))
+        high = np.flatnonzero(factor > self.highest * (1 + 1e-12))
         if low.size or high.size:
             where = "; ".join(p for p in (
                 f"joints {_joint_list(low)} below" if low.size else "",
                 f"joints {_joint_list(high)} above" if high.size else "") if p)
-            low_n, high_n = _inward(factor_lo * reference_max_force_n,
-                                    factor_hi * reference_max_force_n)
-            raise SolveError("actuation.max_force_n", (
+            low_n, high_n = _inward(factor_lo * self.reference_max_force_n,
+                                    factor_hi * self.reference_max_force_n)
+            raise SolveError("", (
                 f"{where} the material range at {max_force_n:g} N; a force between "
                 f"{low_n} and {high_n} N fits"))
-    return Scaling(factor=factor, stiffness_nmm_per_rad=factor * k,
-                   max_force_n=factor * reference_max_force_n)
+        return self.scaled(factor)
+
+
+def material_window(
+    relative_nmm_per_rad: np.ndarray,
+    reference_max_force_n: float,
+    min_nmm_per_rad,
+    max_nmm_per_rad,
+) -> ScaleWindow:
+    """The window of scale factors for a stiffness vector designed at ``reference_max_force_n``.
+
+    ``min_nmm_per_rad`` and ``max_nmm_per_rad`` are the material's range, per
+    joint or one for all. Raises :class:`SolveError` when no factor keeps
+    every joint in range: the ratios span more than the material does.
+    """
+    k = np.asarray(relative_nmm_per_rad, dtype=float)
+    k_lo = np.broadcast_to(np.asarray(min_nmm_per_rad, dtype=float), k.shape)
+    k_hi = np.broadcast_to(np.asarray(max_nmm_per_rad, dtype=float), k.shape)
+    window = ScaleWindow(relative_nmm_per_rad=k, reference_max_force_n=float(reference_max_force_n),
+                         lowest=k_lo / k, highest=k_hi / k)
+    factor_lo, factor_hi = window.factor_range
+    if factor_lo > factor_hi * (1 + 1e-12):
+        weak, stiff = int(np.argmax(window.lowest)), int(np.argmin(window.highest))
+        raise SolveError("", (
+            f"stiffness ratios span {k[stiff] / k[weak]:.3g}x (joint {weak + 1} to joint "
+            f"{stiff + 1}) but the material covers only {k_hi[stiff] / k_lo[weak]:.3g}x "
+            f"({k_lo[weak]:.4g} to {k_hi[stiff]:.4g} N·mm/rad)"))
+    return window
+

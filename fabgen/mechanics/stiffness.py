@@ -21,23 +21,22 @@ min, max and coefficient of variation of the per-sample values.
 
 Routing, Remark 3: computed with straight routing, a joint whose mean stiffness
 is negative is turned the other way by switched routing, ``J(q) = -T(-q)``, and
-designed with that Jacobian, which makes its stiffness positive.
+designed with that Jacobian, which makes its stiffness positive. A design asks
+per joint with :class:`~fabgen.enums.Routing`; the result is a
+:class:`~fabgen.enums.Side` per joint.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal, Sequence
 
 import numpy as np
 
+from ..enums import Routing, Side
 from ..errors import SolveError
 from ..units import TOLERANCES
-from .tendon import TendonModel, routed_jacobian_mm
-
-Routing = Literal["auto", "straight", "switched"]
-SIDE_OF = {"straight": 1, "switched": -1}
-ROUTING_OF = {1: "straight", -1: "switched"}
+from .chain import Chain
 
 
 @dataclass(frozen=True)
@@ -55,7 +54,7 @@ class JointSpread:
 class StiffnessDesign:
     """Designed stiffness of every joint, in the force units of the trajectory."""
 
-    sides: tuple[int, ...]  # +1 straight, -1 switched
+    sides: tuple[Side, ...]
     stiffness_nmm_per_rad: np.ndarray  # consistent (designed), mean per joint
     eq9_nmm_per_rad: np.ndarray  # eq. (9) as printed, mean per joint
     per_sample_nmm_per_rad: np.ndarray  # consistent, (N-1) × n, NaN where left out
@@ -64,28 +63,23 @@ class StiffnessDesign:
 
     @property
     def routing(self) -> tuple[str, ...]:
-        return tuple(ROUTING_OF[s] for s in self.sides)
+        """``straight`` or ``switched`` per joint."""
+        return tuple(side.label for side in self.sides)
 
 
 def per_sample_stiffness(
-    angle_rad: np.ndarray,
-    force_n: np.ndarray,
-    sides: np.ndarray,
-    flexure_length_mm,
-    offset_mm,
-    model: TendonModel,
+    chain: Chain, angle_rad: np.ndarray, force_n: np.ndarray, sides: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per-sample stiffness, consistent and eq. (9), (N-1) × n with NaN where a joint is still."""
     q = np.asarray(angle_rad, dtype=float)
     f = np.asarray(force_n, dtype=float)[:, None]
-    s = np.asarray(sides, dtype=float)[None, :]
-    torque = f * routed_jacobian_mm(q, s, flexure_length_mm, offset_mm, model)  # f J(q)
+    torque = f * chain.tendon_jacobian_mm(q, sides)  # f J(q)
     dq = np.diff(q, axis=0)
     df = np.diff(f, axis=0)
     moving = np.abs(dq) >= TOLERANCES.still_joint_rad
     safe_dq = np.where(moving, dq, 1.0)
     consistent = np.where(moving, np.diff(torque, axis=0) / safe_dq, np.nan)
-    jac_k = routed_jacobian_mm(q[1:], s, flexure_length_mm, offset_mm, model)
+    jac_k = chain.tendon_jacobian_mm(q[1:], sides)
     eq9 = np.where(moving, jac_k * df / safe_dq, np.nan)
     return consistent, eq9
 
@@ -105,46 +99,61 @@ def _spread(values: np.ndarray) -> tuple[JointSpread, ...]:
     return tuple(out)
 
 
-def design_stiffness(
-    angle_rad: np.ndarray,
-    force_n: np.ndarray,
-    flexure_length_mm,
-    offset_mm,
-    model: TendonModel = "exact",
-    routing: Sequence[Routing] | None = None,
+def stiffness_along(
+    chain: Chain, angle_rad: np.ndarray, force_n: np.ndarray, sides: Sequence[int],
+    stiffness_nmm_per_rad: np.ndarray | None = None,
 ) -> StiffnessDesign:
-    """Stiffness and routing of every joint for a target joint trajectory (eq. 9, Remarks 2-3).
+    """Eq. (9), its consistent form and Remark 2 along a motion with known routing.
 
-    ``routing`` gives per joint ``auto`` (sign of the solved stiffness decides,
-    Remark 3), ``straight`` or ``switched``; ``None`` means all ``auto``.
-    Raises :class:`SolveError` for a joint that never moves, or one whose
-    forced routing gives a negative stiffness.
+    The designed value per joint is ``stiffness_nmm_per_rad`` when given (a
+    finger that is known to make this motion, e.g. a fit's), otherwise the
+    mean of the consistent per-sample values.
     """
-    q = np.asarray(angle_rad, dtype=float)
-    n = q.shape[1]
-    routing = tuple(routing) if routing is not None else ("auto",) * n
-    straight = np.ones(n)
-    k_straight, _ = per_sample_stiffness(q, force_n, straight, flexure_length_mm, offset_mm, model)
-    for i in range(n):
-        if not np.any(np.isfinite(k_straight[:, i])):
-            raise SolveError("", f"joint {i + 1} does not move in the target trajectory: "
-                             "its stiffness is undetermined")
-    mean_straight = np.nanmean(k_straight, axis=0)
-    sides = tuple(
-        SIDE_OF[r] if r != "auto" else (1 if mean_straight[i] > 0 else -1)
-        for i, r in enumerate(routing)
-    )
-    consistent, eq9 = per_sample_stiffness(q, force_n, np.array(sides), flexure_length_mm,
-                                           offset_mm, model)
-    k_mean = np.nanmean(consistent, axis=0)
-    for i in np.flatnonzero(k_mean <= 0):
-        raise SolveError("", f"joint {i + 1}: {ROUTING_OF[sides[i]]} routing gives a negative "
-                         f"stiffness ({k_mean[i]:.4g} N·mm/rad); use the other routing or auto")
+    sides = tuple(Side(int(s)) for s in sides)
+    consistent, eq9 = per_sample_stiffness(chain, angle_rad, force_n, np.array(sides))
+    designed = (np.nanmean(consistent, axis=0) if stiffness_nmm_per_rad is None
+                else np.array(stiffness_nmm_per_rad, dtype=float))
     return StiffnessDesign(
         sides=sides,
-        stiffness_nmm_per_rad=k_mean,
+        stiffness_nmm_per_rad=designed,
         eq9_nmm_per_rad=np.nanmean(eq9, axis=0),
         per_sample_nmm_per_rad=consistent,
         per_sample_eq9_nmm_per_rad=eq9,
         spread=_spread(consistent),
     )
+
+
+def design_stiffness(
+    chain: Chain,
+    angle_rad: np.ndarray,
+    force_n: np.ndarray,
+    routing: Sequence[Routing | str] | None = None,
+) -> StiffnessDesign:
+    """Stiffness and routing of every joint for a target joint trajectory (eq. 9, Remarks 2-3).
+
+    ``routing`` gives per joint ``auto`` (sign of the solved stiffness decides,
+    Remark 3), ``straight`` or ``switched``; ``None`` means all ``auto``.
+    Raises :class:`SolveError` naming a joint that never moves, or one whose
+    forced routing gives a negative stiffness.
+    """
+    q = chain.angles(angle_rad)
+    n = chain.n_joints
+    requested = tuple(Routing(r) for r in routing) if routing is not None else (Routing.AUTO,) * n
+    if len(requested) != n:
+        raise SolveError("", f"routing lists {len(requested)} joints for a chain of {n}")
+    k_straight, _ = per_sample_stiffness(chain, q, force_n, np.ones(n))
+    for i in range(n):
+        if not np.any(np.isfinite(k_straight[:, i])):
+            raise SolveError("", "does not move in the target trajectory: its stiffness is "
+                             "undetermined", joint=i + 1)
+    mean_straight = np.nanmean(k_straight, axis=0)
+    sides = tuple(
+        r.side if r.side is not None else (Side.STRAIGHT if mean_straight[i] > 0 else Side.SWITCHED)
+        for i, r in enumerate(requested)
+    )
+    design = stiffness_along(chain, q, force_n, sides)
+    k_mean = design.stiffness_nmm_per_rad
+    for i in np.flatnonzero(k_mean <= 0):
+        raise SolveError("", f"{sides[i].label} routing gives a negative stiffness "
+                         f"({k_mean[i]:.4g} N·mm/rad); use the other routing or auto", joint=i + 1)
+    return design
