@@ -116,3 +116,17 @@ def test_second_template_uses_proportional_and_stays_in_range():
     _, (solution,) = solve(SECOND)
     assert solution.infill.mapping == "proportional"
     assert np.all((solution.infill.infill_pct >= 10) & (solution.infill.infill_pct <= 100))
+
+
+def test_mappings_are_the_enum_and_accept_its_text():
+    from fabgen.enums import InfillMapping
+    from fabgen.materials import MAPPINGS
+
+    assert MAPPINGS == ("pchip", "linear", "proportional") == InfillMapping.values()
+    x = np.linspace(10, 100, 7)
+    for mapping in InfillMapping:
+        assert np.array_equal(stiffness_at(TABLE, x, mapping), stiffness_at(TABLE, x, mapping.value))
+        plan = plan_infill(TABLE, np.array([9.0]), mapping.value, 1)
+        assert plan.mapping is mapping
+    with pytest.raises(ValueError):
+        stiffness_at(TABLE, x, "cubic")

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from fabgen.enums import TendonModel
 from fabgen.mechanics.tendon import (delta_length_mm, jacobian_mm, jacobian_slope_mm,
                                      routed_delta_length_mm, routed_jacobian_mm)
 
@@ -62,6 +63,9 @@ def test_eq11_at_zero_is_h_and_smooth_through_the_series_switch():
 def test_linear_model_eq12():
     assert np.array_equal(delta_length_mm(Q, L_MM, H_MM, "linear"), H_MM * Q)
     assert np.all(jacobian_mm(Q, L_MM, H_MM, "linear") == H_MM)
+    assert np.array_equal(jacobian_mm(Q, L_MM, H_MM, TendonModel.LINEAR),
+                          jacobian_mm(Q, L_MM, H_MM, "linear"))
+    assert np.array_equal(jacobian_mm(Q, L_MM, H_MM, TendonModel.EXACT), jacobian_mm(Q, L_MM, H_MM))
 
 
 def test_paper_claim_T_close_to_h_within_9_percent_for_positive_q():
