@@ -14,15 +14,15 @@ METHOD_CAPTIONS = {DesignMethod.FIT: "constant-stiffness fit",
 
 def _chain_poses_mm(q: np.ndarray, flexure_mm: np.ndarray, link_mm: np.ndarray):
     """Points and headings along the chain at joint angles ``q`` (n,): the one kinematics call."""
-    from .mechanics.statics import chain_poses_mm
+    from .mechanics.chain import Chain
 
-    points, heading = chain_poses_mm(q[None, :], flexure_mm, link_mm)
+    points, heading = Chain.of(flexure_mm, 0.0, link_mm).poses_mm(q)
     return points[0], heading[0]
 
 
 def _arc_mm(angle_rad: np.ndarray, length_mm: np.ndarray) -> np.ndarray:
     """Points (k, 2) of a flexure arc in its own frame: the chord of each ``(angle, length)`` pair."""
-    from .mechanics.statics import arc_chord_mm
+    from .mechanics.chain import arc_chord_mm
 
     return np.stack(arc_chord_mm(angle_rad, length_mm), axis=1)
 

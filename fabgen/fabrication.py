@@ -27,7 +27,7 @@ from .manifest import (FRAME, ActuationRecord, ChecksRecord, DesignMethodRecord,
                        PredictionRecord, StiffnessSpread, TendonRecord, frozen, manifest_json,
                        read_manifest)
 from .mechanics.tendon import routed_delta_length_mm
-from .solution import FingerSolution, finger_geometry
+from .solution import FingerSolution
 
 Progress = Callable[[str, int, int], None]  # (what, done, total)
 
@@ -57,7 +57,7 @@ def plan_parts(solution: FingerSolution) -> tuple[PartPlan, ...]:
     ``link-NN-crossing``.
     """
     finger = solution.finger
-    sides = solution.stiffness.sides
+    sides = tuple(int(s) for s in solution.stiffness.sides)  # LinkShape sides are plain ints
     n = finger.n_joints
     section = finger.modules[0].flexure
 
@@ -185,7 +185,7 @@ def _tendon_record(solution: FingerSolution, parts: dict) -> TendonRecord:
     from .geometry.shapes import link_channel_length_mm
 
     finger = solution.finger
-    l, h, _ = finger_geometry(finger)
+    l, h = solution.chain.flexure_length_mm, solution.chain.offset_mm
     sides = np.array(solution.stiffness.sides)
     q_full = solution.quantised.angle_rad[-1]
     travel = float(np.sum(routed_delta_length_mm(q_full, sides, l, h, finger.tendon_model)))

@@ -256,9 +256,9 @@ def _fit_check(flexure: _Part, links: tuple[_Part, _Part]) -> tuple:
 
 def _flexure_end_mm(flexure_length_mm: float, angle_rad: float) -> tuple[float, float, float]:
     """(x, y, heading) of a flexure's distal end bent by ``angle_rad``: the one kinematics call."""
-    from .mechanics.statics import chain_poses_mm
+    from .mechanics.chain import Chain
 
-    points, heading = chain_poses_mm(np.array([[angle_rad]]), flexure_length_mm, 0.0)
+    points, heading = Chain.of(flexure_length_mm, 0.0, 0.0, n_joints=1).poses_mm([angle_rad])
     return float(points[0, 1, 0]), float(points[0, 1, 1]), float(heading[0, 1])
 
 

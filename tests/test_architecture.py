@@ -34,7 +34,8 @@ ALLOWED = {
 # where a layer may reach into a package only for some of its modules
 ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"}}
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
-                       "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(), "scipy": set()}
+                       "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(),
+                       "scipy": {"mechanics"}}
 
 
 def layer(path: Path) -> str:
