@@ -23,7 +23,7 @@ ALLOWED = {
     "design": LEAVES | {"materials"},
     "solution": LEAVES | {"design", "materials", "mechanics"},
     "drawing": LEAVES | {"mechanics", "export", "manifest"},
-    "validation": LEAVES | {"geometry", "export", "mechanics", "manifest"},
+    "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
     "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest"},
     "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
                           "manifest"},

@@ -81,13 +81,13 @@ def place(polygon: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 def first_touch_angle_rad(proximal_hull: np.ndarray, distal_hull: np.ndarray,
                           pose_at: Callable[[float], np.ndarray], side: int,
-                          limit_rad: float = np.pi, grid: int = 64, iterations: int = 40) -> float:
+                          limit_rad: float = np.pi, grid: int = 32, iterations: int = 36) -> float:
     """Smallest angle ``|q|`` (bending toward ``side``) at which the hulls overlap; inf below ``limit_rad``.
 
     ``pose_at(q)`` gives the distal link's pose in the proximal link's frame at
     joint angle ``q`` (the arc of the flexure, from the mechanics). The angle
     is bracketed on ``grid`` steps and bisected ``iterations`` times (to
-    ``limit / grid / 2**iterations``, about 5e-14 rad with the defaults).
+    ``limit / grid / 2**iterations``, about 1.4e-12 rad with the defaults).
     """
     def touching(theta: float) -> bool:
         return hulls_overlap(proximal_hull, place(distal_hull, pose_at(side * theta)))

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from manifold3d import Error, Manifold, Mesh, OpType
 
-from .mesh import count_bodies, face_areas, mesh_volume
+from .mesh import MeshTopology, mesh_topology
+from .parts import tube
 
 _RAY_EPS = 1e-9
 
@@ -70,32 +71,21 @@ def to_manifold(vertices: np.ndarray, faces: np.ndarray) -> Manifold:
 
 @dataclass(frozen=True)
 class MeshReport:
-    """What a mesh is, measured: each field is a count or a volume."""
+    """A mesh's topology (:class:`~fabgen.geometry.mesh.MeshTopology`) and its manifold3d round trip."""
 
-    triangles: int
-    open_edges: int  # undirected edges not in exactly two faces
-    misoriented_edges: int  # edges two faces traverse in the same direction
-    degenerate_faces: int
-    duplicate_faces: int
-    bodies: int
-    volume_mm3: float
+    topology: MeshTopology
     manifold_status: str  # manifold3d's import status
     manifold_volume_mm3: float  # volume after the manifold3d round trip
     overlap_mm3: float  # volume counted twice by the mesh's bodies (self-intersection)
 
 
-def inspect_mesh(vertices: np.ndarray, faces: np.ndarray) -> MeshReport:
-    """Closedness, orientation, degeneracy, bodies and a manifold3d round trip of one mesh."""
-    vertices = np.asarray(vertices, dtype=float)
-    faces = np.asarray(faces, dtype=np.int64)
-    directed = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    undirected = np.sort(directed, axis=1)
-    _, edge_counts = np.unique(undirected, axis=0, return_counts=True)
-    _, directed_counts = np.unique(directed, axis=0, return_counts=True)
-    diagonal_sq = float(np.sum(np.ptp(vertices, axis=0) ** 2)) if len(vertices) else 0.0
-    degenerate = int(np.count_nonzero(face_areas(vertices, faces) <= 1e-12 * diagonal_sq))
-    duplicates = len(faces) - len(np.unique(np.sort(faces, axis=1), axis=0))
-    solid = to_manifold(vertices, faces)
+def inspect_mesh(vertices: np.ndarray, faces: np.ndarray, solid: Manifold | None = None) -> MeshReport:
+    """Closedness, orientation, degeneracy, bodies and a manifold3d round trip of one mesh.
+
+    ``solid``: the mesh already made a manifold (:func:`to_manifold`), so a caller
+    that needs it for other measurements converts it once.
+    """
+    solid = to_manifold(vertices, faces) if solid is None else solid
     status = solid.status()
     manifold_volume = float(solid.volume()) if status == Error.NoError else float("nan")
     overlap = 0.0
@@ -104,18 +94,8 @@ def inspect_mesh(vertices: np.ndarray, faces: np.ndarray) -> MeshReport:
         if len(pieces) > 1:
             union = Manifold.batch_boolean(pieces, OpType.Add)
             overlap = float(sum(p.volume() for p in pieces) - union.volume())
-    return MeshReport(
-        triangles=int(len(faces)),
-        open_edges=int(np.count_nonzero(edge_counts != 2)),
-        misoriented_edges=int(np.count_nonzero(directed_counts > 1)),
-        degenerate_faces=degenerate,
-        duplicate_faces=int(duplicates),
-        bodies=count_bodies(faces) if len(faces) else 0,
-        volume_mm3=mesh_volume(vertices, faces),
-        manifold_status=status.name,
-        manifold_volume_mm3=manifold_volume,
-        overlap_mm3=overlap,
-    )
+    return MeshReport(topology=mesh_topology(vertices, faces), manifold_status=status.name,
+                      manifold_volume_mm3=manifold_volume, overlap_mm3=overlap)
 
 
 def transform_points(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
@@ -131,19 +111,17 @@ def planar_pose(x_mm: float, y_mm: float, heading_rad: float) -> np.ndarray:
                      [0.0, 0.0, 0.0, 1.0]])
 
 
-def overlap_volume_mm3(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
-    """Volume shared by two closed meshes (``(vertices, faces)`` each)."""
-    return float((to_manifold(*a) ^ to_manifold(*b)).volume())
+def moved(solid: Manifold, pose: np.ndarray) -> Manifold:
+    """A solid moved by a 4 × 4 rigid transform."""
+    return solid.transform(np.asarray(pose, dtype=float)[:3, :4])
 
 
-def tube_overlap_mm3(vertices, faces, path_mm: np.ndarray, diameter_mm: float,
+def overlap_volume_mm3(a: Manifold, b: Manifold) -> float:
+    """Volume shared by two solids."""
+    return float((a ^ b).volume())
+
+
+def tube_overlap_mm3(solid: Manifold, path_mm: np.ndarray, diameter_mm: float,
                      segments: int = 24) -> float:
     """Volume of solid material that a round tube along ``path_mm`` (K × 3 points) cuts."""
-    r = diameter_mm / 2.0
-    tube = Manifold.batch_hull([Manifold.sphere(r, segments).translate(tuple(p)) for p in path_mm[:2]])
-    pieces = [tube]
-    for a, b in zip(path_mm[1:-1], path_mm[2:]):
-        pieces.append(Manifold.batch_hull([Manifold.sphere(r, segments).translate(tuple(a)),
-                                           Manifold.sphere(r, segments).translate(tuple(b))]))
-    route = Manifold.batch_boolean(pieces, OpType.Add)
-    return float((to_manifold(vertices, faces) ^ route).volume())
+    return float((solid ^ tube(path_mm, diameter_mm / 2.0, segments)).volume())

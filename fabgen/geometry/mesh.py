@@ -72,17 +72,41 @@ def face_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return 0.5 * np.linalg.norm(np.cross(v1 - v0, v2 - v0), axis=1)
 
 
-def is_closed_and_oriented(faces: np.ndarray) -> bool:
-    """True when every directed edge occurs exactly once and its reverse occurs too.
+@dataclass(frozen=True)
+class MeshTopology:
+    """What a triangle mesh is, counted: the one definition of closed, oriented and degenerate."""
 
-    Equivalently: every undirected edge lies in exactly two faces, which
-    traverse it in opposite directions (consistent orientation).
-    """
-    edges = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    n = int(faces.max()) + 1
-    codes = edges[:, 0] * n + edges[:, 1]
-    reverse = edges[:, 1] * n + edges[:, 0]
-    return len(np.unique(codes)) == len(codes) and bool(np.isin(reverse, codes).all())
+    triangles: int
+    open_edges: int  # undirected edges not in exactly two faces
+    misoriented_edges: int  # directed edges that occur more than once (two faces run them alike)
+    degenerate_faces: int  # area <= DEGENERATE_AREA_FRAC x the squared bounding-box diagonal
+    duplicate_faces: int
+    bodies: int
+    volume_mm3: float
+
+    @property
+    def is_closed_and_oriented(self) -> bool:
+        return self.open_edges == 0 and self.misoriented_edges == 0
+
+
+def mesh_topology(vertices: np.ndarray, faces: np.ndarray) -> MeshTopology:
+    """Count open and misoriented edges, degenerate and duplicate faces and bodies of a mesh."""
+    vertices = np.asarray(vertices, dtype=float)
+    faces = np.asarray(faces, dtype=np.int64)
+    directed = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    _, edge_counts = np.unique(np.sort(directed, axis=1), axis=0, return_counts=True)
+    _, directed_counts = np.unique(directed, axis=0, return_counts=True)
+    diagonal_sq = float(np.sum(np.ptp(vertices, axis=0) ** 2)) if len(vertices) else 0.0
+    degenerate = int(np.count_nonzero(face_areas(vertices, faces) <= DEGENERATE_AREA_FRAC * diagonal_sq))
+    return MeshTopology(
+        triangles=int(len(faces)),
+        open_edges=int(np.count_nonzero(edge_counts != 2)),
+        misoriented_edges=int(np.count_nonzero(directed_counts > 1)),
+        degenerate_faces=degenerate,
+        duplicate_faces=int(len(faces) - len(np.unique(np.sort(faces, axis=1), axis=0))),
+        bodies=count_bodies(faces) if len(faces) else 0,
+        volume_mm3=mesh_volume(vertices, faces),
+    )
 
 
 def count_bodies(faces: np.ndarray) -> int:
@@ -131,19 +155,17 @@ def check_part(part: Part) -> None:
         raise fail("faces must be an integer (M, 3) array with M >= 4")
     if faces.min() < 0 or faces.max() >= len(vertices):
         raise fail("a face refers to a vertex that does not exist")
-    diagonal_sq = float(np.sum((vertices.max(axis=0) - vertices.min(axis=0)) ** 2))
-    degenerate = np.count_nonzero(face_areas(vertices, faces) <= DEGENERATE_AREA_FRAC * diagonal_sq)
-    if degenerate:
-        raise fail(f"{degenerate} degenerate (zero-area) face(s)")
-    if not is_closed_and_oriented(faces):
+    topology = mesh_topology(vertices, faces)
+    if topology.degenerate_faces:
+        raise fail(f"{topology.degenerate_faces} degenerate (zero-area) face(s)")
+    if not topology.is_closed_and_oriented:
         raise fail("surface is not closed and consistently oriented"
                    " (an edge is not shared by exactly two faces in opposite directions)")
-    volume = mesh_volume(vertices, faces)
+    volume = topology.volume_mm3
     if volume <= 0:
         raise fail(f"volume {volume:.6g} mm^3 is not positive (faces point inwards?)")
-    bodies = count_bodies(faces)
-    if bodies != 1:
-        raise fail(f"mesh has {bodies} separate bodies, expected 1")
+    if topology.bodies != 1:
+        raise fail(f"mesh has {topology.bodies} separate bodies, expected 1")
     expected = part.expected_volume_mm3
     if not abs(volume - expected) <= VOLUME_TOLERANCE_FRAC * abs(expected):
         raise fail(f"volume {volume:.6g} mm^3 differs from the expected {expected:.6g} mm^3 by more than 1 %")

@@ -36,10 +36,15 @@ def _x_cylinder(x0: float, x1: float, y: float, r0: float, r1: float | None = No
     return cylinder.rotate((0.0, 90.0, 0.0)).translate((x0, y, 0.0))
 
 
-def _tube(points: list[tuple[float, float]], radius: float) -> Manifold:
-    """Round tube along a polyline in the z = 0 plane: a union of capsules (hulls of two spheres)."""
-    ball = Manifold.sphere(radius, CIRCULAR_SEGMENTS)
-    balls = [ball.translate((x, y, 0.0)) for x, y in points]
+def tube(points, radius: float, segments: int = CIRCULAR_SEGMENTS) -> Manifold:
+    """Round tube along a polyline: a union of capsules (hulls of two spheres).
+
+    ``points`` are (x, y) in the z = 0 plane or (x, y, z). The channel cutter
+    and the tendon that validate passes through it are both this tube.
+    """
+    ball = Manifold.sphere(radius, segments)
+    balls = [ball.translate((float(p[0]), float(p[1]), float(p[2]) if len(p) > 2 else 0.0))
+             for p in points]
     capsules = [Manifold.batch_hull([p, q]) for p, q in zip(balls, balls[1:])]
     return Manifold.batch_boolean(capsules, OpType.Add)
 
@@ -73,7 +78,7 @@ def _channel(s: LinkShape) -> Manifold:
     r = s.channel_diameter_mm / 2
     if s.channel_kind is ChannelKind.STRAIGHT:
         return _x_cylinder(-OVERSHOOT_MM, _channel_far_x(s), s.entry_side * s.tendon_offset_mm, r)
-    return _tube(_channel_path(s), r)
+    return tube(_channel_path(s), r)
 
 
 def _mouth_chamfers(s: LinkShape) -> list[Manifold]:

@@ -138,6 +138,8 @@ def _sequence(hint: Any, value: Any, path: str) -> tuple:
     if not isinstance(value, list):
         raise _Bad(path, f"must be {_expected(hint)}, got {_got(value)}")
     if len(args) == 2 and args[1] is Ellipsis:
+        if args[0] is float and all(type(v) in (int, float) and math.isfinite(v) for v in value):
+            return tuple(float(v) for v in value)  # the common case, without a path per element
         return tuple(_decode(args[0], v, _at(path, i)) for i, v in enumerate(value))
     if len(value) != len(args):
         raise _Bad(path, f"must be {_expected(hint)}, got {_got(value)}")

@@ -1,0 +1,136 @@
+"""Checks of what ``fabgen build`` writes: meshes, dimensions, walls, tendon path, fit, motion, plates.
+
+:func:`validate_files` judges a build's files (relative path -> bytes) against
+the manifests among them, measuring the meshes themselves (rays, manifold3d
+booleans), so a part edited or broken after the build is caught. Every check
+gives a :class:`CheckResult` with what was measured and what was required.
+``fabgen build`` runs the same checks before it writes anything; ``fabgen
+validate`` runs them on a folder.
+
+- :mod:`.model`: the finger as read back (manifest records, meshes, each part's
+  manifold3d solid made once);
+- :mod:`.parts`: per part (``mesh.*``, ``dimensions.*``, ``wall.*``, ``tendon.*``);
+- :mod:`.joints`: per joint (``fit.pocket``, ``motion.collision``);
+- :mod:`.plates`: per 3MF plate (``plate.*``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Mapping
+
+import numpy as np
+
+from ..enums import PartRole
+from ..errors import FabgenError, ValidationInputError
+from .joints import fit_check, motion_check
+from .model import CONTACT_VOLUME_MM3, DIMENSION_TOLERANCE_FRAC, FIT_TOLERANCE_MM, load_finger
+from .parts import dimension_checks, mesh_checks, tendon_checks, wall_checks
+from .plates import plate_checks
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """One check of one part (or joint, or plate)."""
+
+    finger: str
+    item: str  # part file stem, "joint-03" or a plate file name
+    check: str  # e.g. "mesh.closed", "wall.channel"
+    passed: bool
+    measured: str
+    required: str
+    figures: Mapping[str, float] = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        return {"finger": self.finger, "item": self.item, "check": self.check,
+                "passed": self.passed, "measured": self.measured, "required": self.required,
+                "figures": dict(self.figures)}
+
+
+@dataclass(frozen=True)
+class ValidationReport:
+    results: tuple[CheckResult, ...]
+
+    @property
+    def failures(self) -> tuple[CheckResult, ...]:
+        return tuple(r for r in self.results if not r.passed)
+
+    @property
+    def passed(self) -> bool:
+        return not self.failures
+
+    def ordered(self) -> tuple[CheckResult, ...]:
+        """Failures first, then the rest, each in check order."""
+        return self.failures + tuple(r for r in self.results if r.passed)
+
+    def as_dict(self) -> dict:
+        return {"passed": self.passed, "checks": len(self.results),
+                "failures": len(self.failures), "results": [r.as_dict() for r in self.ordered()]}
+
+
+def _result(finger: str, item: str, row: tuple) -> CheckResult:
+    check, passed, measured, required, figures = row
+    return CheckResult(finger, item, check, bool(passed), measured, required,
+                       {k: float(v) for k, v in figures.items()})
+
+
+def finger_prefixes(files: Mapping[str, bytes]) -> tuple[str, ...]:
+    """Folders (with trailing '/') that hold a manifest.json, or '' for the top."""
+    return tuple(sorted(name[: -len("manifest.json")] for name in files
+                        if name == "manifest.json" or name.endswith("/manifest.json")))
+
+
+def validate_files(files: Mapping[str, bytes],
+                   progress: Callable[[str, int, int], None] | None = None) -> ValidationReport:
+    """Run every check on a build's files (paths relative to the design's output folder)."""
+    prefixes = finger_prefixes(files)
+    if not prefixes:
+        raise ValidationInputError("no manifest.json found: not a fabgen build output")
+    results: list[CheckResult] = []
+    for prefix in prefixes:
+        results += _finger_results(prefix, files, progress)
+    return ValidationReport(tuple(results))
+
+
+def _finger_results(prefix: str, files: Mapping[str, bytes],
+                    progress: Callable[[str, int, int], None] | None) -> list[CheckResult]:
+    """Every check of one finger: its parts, its joints and its plates."""
+    from ..geometry.shapes import channel_sides
+
+    manifest, parts = load_finger(prefix, files)
+    finger, sides, n = manifest.finger, manifest.sides, manifest.modules
+    links = [parts[p.stem] for p in manifest.link_parts]
+    flexures = [parts[p.stem] for p in manifest.flexure_parts]
+    total = len(parts) + n
+    results = []
+    for done, part in enumerate(parts.values()):
+        if progress:
+            progress(f"{finger}: {part.stem}", done, total)
+        rows = list(mesh_checks(part)) + list(dimension_checks(part))
+        if part.record.role is not PartRole.FLEXURE:
+            entry, exit_ = channel_sides(sides, part.record.module)
+            rows += list(wall_checks(part, manifest.checks.min_wall_mm))
+            rows += list(tendon_checks(part, manifest.tendon.diameter_mm, entry, exit_))
+        results += [_result(finger, part.stem, row) for row in rows]
+    angles = np.array(manifest.prediction.joint_angles_rad)
+    for i in range(n):
+        if progress:
+            progress(f"{finger}: joint {i + 1}", len(parts) + i, total)
+        item, pair = f"joint-{i + 1:02d}", (links[i], links[i + 1])
+        results.append(_result(finger, item, fit_check(flexures[i], pair)))
+        results.append(_result(finger, item, motion_check(*pair, flexures[i], sides[i], angles[:, i])))
+    infill = {j.plate.object: j.infill_pct for j in manifest.joints}
+    for plate in manifest.plates:
+        path = f"{prefix}{plate.file}"
+        if path not in files:
+            raise ValidationInputError(f"{path}: listed in the manifest but missing")
+        try:
+            rows = list(plate_checks(plate, files[path], parts, infill))
+        except FabgenError as error:
+            rows = [("plate.objects", False, str(error), "a readable 3MF package", {})]
+        results += [_result(finger, plate.file, row) for row in rows]
+    return results
+
+
+__all__ = ["CONTACT_VOLUME_MM3", "DIMENSION_TOLERANCE_FRAC", "FIT_TOLERANCE_MM", "CheckResult",
+           "ValidationReport", "finger_prefixes", "validate_files"]
