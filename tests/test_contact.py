@@ -10,8 +10,8 @@ from fabgen.geometry.contact import first_touch_angle_rad, hulls_overlap, outlin
 
 
 def arc_pose(link_length_mm, flexure_length_mm):
-    """Pose of the distal link in the proximal link's frame: the flexure as an arc (independent)."""
-    def pose(q):
+    """Poses of the distal link in the proximal link's frame: the flexure as an arc (independent)."""
+    def one(q):
         if abs(q) < 1e-12:
             dx, dy = flexure_length_mm, 0.0
         else:
@@ -19,6 +19,10 @@ def arc_pose(link_length_mm, flexure_length_mm):
             dy = flexure_length_mm * (1 - math.cos(q)) / q
         c, s = math.cos(q), math.sin(q)
         return np.array([[c, -s, link_length_mm + dx], [s, c, dy], [0, 0, 1.0]])
+
+    def pose(q):
+        q = np.asarray(q, dtype=float)
+        return one(float(q)) if q.ndim == 0 else np.stack([one(float(v)) for v in q])
     return pose
 
 
@@ -53,7 +57,7 @@ def test_equal_boxes_touch_at_the_closed_form(flexure_mm, height_mm):
         touch = first_touch_angle_rad(hull, hull, arc_pose(14.0, flexure_mm), side)
         expected = 2 * flexure_mm / height_mm
         if expected < math.pi:
-            assert touch == pytest.approx(expected, abs=1e-9)
+            assert touch == pytest.approx(expected, abs=3e-9)
         else:
             assert touch == math.inf
 

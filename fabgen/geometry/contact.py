@@ -58,46 +58,66 @@ def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
 
 
-def _normals(polygon: np.ndarray) -> np.ndarray:
-    edges = np.roll(polygon, -1, axis=0) - polygon
-    return np.stack([edges[:, 1], -edges[:, 0]], axis=1)
+def _unit_normals(polygons: np.ndarray) -> np.ndarray:
+    """Outward unit edge normals of counter-clockwise polygons (... × K × 2)."""
+    edges = np.roll(polygons, -1, axis=-2) - polygons
+    normals = np.stack([edges[..., 1], -edges[..., 0]], axis=-1)
+    return normals / np.linalg.norm(normals, axis=-1, keepdims=True)
+
+
+def overlap_depths_mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Smallest overlap along the separating axes of polygon ``a`` (K × 2) and each polygon of ``b``.
+
+    ``b`` is one polygon (M × 2) or a batch (S × M × 2); the result is one depth
+    per polygon of ``b``, positive when the two overlap (no axis separates
+    them), zero or negative when they are apart by that much.
+    """
+    batch = np.asarray(b, dtype=float)
+    single = batch.ndim == 2
+    batch = batch[None] if single else batch
+    axes = np.concatenate([np.broadcast_to(_unit_normals(a), (batch.shape[0], *a.shape)),
+                           _unit_normals(batch)], axis=1)  # S × (K + M) × 2
+    pa = np.einsum("kc,sac->sak", a, axes)
+    pb = np.einsum("smc,sac->sam", batch, axes)
+    depth = np.minimum(pa.max(axis=2), pb.max(axis=2)) - np.maximum(pa.min(axis=2), pb.min(axis=2))
+    result = depth.min(axis=1)
+    return result[0] if single else result
 
 
 def hulls_overlap(a: np.ndarray, b: np.ndarray, tolerance_mm: float = TOUCH_TOLERANCE_MM) -> bool:
     """Do two convex polygons (K × 2, counter-clockwise) overlap by more than ``tolerance_mm``?"""
-    axes = np.vstack([_normals(a), _normals(b)])
-    axes = axes / np.linalg.norm(axes, axis=1, keepdims=True)
-    pa, pb = a @ axes.T, b @ axes.T
-    depth = np.minimum(pa.max(axis=0), pb.max(axis=0)) - np.maximum(pa.min(axis=0), pb.min(axis=0))
-    return bool(np.all(depth > tolerance_mm))
+    return bool(overlap_depths_mm(a, b) > tolerance_mm)
 
 
 def place(polygon: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    """A polygon moved by a planar pose: a 3 × 3 (or 4 × 4, x-y part) homogeneous transform."""
+    """A polygon moved by planar poses: 3 × 3 (or 4 × 4, x-y part) homogeneous transforms, or a batch."""
     m = np.asarray(pose, dtype=float)
-    rotation, shift = (m[:2, :2], m[:2, 2]) if m.shape == (3, 3) else (m[:2, :2], m[:2, 3])
-    return polygon @ rotation.T + shift
+    shift = m[..., :2, 2] if m.shape[-1] == 3 else m[..., :2, 3]
+    return np.einsum("kc,...dc->...kd", polygon, m[..., :2, :2]) + shift[..., None, :]
 
 
 def first_touch_angle_rad(proximal_hull: np.ndarray, distal_hull: np.ndarray,
-                          pose_at: Callable[[float], np.ndarray], side: int,
-                          limit_rad: float = np.pi, grid: int = 32, iterations: int = 36) -> float:
+                          pose_at: Callable[[np.ndarray], np.ndarray], side: int,
+                          limit_rad: float = np.pi, grid: int = 32, iterations: int = 26,
+                          tolerance_mm: float = TOUCH_TOLERANCE_MM) -> float:
     """Smallest angle ``|q|`` (bending toward ``side``) at which the hulls overlap; inf below ``limit_rad``.
 
     ``pose_at(q)`` gives the distal link's pose in the proximal link's frame at
-    joint angle ``q`` (the arc of the flexure, from the mechanics). The angle
-    is bracketed on ``grid`` steps and bisected ``iterations`` times (to
-    ``limit / grid / 2**iterations``, about 1.4e-12 rad with the defaults).
+    joint angles ``q`` (an array; the arc of the flexure, from the mechanics),
+    one 3 × 3 or 4 × 4 transform per angle. The grid of ``grid`` angles is
+    tested in one batch, then the first bracket is bisected ``iterations``
+    times (to ``limit / grid / 2**iterations``, about 1.5e-9 rad by default).
     """
-    def touching(theta: float) -> bool:
-        return hulls_overlap(proximal_hull, place(distal_hull, pose_at(side * theta)))
+    def depths(theta: np.ndarray) -> np.ndarray:
+        return overlap_depths_mm(proximal_hull, place(distal_hull, pose_at(side * theta)))
 
     steps = np.linspace(0.0, limit_rad, grid + 1)[1:]
-    first = next((i for i, theta in enumerate(steps) if touching(theta)), None)
-    if first is None:
+    touching = np.flatnonzero(depths(steps) > tolerance_mm)
+    if not touching.size:
         return float("inf")
+    first = int(touching[0])
     lo, hi = (steps[first - 1] if first else 0.0), steps[first]
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if touching(mid) else (mid, hi)
+        lo, hi = (lo, mid) if depths(np.array([mid]))[0] > tolerance_mm else (mid, hi)
     return float(hi)

@@ -18,48 +18,74 @@ from .parts import tube
 _RAY_EPS = 1e-9
 
 
-def ray_hit_distances(vertices: np.ndarray, faces: np.ndarray, origin, direction) -> np.ndarray:
-    """Sorted distances along a ray at which it crosses the surface (Möller–Trumbore).
+def ray_hits(vertices: np.ndarray, faces: np.ndarray, origins, directions) -> list[np.ndarray]:
+    """Per ray, the sorted distances at which it crosses the surface (Möller–Trumbore).
 
-    Hits closer than 1e-6 mm to each other (a ray through a shared edge) count once.
+    ``origins`` and ``directions`` are (R, 3) (or one ray, (3,)); all rays are
+    tested against all faces at once (an R × F array), so a part's wall and fit
+    probes cost one call. Hits closer than 1e-6 mm to each other (a ray
+    through a shared edge) count once.
     """
-    o = np.asarray(origin, dtype=float)
-    d = np.asarray(direction, dtype=float)
-    d = d / np.linalg.norm(d)
-    v0, v1, v2 = (vertices[faces[:, i]] for i in range(3))
-    e1, e2 = v1 - v0, v2 - v0
-    p = np.cross(d, e2)
-    det = np.einsum("ij,ij->i", e1, p)
+    o = np.atleast_2d(np.asarray(origins, dtype=float))
+    d = np.atleast_2d(np.asarray(directions, dtype=float))
+    o, d = np.broadcast_arrays(o, d)
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    v0 = vertices[faces[:, 0]]
+    e1, e2 = vertices[faces[:, 1]] - v0, vertices[faces[:, 2]] - v0
+    p = np.cross(d[:, None, :], e2[None, :, :])  # R × F × 3
+    det = np.einsum("fi,rfi->rf", e1, p)
     ok = np.abs(det) > _RAY_EPS
     inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    tvec = o - v0
-    u = np.einsum("ij,ij->i", tvec, p) * inv
-    q = np.cross(tvec, e1)
-    v = (q @ d) * inv
-    t = np.einsum("ij,ij->i", e2, q) * inv
-    hit = ok & (u >= -1e-12) & (v >= -1e-12) & (u + v <= 1 + 1e-12) & (t > _RAY_EPS)
-    distances = np.sort(t[hit])
-    if distances.size:
-        keep = np.concatenate([[True], np.diff(distances) > 1e-6])
-        distances = distances[keep]
-    return distances
+    tvec = o[:, None, :] - v0[None, :, :]
+    u = np.einsum("rfi,rfi->rf", tvec, p) * inv
+    q = np.cross(tvec, e1[None, :, :])
+    v = np.einsum("rfi,ri->rf", q, d) * inv
+    dist = np.einsum("fi,rfi->rf", e2, q) * inv
+    hit = ok & (u >= -1e-12) & (v >= -1e-12) & (u + v <= 1 + 1e-12) & (dist > _RAY_EPS)
+    out = []
+    for row, mask in zip(dist, hit):
+        distances = np.sort(row[mask])
+        if distances.size:
+            distances = distances[np.concatenate([[True], np.diff(distances) > 1e-6])]
+        out.append(distances)
+    return out
+
+
+def ray_hit_distances(vertices: np.ndarray, faces: np.ndarray, origin, direction) -> np.ndarray:
+    """Sorted distances along one ray at which it crosses the surface (see :func:`ray_hits`)."""
+    return ray_hits(vertices, faces, origin, direction)[0]
+
+
+def walls_along_mm(vertices, faces, origins, directions) -> np.ndarray:
+    """Per ray from inside a cavity, the thickness of the first wall it meets (inf when none)."""
+    return np.array([float(h[1] - h[0]) if h.size >= 2 else float("inf")
+                     for h in ray_hits(vertices, faces, origins, directions)])
+
+
+def free_distances_mm(vertices, faces, origins, directions) -> np.ndarray:
+    """Per ray from a point in empty space, the distance to the first surface (inf: none)."""
+    return np.array([float(h[0]) if h.size else float("inf")
+                     for h in ray_hits(vertices, faces, origins, directions)])
 
 
 def wall_along_mm(vertices, faces, origin, direction) -> float:
     """Thickness of the first wall a ray from inside a cavity meets (inf when it meets none)."""
-    hits = ray_hit_distances(vertices, faces, origin, direction)
-    return float(hits[1] - hits[0]) if hits.size >= 2 else float("inf")
+    return float(walls_along_mm(vertices, faces, origin, direction)[0])
 
 
 def free_distance_mm(vertices, faces, origin, direction) -> float:
     """Distance from a point in empty space to the first surface along a ray (inf: none)."""
-    hits = ray_hit_distances(vertices, faces, origin, direction)
-    return float(hits[0]) if hits.size else float("inf")
+    return float(free_distances_mm(vertices, faces, origin, direction)[0])
+
+
+def inside(vertices, faces, points) -> np.ndarray:
+    """Per point, ray parity along a slightly oblique direction (avoids running along edges)."""
+    return np.array([h.size % 2 == 1 for h in ray_hits(vertices, faces, points, (0.123, 0.456, 0.881))])
 
 
 def is_inside(vertices, faces, point) -> bool:
     """Ray parity along a slightly oblique direction (avoids running along edges)."""
-    return ray_hit_distances(vertices, faces, point, (0.123, 0.456, 0.881)).size % 2 == 1
+    return bool(inside(vertices, faces, point)[0])
 
 
 def to_manifold(vertices: np.ndarray, faces: np.ndarray) -> Manifold:

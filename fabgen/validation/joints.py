@@ -16,16 +16,14 @@ TOUCH_CONFIRM_RAD = 0.01
 
 def _pocket_size(part: FingerPart, proximal: bool) -> tuple[float, float, float]:
     """Measured (thickness, width, depth) of a link's flexure pocket."""
-    from ..geometry.measure import free_distance_mm
+    from ..geometry.measure import free_distances_mm
 
     x_face = 0.0 if proximal else part.shape.length_mm
     inward = 1.0 if proximal else -1.0
     centre = (x_face + inward * 0.5, 0.0, 0.0)
-    v, f = part.vertices, part.faces
-    thickness = free_distance_mm(v, f, centre, (0, 1, 0)) + free_distance_mm(v, f, centre, (0, -1, 0))
-    width = free_distance_mm(v, f, centre, (0, 0, 1)) + free_distance_mm(v, f, centre, (0, 0, -1))
-    depth = 0.5 + free_distance_mm(v, f, centre, (inward, 0, 0))
-    return thickness, width, depth
+    rays = ((0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1), (inward, 0, 0))
+    up, down, left, right, ahead = free_distances_mm(part.vertices, part.faces, centre, rays)
+    return up + down, left + right, 0.5 + ahead
 
 
 def fit_check(flexure: FingerPart, links: tuple[FingerPart, FingerPart]) -> tuple:
@@ -44,13 +42,21 @@ def fit_check(flexure: FingerPart, links: tuple[FingerPart, FingerPart]) -> tupl
             f"{clearance:g} ± {FIT_TOLERANCE_MM:g} mm", {"worst_deviation_mm": worst})
 
 
-def relative_pose(link_length_mm: float, flexure_length_mm: float, angle_rad: float) -> np.ndarray:
-    """4 × 4 pose of the distal link in the proximal link's frame, the flexure an arc (eq. 10's model)."""
-    from ..geometry.measure import planar_pose
+def relative_pose(link_length_mm: float, flexure_length_mm: float, angle_rad) -> np.ndarray:
+    """Pose(s) of the distal link in the proximal link's frame, the flexure an arc (eq. 10's model).
+
+    One 4 × 4 transform for a scalar angle, a stack of them for an array.
+    """
     from ..mechanics.statics import arc_chord_mm
 
-    dx, dy = arc_chord_mm(np.array(angle_rad), flexure_length_mm)
-    return planar_pose(link_length_mm + float(dx), float(dy), angle_rad)
+    q = np.asarray(angle_rad, dtype=float)
+    dx, dy = arc_chord_mm(q, flexure_length_mm)
+    c, s = np.cos(q), np.sin(q)
+    pose = np.zeros(q.shape + (4, 4))
+    pose[..., 0, 0], pose[..., 0, 1], pose[..., 1, 0], pose[..., 1, 1] = c, -s, s, c
+    pose[..., 0, 3], pose[..., 1, 3] = link_length_mm + dx, dy
+    pose[..., 2, 2] = pose[..., 3, 3] = 1.0
+    return pose
 
 
 def _contact_mm3(proximal: FingerPart, distal: FingerPart, flexure_length_mm: float,

@@ -58,10 +58,14 @@ _SIDEWAYS = ((0.0, 1.0, 1e-3), (0.0, -1.0, 1e-3), (1e-3, 0.0, 1.0), (1e-3, 0.0, 
 
 
 def _thinnest_wall(part: FingerPart, origins) -> float:
-    from ..geometry.measure import wall_along_mm
+    """Thinnest wall met by rays sideways (±y, ±z) from each origin inside a cavity (one batch)."""
+    from ..geometry.measure import walls_along_mm
 
-    return min((wall_along_mm(part.vertices, part.faces, o, d) for o in origins for d in _SIDEWAYS),
-               default=float("inf"))
+    if not len(origins):
+        return float("inf")
+    starts = np.repeat(np.asarray(origins, dtype=float), len(_SIDEWAYS), axis=0)
+    directions = np.tile(np.array(_SIDEWAYS), (len(origins), 1))
+    return float(np.min(walls_along_mm(part.vertices, part.faces, starts, directions)))
 
 
 def _route_samples(route: np.ndarray, keep_out_mm: float) -> list[np.ndarray]:
@@ -96,7 +100,7 @@ def wall_checks(part: FingerPart, min_wall_mm: float) -> Iterator[tuple]:
 
 
 def tendon_checks(part: FingerPart, tendon_diameter_mm: float, entry: int, exit_: int) -> Iterator[tuple]:
-    from ..geometry.measure import is_inside, tube_overlap_mm3
+    from ..geometry.measure import inside, tube_overlap_mm3
 
     s = part.shape
     route = np.array(part.record.tendon_route_mm)
@@ -110,12 +114,12 @@ def tendon_checks(part: FingerPart, tendon_diameter_mm: float, entry: int, exit_
            f"<= {CONTACT_VOLUME_MM3:g} mm³", {"cut_volume_mm3": cut})
     h, length = s.tendon_offset_mm, s.length_mm
     probes = {"proximal": (0.3, entry), "distal": (length - 0.3, exit_)}
+    points = [(x, sign * side * h, 0.0) for x, side in probes.values() for sign in (1, -1)]
+    solid = inside(part.vertices, part.faces, points).reshape(2, 2)  # per face: (routed side, other)
     wrong = []
-    for face, (x, side) in probes.items():
-        open_here = not is_inside(part.vertices, part.faces, (x, side * h, 0.0))
-        solid_there = is_inside(part.vertices, part.faces, (x, -side * h, 0.0))
+    for (face, (_, side)), (on_route, across) in zip(probes.items(), solid):
         route_side = int(np.sign(route[0 if face == "proximal" else -1][1]))
-        if not (open_here and solid_there and route_side == side):
+        if on_route or not across or route_side != side:
             wrong.append(face)
     side_text = {Side.STRAIGHT: "straight (+y)", Side.SWITCHED: "switched (-y)"}
     yield ("tendon.side", not wrong,
