@@ -12,53 +12,80 @@ from dataclasses import dataclass
 import numpy as np
 from manifold3d import Error, Manifold, Mesh, OpType
 
-from .mesh import count_bodies, face_areas, mesh_volume
+from .mesh import MeshTopology, mesh_topology
+from .parts import tube
 
 _RAY_EPS = 1e-9
 
 
-def ray_hit_distances(vertices: np.ndarray, faces: np.ndarray, origin, direction) -> np.ndarray:
-    """Sorted distances along a ray at which it crosses the surface (Möller–Trumbore).
+def ray_hits(vertices: np.ndarray, faces: np.ndarray, origins, directions) -> list[np.ndarray]:
+    """Per ray, the sorted distances at which it crosses the surface (Möller–Trumbore).
 
-    Hits closer than 1e-6 mm to each other (a ray through a shared edge) count once.
+    ``origins`` and ``directions`` are (R, 3) (or one ray, (3,)); all rays are
+    tested against all faces at once (an R × F array), so a part's wall and fit
+    probes cost one call. Hits closer than 1e-6 mm to each other (a ray
+    through a shared edge) count once.
     """
-    o = np.asarray(origin, dtype=float)
-    d = np.asarray(direction, dtype=float)
-    d = d / np.linalg.norm(d)
-    v0, v1, v2 = (vertices[faces[:, i]] for i in range(3))
-    e1, e2 = v1 - v0, v2 - v0
-    p = np.cross(d, e2)
-    det = np.einsum("ij,ij->i", e1, p)
+    o = np.atleast_2d(np.asarray(origins, dtype=float))
+    d = np.atleast_2d(np.asarray(directions, dtype=float))
+    o, d = np.broadcast_arrays(o, d)
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    v0 = vertices[faces[:, 0]]
+    e1, e2 = vertices[faces[:, 1]] - v0, vertices[faces[:, 2]] - v0
+    p = np.cross(d[:, None, :], e2[None, :, :])  # R × F × 3
+    det = np.einsum("fi,rfi->rf", e1, p)
     ok = np.abs(det) > _RAY_EPS
     inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    tvec = o - v0
-    u = np.einsum("ij,ij->i", tvec, p) * inv
-    q = np.cross(tvec, e1)
-    v = (q @ d) * inv
-    t = np.einsum("ij,ij->i", e2, q) * inv
-    hit = ok & (u >= -1e-12) & (v >= -1e-12) & (u + v <= 1 + 1e-12) & (t > _RAY_EPS)
-    distances = np.sort(t[hit])
-    if distances.size:
-        keep = np.concatenate([[True], np.diff(distances) > 1e-6])
-        distances = distances[keep]
-    return distances
+    tvec = o[:, None, :] - v0[None, :, :]
+    u = np.einsum("rfi,rfi->rf", tvec, p) * inv
+    q = np.cross(tvec, e1[None, :, :])
+    v = np.einsum("rfi,ri->rf", q, d) * inv
+    dist = np.einsum("fi,rfi->rf", e2, q) * inv
+    hit = ok & (u >= -1e-12) & (v >= -1e-12) & (u + v <= 1 + 1e-12) & (dist > _RAY_EPS)
+    out = []
+    for row, mask in zip(dist, hit):
+        distances = np.sort(row[mask])
+        if distances.size:
+            distances = distances[np.concatenate([[True], np.diff(distances) > 1e-6])]
+        out.append(distances)
+    return out
+
+
+def ray_hit_distances(vertices: np.ndarray, faces: np.ndarray, origin, direction) -> np.ndarray:
+    """Sorted distances along one ray at which it crosses the surface (see :func:`ray_hits`)."""
+    return ray_hits(vertices, faces, origin, direction)[0]
+
+
+def walls_along_mm(vertices, faces, origins, directions) -> np.ndarray:
+    """Per ray from inside a cavity, the thickness of the first wall it meets (inf when none)."""
+    return np.array([float(h[1] - h[0]) if h.size >= 2 else float("inf")
+                     for h in ray_hits(vertices, faces, origins, directions)])
+
+
+def free_distances_mm(vertices, faces, origins, directions) -> np.ndarray:
+    """Per ray from a point in empty space, the distance to the first surface (inf: none)."""
+    return np.array([float(h[0]) if h.size else float("inf")
+                     for h in ray_hits(vertices, faces, origins, directions)])
 
 
 def wall_along_mm(vertices, faces, origin, direction) -> float:
     """Thickness of the first wall a ray from inside a cavity meets (inf when it meets none)."""
-    hits = ray_hit_distances(vertices, faces, origin, direction)
-    return float(hits[1] - hits[0]) if hits.size >= 2 else float("inf")
+    return float(walls_along_mm(vertices, faces, origin, direction)[0])
 
 
 def free_distance_mm(vertices, faces, origin, direction) -> float:
     """Distance from a point in empty space to the first surface along a ray (inf: none)."""
-    hits = ray_hit_distances(vertices, faces, origin, direction)
-    return float(hits[0]) if hits.size else float("inf")
+    return float(free_distances_mm(vertices, faces, origin, direction)[0])
+
+
+def inside(vertices, faces, points) -> np.ndarray:
+    """Per point, ray parity along a slightly oblique direction (avoids running along edges)."""
+    return np.array([h.size % 2 == 1 for h in ray_hits(vertices, faces, points, (0.123, 0.456, 0.881))])
 
 
 def is_inside(vertices, faces, point) -> bool:
     """Ray parity along a slightly oblique direction (avoids running along edges)."""
-    return ray_hit_distances(vertices, faces, point, (0.123, 0.456, 0.881)).size % 2 == 1
+    return bool(inside(vertices, faces, point)[0])
 
 
 def to_manifold(vertices: np.ndarray, faces: np.ndarray) -> Manifold:
@@ -70,32 +97,21 @@ def to_manifold(vertices: np.ndarray, faces: np.ndarray) -> Manifold:
 
 @dataclass(frozen=True)
 class MeshReport:
-    """What a mesh is, measured: each field is a count or a volume."""
+    """A mesh's topology (:class:`~fabgen.geometry.mesh.MeshTopology`) and its manifold3d round trip."""
 
-    triangles: int
-    open_edges: int  # undirected edges not in exactly two faces
-    misoriented_edges: int  # edges two faces traverse in the same direction
-    degenerate_faces: int
-    duplicate_faces: int
-    bodies: int
-    volume_mm3: float
+    topology: MeshTopology
     manifold_status: str  # manifold3d's import status
     manifold_volume_mm3: float  # volume after the manifold3d round trip
     overlap_mm3: float  # volume counted twice by the mesh's bodies (self-intersection)
 
 
-def inspect_mesh(vertices: np.ndarray, faces: np.ndarray) -> MeshReport:
-    """Closedness, orientation, degeneracy, bodies and a manifold3d round trip of one mesh."""
-    vertices = np.asarray(vertices, dtype=float)
-    faces = np.asarray(faces, dtype=np.int64)
-    directed = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    undirected = np.sort(directed, axis=1)
-    _, edge_counts = np.unique(undirected, axis=0, return_counts=True)
-    _, directed_counts = np.unique(directed, axis=0, return_counts=True)
-    diagonal_sq = float(np.sum(np.ptp(vertices, axis=0) ** 2)) if len(vertices) else 0.0
-    degenerate = int(np.count_nonzero(face_areas(vertices, faces) <= 1e-12 * diagonal_sq))
-    duplicates = len(faces) - len(np.unique(np.sort(faces, axis=1), axis=0))
-    solid = to_manifold(vertices, faces)
+def inspect_mesh(vertices: np.ndarray, faces: np.ndarray, solid: Manifold | None = None) -> MeshReport:
+    """Closedness, orientation, degeneracy, bodies and a manifold3d round trip of one mesh.
+
+    ``solid``: the mesh already made a manifold (:func:`to_manifold`), so a caller
+    that needs it for other measurements converts it once.
+    """
+    solid = to_manifold(vertices, faces) if solid is None else solid
     status = solid.status()
     manifold_volume = float(solid.volume()) if status == Error.NoError else float("nan")
     overlap = 0.0
@@ -104,18 +120,8 @@ def inspect_mesh(vertices: np.ndarray, faces: np.ndarray) -> MeshReport:
         if len(pieces) > 1:
             union = Manifold.batch_boolean(pieces, OpType.Add)
             overlap = float(sum(p.volume() for p in pieces) - union.volume())
-    return MeshReport(
-        triangles=int(len(faces)),
-        open_edges=int(np.count_nonzero(edge_counts != 2)),
-        misoriented_edges=int(np.count_nonzero(directed_counts > 1)),
-        degenerate_faces=degenerate,
-        duplicate_faces=int(duplicates),
-        bodies=count_bodies(faces) if len(faces) else 0,
-        volume_mm3=mesh_volume(vertices, faces),
-        manifold_status=status.name,
-        manifold_volume_mm3=manifold_volume,
-        overlap_mm3=overlap,
-    )
+    return MeshReport(topology=mesh_topology(vertices, faces), manifold_status=status.name,
+                      manifold_volume_mm3=manifold_volume, overlap_mm3=overlap)
 
 
 def transform_points(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
@@ -131,19 +137,17 @@ def planar_pose(x_mm: float, y_mm: float, heading_rad: float) -> np.ndarray:
                      [0.0, 0.0, 0.0, 1.0]])
 
 
-def overlap_volume_mm3(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
-    """Volume shared by two closed meshes (``(vertices, faces)`` each)."""
-    return float((to_manifold(*a) ^ to_manifold(*b)).volume())
+def moved(solid: Manifold, pose: np.ndarray) -> Manifold:
+    """A solid moved by a 4 × 4 rigid transform."""
+    return solid.transform(np.asarray(pose, dtype=float)[:3, :4])
 
 
-def tube_overlap_mm3(vertices, faces, path_mm: np.ndarray, diameter_mm: float,
+def overlap_volume_mm3(a: Manifold, b: Manifold) -> float:
+    """Volume shared by two solids."""
+    return float((a ^ b).volume())
+
+
+def tube_overlap_mm3(solid: Manifold, path_mm: np.ndarray, diameter_mm: float,
                      segments: int = 24) -> float:
     """Volume of solid material that a round tube along ``path_mm`` (K × 3 points) cuts."""
-    r = diameter_mm / 2.0
-    tube = Manifold.batch_hull([Manifold.sphere(r, segments).translate(tuple(p)) for p in path_mm[:2]])
-    pieces = [tube]
-    for a, b in zip(path_mm[1:-1], path_mm[2:]):
-        pieces.append(Manifold.batch_hull([Manifold.sphere(r, segments).translate(tuple(a)),
-                                           Manifold.sphere(r, segments).translate(tuple(b))]))
-    route = Manifold.batch_boolean(pieces, OpType.Add)
-    return float((to_manifold(vertices, faces) ^ route).volume())
+    return float((solid ^ tube(path_mm, diameter_mm / 2.0, segments)).volume())
