@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -66,11 +66,17 @@ class BuildResult:
 
 
 def _write_tree(target: Path, files: dict[str, bytes]) -> None:
-    """Write ``files`` into a fresh folder beside ``target``, then swap it into place."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
-    old = None
+    """Write ``files`` into a fresh folder beside ``target``, then swap it into place.
+
+    Folders and files get the permissions the user's umask gives (``os.mkdir`` and
+    ``open`` apply it; ``tempfile.mkdtemp`` would leave 0700). When anything fails,
+    the staging folder goes, the previous output is put back, and the parent
+    folders this call made are removed again: a failed build leaves nothing behind.
+    """
+    made = _make_folders(target.parent)
+    staging = old = None
     try:
+        staging, _ = _fresh(target.parent, f".{target.name}.", os.mkdir)
         for relative, data in sorted(files.items()):
             path = staging / relative
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -80,9 +86,11 @@ def _write_tree(target: Path, files: dict[str, bytes]) -> None:
             os.replace(target, old)
         os.replace(staging, target)
     except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
+        if staging is not None:
+            shutil.rmtree(staging, ignore_errors=True)
         if old is not None and not target.exists():
             os.replace(old, target)
+        _remove_empty(made)
         raise
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
@@ -148,16 +156,63 @@ def validate(folder: str | Path, json_path: str | Path | None = None,
 
 
 def _write_file(path: Path, data: bytes) -> None:
-    """Write one file atomically (temporary file in the same folder, then rename)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    """Write one file atomically (a new file in the same folder, then renamed over ``path``).
+
+    The file gets the permissions the umask gives (``tempfile.mkstemp`` would leave
+    0600); parent folders this call made are removed again when it fails.
+    """
+    made = _make_folders(path.parent)
+    temporary = None
     try:
+        flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
+        temporary, handle = _fresh(path.parent, f".{path.name}.", lambda p: os.open(p, flags, 0o666))
         with os.fdopen(handle, "wb") as stream:
             stream.write(data)
         os.replace(temporary, path)
     except BaseException:
-        Path(temporary).unlink(missing_ok=True)
+        if temporary is not None:
+            temporary.unlink(missing_ok=True)
+        _remove_empty(made)
         raise
+
+
+# helpers of _write_tree and _write_file
+
+def _make_folders(folder: Path) -> list[Path]:
+    """Make ``folder`` and its missing parents; the ones made, deepest first."""
+    missing = []
+    while not folder.exists() and folder != folder.parent:
+        missing.append(folder)
+        folder = folder.parent
+    try:
+        for path in reversed(missing):
+            path.mkdir(exist_ok=True)
+    except BaseException:
+        _remove_empty(missing)
+        raise
+    return missing
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    """Remove ``folders`` (deepest first) while they are empty."""
+    for folder in folders:
+        try:
+            folder.rmdir()
+        except FileNotFoundError:
+            continue
+        except OSError:
+            return
+
+
+def _fresh(folder: Path, prefix: str, make):
+    """``make(path)`` on a new name ``folder/<prefix><random>``: ``(path, what make returned)``."""
+    for _ in range(100):
+        path = folder / f"{prefix}{secrets.token_hex(4)}"
+        try:
+            return path, make(path)
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"no free temporary name in {folder}")
 
 
 __all__ = ["BuildResult", "build", "read_tree", "report", "solve", "validate"]
