@@ -1,13 +1,39 @@
 """The ``fabgen`` command: a thin typer layer over :mod:`fabgen.pipeline`.
 
-Only this module prints or exits. Errors fabgen raises on purpose become one
-line on stderr and their exit code (2 for a bad design); anything else is a bug
-and keeps its traceback.
+Only this module prints or exits.
+
+**Exit codes**, one rule for every command:
+
+- 0: done (``validate``: every check passed);
+- 1: the work ran and failed: a check failed (a ``validate`` FAIL, a build whose
+  own checks fail), a part could not be made or exported, or an ``OSError``
+  while writing or running (a full disk, an output folder one may not write to);
+- 2: the input cannot be used: a bad design (``DesignError``, ``SolveError``),
+  or a build folder or manifest that cannot be read (``ValidationInputError``).
+  Input that cannot be read is turned into one of these where it is read, so an
+  ``OSError`` that reaches this module is always exit 1.
+
+An error is one line on stderr, ``error: <message>``, with nothing before it.
+Anything else is a bug and keeps its traceback.
+
+**Output.** In a terminal: tables, and a progress display on stderr. In a pipe or
+a file: plain lines that never wrap (a grep for a part's name finds it) and no
+progress display. There ``validate`` prints one line per failed check,
+``FAIL <finger>/<item> <check>: <measured> (required <required>)``, and the
+passing checks as a count unless ``--verbose`` lists them too (``ok ...``).
+
+**Warnings.** No numpy ``RuntimeWarning`` (overflow, invalid value) reaches the
+user: the inputs that cause them are refused where they are read, and the
+commands run with ``RuntimeWarning`` ignored unless Python's own ``-W`` option
+says otherwise (``python -W error::RuntimeWarning -m fabgen ...`` makes each one
+an error, to find its source).
 """
 
 from __future__ import annotations
 
 import sys
+import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 import typer
@@ -18,15 +44,62 @@ from .errors import FabgenError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_show_locals=False,
                   help="Design tendon-driven soft fingers and export print-ready parts.")
-err = Console(stderr=True, highlight=False)
-out = Console(highlight=False)
+#: width a console lays tables out to when it writes to a pipe or file: never wrap
+PIPE_WIDTH = 10_000
+
+
+def _is_terminal(stream) -> bool:
+    isatty = getattr(stream, "isatty", None)
+    return bool(isatty and isatty())
+
+
+def _console(stderr: bool = False) -> Console:
+    """A console on the current stdout or stderr (CliRunner swaps them per invocation)."""
+    stream = sys.stderr if stderr else sys.stdout
+    terminal = _is_terminal(stream)
+    return Console(file=stream, force_terminal=terminal, no_color=not terminal, highlight=False,
+                   emoji=False, soft_wrap=True, width=None if terminal else PIPE_WIDTH)
+
+
+def _one_line(text: object) -> str:
+    return " ".join(str(text).splitlines())
+
+
+def _line(console: Console, text: str) -> None:
+    """One plain line (no markup), whatever characters it holds."""
+    console.print(_one_line(text), markup=False)
+
+
+@contextmanager
+def _command():
+    """Run a command: fabgen's errors and OSError become one line and their exit code."""
+    err = _console(stderr=True)
+    with warnings.catch_warnings():
+        if not sys.warnoptions:
+            warnings.simplefilter("ignore", RuntimeWarning)
+        try:
+            yield err
+        except FabgenError as error:
+            _fail(err, error, error.exit_code)
+        except OSError as error:
+            _fail(err, error, 1)
+
+
+def _fail(err: Console, error: Exception, code: int) -> None:
+    err.print(f"[bold red]error:[/] {escape(_one_line(error))}")
+    raise typer.Exit(code)
+
+
+def _warn(err: Console, solution) -> None:
+    for warning in solution.warnings:
+        err.print(f"[bold yellow]warning:[/] {escape(solution.finger.name)}: {escape(_one_line(warning))}")
 
 
 def _version(value: bool) -> None:
     if value:
         from . import __version__
 
-        out.print(f"fabgen {__version__}")
+        _console().print(f"fabgen {__version__}")
         raise typer.Exit()
 
 
@@ -36,17 +109,6 @@ def main_options(
                                  help="print the version and exit"),
 ) -> None:
     """Design tendon-driven soft fingers and export print-ready parts."""
-
-
-def _warn(solution) -> None:
-    for warning in solution.warnings:
-        err.print(f"[bold yellow]warning:[/] {escape(solution.finger.name)}: {escape(warning)}",
-                  soft_wrap=True)
-
-
-def _fail(error: Exception, code: int) -> None:
-    err.print(f"[bold red]error:[/] {escape(str(error))}", soft_wrap=True)
-    raise typer.Exit(code)
 
 
 @app.command("build")
@@ -62,67 +124,70 @@ def build_cli(
 
     from .pipeline import build
 
-    columns = (TextColumn("{task.description:<32}"), BarColumn(), MofNCompleteColumn())
-    try:
-        with Progress(*columns, console=err, transient=True, disable=quiet) as bar:
+    out = _console()
+    with _command() as err:
+        columns = (TextColumn("{task.description:<32}"), BarColumn(), MofNCompleteColumn())
+        with Progress(*columns, console=err, transient=True,
+                      disable=quiet or not err.is_terminal) as bar:
             task = bar.add_task("loading design", total=1)
 
             def progress(what: str, done: int, total: int) -> None:
                 bar.update(task, description=what, completed=done, total=total)
 
             result = build(design, out_dir, progress, report=report)
-    except FabgenError as error:
-        _fail(error, error.exit_code)
-    except OSError as error:
-        _fail(error, 1)
-    for solution in result.solutions:
-        name = solution.finger.name
-        out.print(f"{name}: {solution.finger.n_joints} joints, tendon force "
-                  f"{solution.scaling.max_force_n:.3g} N, fingertip RMS error "
-                  f"{solution.quantised.rms_error_mm:.3g} mm after quantisation")
-        _warn(solution)
-    out.print(f"wrote {len(result.files)} files to {result.out_dir}")
+        for solution in result.solutions:
+            _line(out, f"{solution.finger.name}: {solution.finger.n_joints} joints, tendon force "
+                       f"{solution.scaling.max_force_n:.3g} N, fingertip RMS error "
+                       f"{solution.quantised.rms_error_mm:.3g} mm after quantisation")
+            _warn(err, solution)
+        _line(out, f"wrote {len(result.files)} files to {result.out_dir}")
 
 
 @app.command("solve")
 def solve_cli(design: Path = typer.Argument(..., help="design.yaml")) -> None:
     """Print the joint table (stiffness, routing, infill) without building meshes."""
+    from .pipeline import solve
+
+    out = _console()
+    with _command() as err:
+        if err.is_terminal:
+            with err.status("solving"):
+                loaded, solutions = solve(design)
+        else:
+            loaded, solutions = solve(design)
+        for s in solutions:
+            _print_solution(out, loaded, s)
+            _warn(err, s)
+
+
+def _print_solution(out: Console, design, s) -> None:
+    """One finger's joint table and its summary lines."""
     from rich import box
     from rich.table import Table
 
-    from .pipeline import solve
-
-    try:
-        with err.status("solving"):
-            loaded, solutions = solve(design)
-    except FabgenError as error:
-        _fail(error, error.exit_code)
-    for s in solutions:
-        table = Table(title=f"{loaded.name} / {s.finger.name}: {s.finger.tendon_model} tendon, "
-                            f"{loaded.material.table.name}, {s.infill.mapping} (k in N·mm/rad)",
-                      box=box.SIMPLE_HEAD, show_edge=False, collapse_padding=True)
-        for header in ("joint", "routing", "k", "eq.9", "Δ%", "infill%", "k@infill", "CV",
-                       "skipped"):
-            table.add_column(header, justify="right", no_wrap=True)
-        for i in range(s.finger.n_joints):
-            spread = s.stiffness.spread[i]
-            k, k9 = s.stiffness_nmm_per_rad[i], s.eq9_nmm_per_rad[i]
-            table.add_row(str(i + 1), s.stiffness.routing[i], f"{k:.3f}", f"{k9:.3f}",
-                          f"{100 * (k9 - k) / k:+.2f}", f"{s.infill.infill_pct[i]:g}",
-                          f"{s.infill.stiffness_quantised_nmm_per_rad[i]:.3f}",
-                          f"{spread.cv:.1e}", str(spread.samples_left_out))
-        out.print(table)
-        out.print(f"{s.method}: tendon force {s.scaling.max_force_n:.4g} N; fingertip RMS error "
-                  f"{s.designed.rms_error_mm:.3g} mm designed, "
-                  f"{s.quantised.rms_error_mm:.3g} mm after quantisation "
-                  f"(max {s.quantised.max_error_mm:.3g} mm)")
-        if s.fit is not None:
-            out.print("fit sensitivity of the fingertip to each joint's log-stiffness (mm): "
-                      + ", ".join(f"{v:.3g}" for v in s.fit.sensitivity_mm))
-            if s.fit.poorly_determined:
-                out.print("poorly determined by the path (their infill matters little): joints "
-                          + ", ".join(str(i + 1) for i in s.fit.poorly_determined))
-        _warn(s)
+    _line(out, f"{design.name} / {s.finger.name}: {s.finger.tendon_model} tendon, "
+               f"{design.material.table.name}, {s.infill.mapping} (k in N·mm/rad)")
+    table = Table(box=box.SIMPLE_HEAD, show_edge=False, collapse_padding=True)
+    for header in ("joint", "routing", "k", "eq.9", "Δ%", "infill%", "k@infill", "CV", "skipped"):
+        table.add_column(header, justify="right", no_wrap=True)
+    for i in range(s.finger.n_joints):
+        spread = s.stiffness.spread[i]
+        k, k9 = s.stiffness_nmm_per_rad[i], s.eq9_nmm_per_rad[i]
+        table.add_row(str(i + 1), str(s.stiffness.routing[i]), f"{k:.3f}", f"{k9:.3f}",
+                      f"{100 * (k9 - k) / k:+.2f}", f"{s.infill.infill_pct[i]:g}",
+                      f"{s.infill.stiffness_quantised_nmm_per_rad[i]:.3f}",
+                      f"{spread.cv:.1e}", str(spread.samples_left_out))
+    out.print(table)
+    _line(out, f"{s.method}: tendon force {s.scaling.max_force_n:.4g} N; fingertip RMS error "
+              f"{s.designed.rms_error_mm:.3g} mm designed, "
+              f"{s.quantised.rms_error_mm:.3g} mm after quantisation "
+              f"(max {s.quantised.max_error_mm:.3g} mm)")
+    if s.fit is not None:
+        _line(out, "fit sensitivity of the fingertip to each joint's log-stiffness (mm): "
+                  + ", ".join(f"{v:.3g}" for v in s.fit.sensitivity_mm))
+        if s.fit.poorly_determined:
+            _line(out, "poorly determined by the path (their infill matters little): joints "
+                      + ", ".join(str(i + 1) for i in s.fit.poorly_determined))
 
 
 @app.command("report")
@@ -132,13 +197,10 @@ def report_cli(
     """Re-draw every finger's report from its manifest, without rebuilding meshes."""
     from .pipeline import report
 
-    try:
+    out = _console()
+    with _command():
         written = report(folder)
-    except FabgenError as error:
-        _fail(error, error.exit_code)
-    except OSError as error:
-        _fail(error, 1)
-    out.print(f"wrote {len(written)} report files under {folder}")
+        _line(out, f"wrote {len(written)} report files under {folder}")
 
 
 @app.command("validate")
@@ -146,33 +208,50 @@ def validate_cli(
     folder: Path = typer.Argument(..., help="a build's output folder: out/<design> or one finger's"),
     json_path: Path = typer.Option(None, "--json", help="write every measured figure as JSON"),
     junit_path: Path = typer.Option(None, "--junit", help="write JUnit XML (one test case per check)"),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="print only failures and the summary"),
+    quiet: bool = typer.Option(False, "--quiet", "-q",
+                               help="in a terminal, list only the failed checks"),
+    verbose: bool = typer.Option(False, "--verbose", "-v",
+                                 help="in a pipe or file, list the passed checks too"),
 ) -> None:
     """Check meshes, dimensions, walls, tendon path, fit and motion. Exit 1 when any check fails."""
+    from .pipeline import validate
+
+    out = _console()
+    with _command():
+        report = validate(folder, json_path, junit_path)
+        shown = [r for r in report.ordered() if not r.passed or (verbose if not out.is_terminal
+                                                                  else not quiet)]
+        if not (out.is_terminal and _check_table(out, shown)):
+            for r in shown:
+                required = "" if r.passed else f" (required {r.required})"
+                _line(out, f"{'ok' if r.passed else 'FAIL'} {r.finger}/{r.item} {r.check}: "
+                           f"{r.measured}{required}")
+        _line(out, f"{len(report.results)} checks, {len(report.failures)} failed")
+    if not report.passed:
+        raise typer.Exit(1)
+
+
+def _check_table(out: Console, results) -> bool:
+    """The checks as a table whose names never fold; False when the terminal is too narrow."""
     from rich import box
     from rich.table import Table
 
-    from .pipeline import validate
-
-    try:
-        report = validate(folder, json_path, junit_path)
-    except FabgenError as error:
-        _fail(error, error.exit_code)
-    except OSError as error:
-        _fail(error, 2)
+    names = ("finger", "item", "check")
+    widths = [max(len(n), *(len(getattr(r, n)) for r in results)) for n in names] if results else []
+    if not results or sum(widths) + 4 * 3 + 30 > out.width:
+        return False
     table = Table(box=box.SIMPLE_HEAD, show_edge=False, collapse_padding=True)
-    for header in ("", "finger", "item", "check", "measured", "required"):
-        table.add_column(header, overflow="fold")
-    for r in report.ordered():
-        if quiet and r.passed:
-            continue
+    table.add_column("", no_wrap=True)
+    for header, width in zip(names, widths):
+        table.add_column(header, no_wrap=True, min_width=width)
+    table.add_column("measured", ratio=2, overflow="fold")
+    table.add_column("required", ratio=1, overflow="fold")
+    for r in results:
         mark = "[green]ok[/]" if r.passed else "[bold red]FAIL[/]"
-        table.add_row(mark, r.finger, r.item, r.check, r.measured, "" if r.passed else r.required)
-    if table.row_count:
-        out.print(table)
-    out.print(f"{len(report.results)} checks, {len(report.failures)} failed")
-    if not report.passed:
-        raise typer.Exit(1)
+        table.add_row(mark, *(escape(getattr(r, n)) for n in names), escape(r.measured),
+                      "" if r.passed else escape(r.required))
+    out.print(table)
+    return True
 
 
 def main() -> None:

@@ -19,7 +19,7 @@ ALLOWED = {
     "mechanics": LEAVES | {"mechanics"},
     "geometry": LEAVES | {"geometry"},
     "export": LEAVES | {"export"},
-    "design": LEAVES | {"materials"},
+    "design": LEAVES | {"design", "materials"},
     "solution": LEAVES | {"design", "materials", "mechanics"},
     "drawing": LEAVES | {"mechanics", "export"},
     "validation": LEAVES | {"geometry", "export", "mechanics"},

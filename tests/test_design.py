@@ -30,21 +30,22 @@ def test_records_are_frozen():
 BAD = [
     ({"fingers:\n  - name: sixth\n    modules: 7\n":
       "fingers:\n  - name: sixth\n    modules: 7\n    module: {flexure: {thickness_mm: -2}}\n"},
-     "fingers[0].module.flexure.thickness_mm: must be > 0, got -2"),
+     "fingers[0].module.flexure.thickness_mm: must be from 0.01 to 500 mm, got -2"),
     ({"width_mm: 21, tab_mm: 4": "width_mm: 21, tab_mm: 4, colour: red"},
      "module.flexure.colour: unknown field; expected one of length_mm, thickness_mm, width_mm, tab_mm"),
     ({"routing: auto": "routing: sideways"},
      "fingers[0].routing: must be one of auto, straight, switched, got 'sideways'"),
     ({"routing: auto": "routing: [auto, auto]"}, "fingers[0].routing: must list 7 joints, got 2"),
     ({"mapping: pchip": "mapping: cubic"}, "material.mapping: must be one of pchip, linear, proportional"),
-    ({"modules: 7": "modules: 6"}, "fingers[0].target.joint_trajectory: first-synergy.csv line 4: expected 7 columns"),
+    ({"modules: 7": "modules: 6"}, "fingers[0].target.joint_trajectory: first-synergy.csv line 3: header "
+     "'f_n,q1,q2,q3,q4,q5,q6,q7' not recognised; accepted: f_n,q1..q6 (or no header line)"),
     ({"first-synergy.csv": "missing.csv"}, "fingers[0].target.joint_trajectory: file not found"),
     ({"fabgen: 1": "fabgen: 2"}, "fabgen: must be 1"),
     ({"height_mm: 16": "height_mm: 13"}, "module.link.height_mm: must leave a wall outside the tendon channel"),
     ({"offset_mm: 6": "offset_mm: 1.5"}, "module.tendon.offset_mm: the tendon channel must clear the flexure pocket"),
     ({"scale: fit-material}": "scale: fixed-force}", "max_force_n: 1.5, ": ""},
      "fingers[0].actuation.max_force_n: required with scale: fixed-force"),
-    ({"max_force_n: 1.5": "max_force_n: yes"}, "fingers[0].actuation.max_force_n: must be a number, got true/false True"),
+    ({"max_force_n: 1.5": "max_force_n: yes"}, "fingers[0].actuation.max_force_n: must be a number, got true"),
     ({"name: soft-sixthfinger": "name: ../escape"}, "name: must be a name of letters"),
     ({"tab_mm: 4}": "tab_mm: 4}\n  bogus: [1"}, "not valid YAML at line"),
 ]
@@ -134,9 +135,9 @@ def test_fingertip_target_loads_with_method_and_match():
     ({"design_method: fit": "design_method: paper", "match: points": "match: path"},
      "fingers[0].match: path matching applies to design_method: fit only"),
     ({"fingertip_trajectory: first-synergy-fingertip.csv": "fingertip_trajectory: [[0, 180, 0], [1, 170, 20], [2, 150, 40]]"},
-     "fingers[0].target.fingertip_trajectory: inline: the first sample must be the straight finger's tip (189, 0)"),
+     "fingers[0].target.fingertip_trajectory[0]: the first sample must be the straight finger's tip (189, 0)"),
     ({"fingertip_trajectory: first-synergy-fingertip.csv": "fingertip_trajectory: [[0, 189, 0], [1, 170], [2, 150, 40]]"},
-     "fingers[0].target.fingertip_trajectory: inline: every row must have 3"),
+     "fingers[0].target.fingertip_trajectory[1]: must be a row [f_n, x_mm, y_mm(, phi_rad)] as wide as the first"),
     ({"fingertip_trajectory: first-synergy-fingertip.csv": "fingertip_trajectory: [[0, 189, 0], [1, 170, x], [2, 150, 40]]"},
      "fingers[0].target.fingertip_trajectory[1][2]: must be a number"),
 ])
@@ -158,3 +159,165 @@ def test_inline_fingertip_rows_with_heading(design_copy):
                                    f"fingertip_trajectory: {rows}"})
     target = load_design(path).fingers[0].target
     assert target.source == "inline" and np.allclose(target.phi_rad, [0, 0.5, 1.1])
+
+
+# ---------------------------------------------------------------- reach, messages, enums
+
+SHORT = """fabgen: 1
+name: short
+fingers:
+  - name: f
+    modules: 3
+    actuation: {scale: fit-material}
+    target:
+      fingertip_trajectory: TARGET
+"""
+
+
+def short_design(tmp_path, target: str, name: str = "short.yaml"):
+    path = tmp_path / name
+    path.write_text(SHORT.replace("TARGET", target))
+    return path
+
+
+def test_a_target_beyond_the_fingers_reach_is_refused_at_load(tmp_path, monkeypatch):
+    import fabgen.mechanics.fit as fit
+
+    monkeypatch.setattr(fit, "fit_stiffness", lambda *a, **k: pytest.fail("fitted"))
+    # 3 modules of 13 + 14 mm: the straight finger reaches 81 mm
+    path = short_design(tmp_path, "[[0, 81, 0], [0.5, 75, 20], [1, 200, 10], [2, 300, 0]]")
+    with pytest.raises(DesignError) as info:
+        load_design(path)
+    assert str(info.value) == ("fingers[0].target.fingertip_trajectory[2]: (200, 10) is 200.2 mm "
+                               "from the origin, beyond the finger's reach of 81 mm (its straight length)")
+    (tmp_path / "far.csv").write_text("f_n,x_mm,y_mm\n0,81,0\n0.5,60,40\n# a comment\n1,1e308,1e308\n")
+    with pytest.raises(DesignError) as info:
+        load_design(short_design(tmp_path, "far.csv"))
+    assert str(info.value).startswith("fingers[0].target.fingertip_trajectory: far.csv line 5: "
+                                      "(1e+308, 1e+308) is farther from the origin, beyond")
+
+
+def test_points_just_inside_the_reach_load(tmp_path):
+    # on the circle of radius 81 mm (a pose no finger makes exactly, but not beyond the reach)
+    target = load_design(short_design(tmp_path, "[[0, 81, 0], [0.5, 0, 81], [1, -81, 0.005]]"))
+    assert target.fingers[0].target.xy_mm.shape == (3, 2)
+
+
+@pytest.mark.parametrize("text,message", [
+    ("fabgen: 1\nname: a\nname: b\n", "design.yaml line 3: duplicate key name (first at line 2)"),
+    ("fabgen: 1\nname: a\nfingers:\n  - {name: f, modules: 2, modules: 3}\n",
+     "design.yaml line 4: duplicate key modules (first at line 4)"),
+])
+def test_a_duplicate_yaml_key_is_an_error_naming_the_key_and_line(tmp_path, text, message):
+    path = tmp_path / "design.yaml"
+    path.write_text(text)
+    with pytest.raises(DesignError) as info:
+        load_design(path)
+    assert str(info.value) == message
+
+
+def test_an_unknown_builtin_table_name_suggests_the_builtin_names(design_copy):
+    with pytest.raises(DesignError) as info:
+        load_design(design_copy(SIXTH, {"flexure: tpu-table1": "flexure: tpu-table2"}))
+    message = str(info.value)
+    assert message.startswith("material.flexure: file not found: ")
+    assert message.endswith("tpu-table2; nor is 'tpu-table2' a built-in table (tpu-table1)")
+
+
+@pytest.mark.parametrize("header,message", [
+    ("force,q1,q2", "mine.csv line 1: header 'force,q1,q2' not recognised; accepted: f_n,q1..q2 "
+                    "(or no header line)"),
+    ("f_n,x_mm,y_mm", "header 'f_n,x_mm,y_mm' not recognised; accepted: f_n,q1..q2"),
+])
+def test_an_unrecognised_trajectory_header_says_which_are_accepted(design_copy, tmp_path, header,
+                                                                    message):
+    path = design_copy(SIXTH, {"modules: 7": "modules: 2", "first-synergy.csv": "mine.csv"})
+    (tmp_path / "mine.csv").write_text(f"{header}\n0,0,0\n1,0.1,0.2\n")
+    with pytest.raises(DesignError) as info:
+        load_design(path)
+    assert message in str(info.value)
+
+
+def test_an_unrecognised_fingertip_header_says_which_are_accepted(tmp_path):
+    (tmp_path / "tip.csv").write_text("f,x,y\n0,81,0\n1,70,30\n2,50,50\n")
+    with pytest.raises(DesignError) as info:
+        load_design(short_design(tmp_path, "tip.csv"))
+    assert str(info.value) == ("fingers[0].target.fingertip_trajectory: tip.csv line 1: header "
+                               "'f,x,y' not recognised; accepted: f_n,x_mm,y_mm or "
+                               "f_n,x_mm,y_mm,phi_rad (or no header line)")
+    (tmp_path / "tip.csv").write_text("F_N, X_MM, Y_MM\n0,81,0\n1,70,30\n2,50,50\n")
+    assert load_design(short_design(tmp_path, "tip.csv")).fingers[0].target.source == "tip.csv"
+
+
+def test_an_unrecognised_table_header_says_which_columns_are_accepted(design_copy, tmp_path):
+    (tmp_path / "mine.csv").write_text("# geometry: length_mm=13 thickness_mm=2.5 width_mm=21\n"
+                                       "infill,young_modulus_mpa,stiffness_nmm_per_rad,"
+                                       "lateral_stiffness_nmm_per_rad,torsional_stiffness_nmm_per_rad\n"
+                                       "10,1,4,300,20\n100,10,50,3000,200\n")
+    with pytest.raises(DesignError) as info:
+        load_design(design_copy(SIXTH, {"flexure: tpu-table1": "flexure: mine.csv"}))
+    assert str(info.value) == (
+        "material.flexure: table 'mine.csv' line 2: header: lacks columns infill_pct; the columns "
+        "are infill_pct, young_modulus_mpa, stiffness_nmm_per_rad, lateral_stiffness_nmm_per_rad, "
+        "torsional_stiffness_nmm_per_rad (in any order)")
+
+
+@pytest.mark.parametrize("target", ["{}", "{joint_trajectory: first-synergy.csv, "
+                                          "fingertip_trajectory: first-synergy-fingertip.csv}"])
+def test_a_target_must_give_exactly_one_kind(design_copy, target):
+    path = design_copy(SIXTH, {"target:\n      joint_trajectory: first-synergy.csv": f"target: {target}"})
+    with pytest.raises(DesignError) as info:
+        load_design(path)
+    assert str(info.value) == ("fingers[0].target: must give exactly one of joint_trajectory or "
+                               "fingertip_trajectory")
+
+
+def test_closed_vocabularies_load_as_enums():
+    from fabgen.enums import DesignMethod, InfillMapping, Match, Routing, ScaleMode, TendonModel
+
+    joint, tip = load_design(SECOND), load_design(FINGERTIP)
+    finger = joint.fingers[0]
+    assert all(type(r) is Routing for r in finger.routing)
+    assert type(finger.tendon_model) is TendonModel and type(finger.actuation.scale) is ScaleMode
+    assert type(joint.material.mapping) is InfillMapping and joint.material.mapping is InfillMapping.PROPORTIONAL
+    assert tip.fingers[0].design_method is DesignMethod.FIT and tip.fingers[0].match is Match.POINTS
+
+
+@pytest.mark.parametrize("field,replace,enum", [
+    ("fingers[0].routing", {"routing: auto": "routing: x"}, "Routing"),
+    ("fingers[0].tendon_model", {"tendon_model: exact": "tendon_model: x"}, "TendonModel"),
+    ("fingers[0].actuation.scale", {"scale: fit-material": "scale: x"}, "ScaleMode"),
+    ("material.mapping", {"mapping: pchip": "mapping: x"}, "InfillMapping"),
+])
+def test_choices_in_messages_come_from_the_enums(design_copy, field, replace, enum):
+    import fabgen.enums as enums
+
+    with pytest.raises(DesignError) as info:
+        load_design(design_copy(SIXTH, replace))
+    values = ", ".join(getattr(enums, enum).values())
+    assert str(info.value) == f"{field}: must be one of {values}, got 'x'"
+
+
+@pytest.mark.parametrize("rows,message", [
+    ("[[0, 81, 0], [0, 70, 30], [1, 50, 50]]", "[1]: f_n must increase from sample to sample"),
+    ("[[0.5, 81, 0], [1, 70, 30], [2, 50, 50]]", "[0]: the first sample is the rest pose and must have f_n = 0"),
+    ("[[0, 81, 0], [1, 70, 30]]", ": inline: needs the rest pose and at least two more samples"),
+    ("[[0, 81, 0], [1, .nan, 30], [2, 50, 50]]", "[1][1]: must be a finite number, got nan"),
+    ("[[0, 81, 0], [1, 70, 30], [2.0e+300, 50, 50]]", "[2]: f_n must be from 0 to 1e+06, got 2e+300"),
+])
+def test_fingertip_rows_pass_the_same_trajectory_check(tmp_path, rows, message):
+    with pytest.raises(DesignError) as info:
+        load_design(short_design(tmp_path, rows))
+    assert str(info.value) == f"fingers[0].target.fingertip_trajectory{message}"
+
+
+def test_joint_rows_pass_the_same_trajectory_check(design_copy, tmp_path):
+    path = design_copy(SIXTH, {"modules: 7": "modules: 2", "first-synergy.csv": "mine.csv"})
+    for rows, message in (("0,0,0\n0,0.1,0.2\n", "line 2: f_n must increase from sample to sample"),
+                          ("0.5,0,0\n1,0.1,0.2\n", "line 1: the first sample is the rest pose"),
+                          ("0,0,0\n1,nan,0.2\n", "line 2: q1 must be from -3.14159 to 3.14159, got nan"),
+                          ("0,0,0\n1,4,0.2\n", "line 2: q1 must be from -3.14159 to 3.14159, got 4")):
+        (tmp_path / "mine.csv").write_text(rows)
+        with pytest.raises(DesignError) as info:
+            load_design(path)
+        assert f"fingers[0].target.joint_trajectory: mine.csv {message}" in str(info.value)

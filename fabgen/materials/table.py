@@ -66,12 +66,64 @@ class MaterialTable:
         return np.asarray(getattr(self, name), dtype=float)
 
 
-def parse_table(text: str, name: str, field: str = "material.flexure") -> MaterialTable:
+GEOMETRY_KEYS = ("length_mm", "thickness_mm", "width_mm")
+
+
+def _quoted(text: str) -> str:
+    return repr(text[:60]) + ("…" if len(text) > 60 else "")
+
+
+def _positive(text: str, what: str) -> float:
+    """A finite number > 0 read from ``text`` (ValueError with the reason otherwise)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f"{what}: {_quoted(text)} is not a number") from None
+    if not 0 < value < float("inf"):  # NaN is never inside
+        raise ValueError(f"{what} must be a finite number > 0, got {_quoted(text)}")
+    return value
+
+
+def _geometry(body: str) -> dict[str, float]:
+    """``length_mm=13 thickness_mm=2.5 width_mm=21`` (the ``# geometry:`` line)."""
+    geometry: dict[str, float] = {}
+    for token in body.split():
+        key, equals, value = token.partition("=")
+        if key not in GEOMETRY_KEYS or not equals:
+            raise ValueError(f"geometry: unknown entry {_quoted(token)}; expected "
+                             f"{' '.join(k + '=<mm>' for k in GEOMETRY_KEYS)}")
+        if key in geometry:
+            raise ValueError(f"geometry: {key} given twice")
+        geometry[key] = _positive(value, f"geometry {key}")
+    return geometry
+
+
+def _header(cells: list[str]) -> list[str]:
+    unknown = [c for c in cells if c not in COLUMNS]
+    missing = [c for c in COLUMNS if c not in cells]
+    if unknown or missing or len(set(cells)) != len(cells):
+        problem = (f"lacks columns {', '.join(missing)}" if missing else
+                   f"unknown column {_quoted(unknown[0])}" if unknown else "a column appears twice")
+        raise ValueError(f"header: {problem}; the columns are {', '.join(COLUMNS)} (in any order)")
+    return cells
+
+
+def _row(cells: list[str], header: list[str]) -> list[float]:
+    if len(cells) != len(header):
+        raise ValueError(f"expected {len(header)} values ({', '.join(header)}), got {len(cells)}")
+    values = {column: _positive(cell, column) for cell, column in zip(cells, header)}
+    return [values[c] for c in COLUMNS]
+
+
+def parse_table(text: str, name: str, field: str = "material.flexure",
+                max_rows: int = 1000) -> MaterialTable:
     """Parse a table in fabgen's CSV form (see ``data/tpu-table1.csv``).
 
     Comment lines ``# geometry: length_mm=.. thickness_mm=.. width_mm=..`` and
     ``# print_settings: ...`` are required / optional metadata; then a header with
-    :data:`COLUMNS` and one row per infill, ascending.
+    :data:`COLUMNS` and at most ``max_rows`` rows of finite values > 0, ascending in
+    infill. Every problem is a :class:`DesignError` naming the table, the line and
+    the reason.
     """
     geometry: dict[str, float] = {}
     print_settings = "not stated"
@@ -79,36 +131,33 @@ def parse_table(text: str, name: str, field: str = "material.flexure") -> Materi
     header: list[str] | None = None
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
-        if not line:
-            continue
-        if line.startswith("#"):
-            body = line[1:].strip()
-            if body.startswith("geometry:"):
-                for key, value in re.findall(r"(\w+)\s*=\s*([-+0-9.eE]+)", body):
-                    geometry[key] = float(value)
-            elif body.startswith("print_settings:"):
-                print_settings = body.split(":", 1)[1].strip()
-            continue
-        cells = [c.strip() for c in line.split(",")]
-        if header is None:
-            header = cells
-            missing = [c for c in COLUMNS if c not in header]
-            if missing:
-                raise DesignError(field, f"table {name!r} lacks columns {', '.join(missing)}")
-            continue
         try:
-            values = dict(zip(header, (float(c) for c in cells)))
-        except ValueError:
-            raise DesignError(field, f"table {name!r} line {number}: not a number") from None
-        rows.append([values[c] for c in COLUMNS])
-    missing_geo = [k for k in ("length_mm", "thickness_mm", "width_mm") if k not in geometry]
-    if missing_geo:
-        raise DesignError(field, f"table {name!r} lacks '# geometry:' values {', '.join(missing_geo)}")
+            if line.startswith("#"):
+                body = line[1:].strip()
+                if body.startswith("geometry:"):
+                    geometry.update(_geometry(body[len("geometry:"):]))
+                elif body.startswith("print_settings:"):
+                    print_settings = body.split(":", 1)[1].strip()
+            elif line and header is None:
+                header = _header([c.strip() for c in line.split(",")])
+            elif line:
+                if len(rows) == max_rows:
+                    raise ValueError(f"more than {max_rows} rows")
+                rows.append(_row([c.strip() for c in line.split(",")], header))
+        except ValueError as problem:
+            raise DesignError(field, f"table {name!r} line {number}: {problem}") from None
+    return _table(name, geometry, print_settings, rows, field)
+
+
+def _table(name: str, geometry: dict[str, float], print_settings: str, rows: list[list[float]],
+           field: str) -> MaterialTable:
+    """The checks on the whole table."""
+    missing = [k for k in GEOMETRY_KEYS if k not in geometry]
+    if missing:
+        raise DesignError(field, f"table {name!r} lacks '# geometry:' values {', '.join(missing)}")
     if len(rows) < 2:
         raise DesignError(field, f"table {name!r} needs at least two rows")
     data = np.array(rows)
-    if np.any(data <= 0):
-        raise DesignError(field, f"table {name!r}: every value must be > 0")
     for j, column in enumerate(COLUMNS[:3]):
         if np.any(np.diff(data[:, j]) <= 0):
             raise DesignError(field, f"table {name!r}: {column} must increase strictly with infill")

@@ -1,0 +1,245 @@
+"""design.yaml, version 1: read once into frozen, validated records.
+
+This is the only package that parses YAML. Every field is checked on load; a bad
+one raises :class:`~fabgen.errors.DesignError` whose message names the field
+by its path, e.g. ``fingers[0].module.flexure.thickness_mm: must be from 0.01 to
+500 mm, got -2``. The parts: :mod:`.records` (the frozen records and the
+:data:`LIMITS` on every count, length and file), :mod:`.fields` (one field at a
+time), :mod:`.reading` (bounded files, YAML without aliases or duplicate keys)
+and :mod:`.trajectory` (the target's rows).
+
+The file (lengths in mm, forces in N, angles in rad)::
+
+    fabgen: 1
+    name: soft-sixthfinger
+    checks: {min_wall_mm: 0.8}     # printability limits that build and validate enforce
+    module:                        # defaults for every module
+      flexure: {length_mm: 13, thickness_mm: 2.5, width_mm: 21, tab_mm: 4}
+      link:    {length_mm: 14, height_mm: 16, width_mm: 25, pocket_clearance_mm: 0.15}
+      tendon:  {offset_mm: 6, diameter_mm: 1.0, clearance_mm: 0.3, chamfer_mm: 0.4}
+    material:
+      flexure: tpu-table1          # built-in table, or a path to a CSV table
+      mapping: pchip               # pchip | linear | proportional
+      infill_step_pct: 1
+    fingers:
+      - name: sixth
+        modules: 7                 # or a list of per-module overrides: [{}, {link: {length_mm: 16}}, ...]
+        module: {...}              # optional overrides for this finger's modules
+        routing: auto              # auto | straight | switched, or a list per joint
+        tendon_model: exact        # exact: eqs. (10)-(11); linear: eq. (12)
+        actuation: {max_force_n: 1.0, scale: fit-material}   # or scale: fixed-force
+        target:
+          joint_trajectory: first-synergy.csv   # rows f_n, q1..qn; path relative to the design file
+          # or fingertip_trajectory: tip.csv    # rows f_n, x_mm, y_mm[, phi_rad], or an inline list
+        design_method: fit         # fingertip targets: fit (default) | paper
+        match: points              # fit: points (default) | path
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from ..enums import DesignMethod, InfillMapping, Match, Routing, ScaleMode, TendonModel
+from ..errors import DesignError
+from ..materials import BUILTIN_TABLES, builtin_table, parse_table
+from .fields import choice, count, mapping, name, number, quoted, record, shown
+from .reading import load_yaml, read_text
+from .records import (FORMAT_VERSION, LIMITS, REST_TIP_TOLERANCE_MM, ActuationSpec, Design,
+                      FingerSpec, FingertipTrajectory, FlexureSpec, JointTrajectory, Limits,
+                      LinkSpec, MaterialSpec, ModuleSpec, TendonSpec, straight_length_mm)
+from .trajectory import parse_fingertip_trajectory, parse_joint_trajectory, sha256
+
+
+def _module(raw: Any, base: ModuleSpec, where: str, min_wall_mm: float) -> ModuleSpec:
+    raw = mapping(raw, where, ("flexure", "link", "tendon"))
+    module = ModuleSpec(
+        flexure=record(FlexureSpec, base.flexure, raw.get("flexure"), f"{where}.flexure"),
+        link=record(LinkSpec, base.link, raw.get("link"), f"{where}.link"),
+        tendon=record(TendonSpec, base.tendon, raw.get("tendon"), f"{where}.tendon"),
+    )
+    _check_module(module, where, min_wall_mm)
+    return module
+
+
+def _check_module(m: ModuleSpec, where: str, min_wall_mm: float) -> None:
+    """Relations between fields that the geometry needs, walls of at least ``min_wall_mm``."""
+    f, k, t = m.flexure, m.link, m.tendon
+    if f.width_mm + 2 * k.pocket_clearance_mm >= k.width_mm:
+        raise DesignError(f"{where}.link.width_mm", (
+            f"must exceed the flexure pocket ({f.width_mm:g} + 2 × {k.pocket_clearance_mm:g} mm), "
+            f"got {k.width_mm:g}"))
+    if f.thickness_mm / 2 + k.pocket_clearance_mm >= t.offset_mm - t.channel_diameter_mm / 2:
+        raise DesignError(f"{where}.tendon.offset_mm", (
+            f"the tendon channel must clear the flexure pocket: need > "
+            f"{f.thickness_mm / 2 + k.pocket_clearance_mm + t.channel_diameter_mm / 2:g}, "
+            f"got {t.offset_mm:g}"))
+    if t.offset_mm + t.channel_diameter_mm / 2 + t.chamfer_mm >= k.height_mm / 2:
+        raise DesignError(f"{where}.link.height_mm", (
+            f"must leave a wall outside the tendon channel: need > "
+            f"{2 * (t.offset_mm + t.channel_diameter_mm / 2 + t.chamfer_mm):g}, got {k.height_mm:g}"))
+    if t.anchor_diameter_mm <= t.channel_diameter_mm:
+        raise DesignError(f"{where}.tendon.anchor_diameter_mm", (
+            f"must exceed the channel diameter {t.channel_diameter_mm:g}, got {t.anchor_diameter_mm:g}"))
+    if t.offset_mm + t.anchor_diameter_mm / 2 >= k.height_mm / 2:
+        raise DesignError(f"{where}.tendon.anchor_diameter_mm", (
+            f"the anchor pocket breaks through the link: need < "
+            f"{k.height_mm - 2 * t.offset_mm:g}, got {t.anchor_diameter_mm:g}"))
+    if t.anchor_depth_mm >= k.length_mm:
+        raise DesignError(f"{where}.tendon.anchor_depth_mm", (
+            f"must be shorter than the link ({k.length_mm:g}), got {t.anchor_depth_mm:g}"))
+    if k.length_mm <= 2 * (f.tab_mm + k.pocket_clearance_mm):
+        raise DesignError(f"{where}.link.length_mm", (
+            f"must be longer than two flexure pockets (2 × {f.tab_mm + k.pocket_clearance_mm:g} mm),"
+            f" got {k.length_mm:g}"))
+    walls = (
+        ("link.width_mm", (k.width_mm - f.width_mm) / 2 - k.pocket_clearance_mm,
+         "the wall beside the flexure pocket"),
+        ("link.height_mm", k.height_mm / 2 - t.offset_mm - t.channel_diameter_mm / 2,
+         "the wall outside the tendon channel"),
+        ("tendon.offset_mm", t.offset_mm - t.channel_diameter_mm / 2 - t.chamfer_mm
+         - f.thickness_mm / 2 - k.pocket_clearance_mm,
+         "the wall between the tendon channel's mouth and the flexure pocket"),
+        ("tendon.anchor_diameter_mm", k.height_mm / 2 - t.offset_mm - t.anchor_diameter_mm / 2,
+         "the wall outside the tip's anchor pocket"),
+    )
+    for name, wall, what in walls:
+        if wall < min_wall_mm:
+            raise DesignError(f"{where}.{name}", (
+                f"{what} is {wall:.3g} mm, thinner than checks.min_wall_mm = {min_wall_mm:g}"))
+
+
+def _material(raw: Any, base_dir: Path) -> MaterialSpec:
+    raw = mapping(raw, "material", ("flexure", "mapping", "infill_step_pct"))
+    source = raw.get("flexure", "tpu-table1")
+    builtin = ", ".join(BUILTIN_TABLES)
+    if not isinstance(source, str) or not source:
+        raise DesignError("material.flexure", f"must be a built-in table ({builtin}) or a path, "
+                                              f"got {shown(source)}")
+    if source in BUILTIN_TABLES:
+        table = builtin_table(source)
+    else:
+        path = base_dir / source
+        text = read_text(path, "material.flexure", LIMITS.csv_file_bytes,
+                         missing=f"; nor is {quoted(source)} a built-in table ({builtin})")
+        table = parse_table(text, path.name, max_rows=LIMITS.table_rows)
+    mapping_ = choice(raw.get("mapping", "pchip"), "material.mapping", InfillMapping)
+    step = number(raw.get("infill_step_pct", 1), "material.infill_step_pct", 0, 50, low_open=True)
+    return MaterialSpec(table=table, mapping=mapping_, infill_step_pct=step)
+
+
+def _modules(raw: Any, finger_module: ModuleSpec, where: str, min_wall_mm: float):
+    """``modules``: a count, or a list of per-module overrides."""
+    if isinstance(raw, list):
+        overrides = raw
+        count(len(raw), f"{where}.modules", 1, LIMITS.modules, "modules")
+    elif isinstance(raw, int) and not isinstance(raw, bool):
+        overrides = [None] * count(raw, f"{where}.modules", 1, LIMITS.modules, "modules")
+    else:
+        raise DesignError(f"{where}.modules", f"must be a count or a list of modules, got {shown(raw)}")
+    modules = tuple(_module(o, finger_module, f"{where}.modules[{i}]", min_wall_mm)
+                    for i, o in enumerate(overrides))
+    for i, m in enumerate(modules[1:], start=1):
+        for key in ("thickness_mm", "width_mm", "tab_mm"):
+            if getattr(m.flexure, key) != getattr(modules[0].flexure, key):
+                raise DesignError(f"{where}.modules[{i}].flexure.{key}", (
+                    "must be the same in every module of a finger (the links' pockets take one "
+                    "flexure section); the flexure length may differ"))
+    return modules
+
+
+def _routing(raw: Any, where: str, n: int) -> tuple[Routing, ...]:
+    if isinstance(raw, str):
+        return (choice(raw, where, Routing),) * n
+    if isinstance(raw, list):
+        if len(raw) != n:
+            raise DesignError(where, f"must list {n} joints, got {len(raw)}")
+        return tuple(choice(r, f"{where}[{i}]", Routing) for i, r in enumerate(raw))
+    raise DesignError(where, f"must be {', '.join(Routing.values())} or a list of them, got {shown(raw)}")
+
+
+def _actuation(raw: Any, where: str) -> ActuationSpec:
+    raw = mapping(raw, where, ("max_force_n", "scale"))
+    scale = choice(raw.get("scale", ScaleMode.FIT_MATERIAL.value), f"{where}.scale", ScaleMode)
+    force = raw.get("max_force_n")
+    force = None if force is None else number(force, f"{where}.max_force_n", *LIMITS.force_n, unit=" N")
+    if scale is ScaleMode.FIXED_FORCE and force is None:
+        raise DesignError(f"{where}.max_force_n", f"required with scale: {ScaleMode.FIXED_FORCE}")
+    return ActuationSpec(scale=scale, max_force_n=force)
+
+
+def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
+            min_wall_mm: float) -> FingerSpec:
+    where = f"fingers[{index}]"
+    raw = mapping(raw, where, ("name", "modules", "module", "routing", "tendon_model",
+                               "actuation", "target", "design_method", "match"))
+    finger_name = name(raw.get("name"), f"{where}.name")
+    finger_module = _module(raw.get("module"), defaults, f"{where}.module", min_wall_mm)
+    modules = _modules(raw.get("modules"), finger_module, where, min_wall_mm)
+    target_raw = mapping(raw.get("target"), f"{where}.target", ("joint_trajectory", "fingertip_trajectory"))
+    if len(target_raw) != 1:
+        raise DesignError(f"{where}.target", "must give exactly one of joint_trajectory or fingertip_trajectory")
+    spec = FingerSpec(
+        name=finger_name, field=where, modules=modules, base_link=finger_module.link,
+        routing=_routing(raw.get("routing", Routing.AUTO.value), f"{where}.routing", len(modules)),
+        tendon_model=choice(raw.get("tendon_model", TendonModel.EXACT.value), f"{where}.tendon_model",
+                            TendonModel),
+        actuation=_actuation(raw.get("actuation"), f"{where}.actuation"), target=None)
+    if "joint_trajectory" in target_raw:
+        for key in ("design_method", "match"):
+            if key in raw:
+                raise DesignError(f"{where}.{key}", "applies to a fingertip_trajectory target only")
+        field = f"{where}.target.joint_trajectory"
+        source = target_raw["joint_trajectory"]
+        if not isinstance(source, str) or not source:
+            raise DesignError(field, f"must name a CSV file (f_n, q1..qn), got {shown(source)}")
+        text = read_text(base_dir / source, field, LIMITS.csv_file_bytes)
+        return dataclasses.replace(spec, target=parse_joint_trajectory(text, len(modules), field, source))
+    methods = (DesignMethod.FIT, DesignMethod.PAPER)
+    method = choice(raw.get("design_method", DesignMethod.FIT.value), f"{where}.design_method", methods)
+    match = choice(raw.get("match", Match.POINTS.value), f"{where}.match", Match)
+    if match is Match.PATH and method is DesignMethod.PAPER:
+        raise DesignError(f"{where}.match", "path matching applies to design_method: fit only")
+    target = parse_fingertip_trajectory(target_raw["fingertip_trajectory"],
+                                        f"{where}.target.fingertip_trajectory", base_dir, modules)
+    return dataclasses.replace(spec, target=target, design_method=method, match=match)
+
+
+def parse_design(text: str, path: Path) -> Design:
+    """Validate the text of a design file; relative paths resolve against ``path``'s folder."""
+    raw = mapping(load_yaml(text, path.name), "", ("fabgen", "name", "checks", "module", "material",
+                                                   "fingers"))
+    version = raw.get("fabgen")
+    if type(version) is not int or version != FORMAT_VERSION:
+        raise DesignError("fabgen", f"must be {FORMAT_VERSION} (the design file format version), "
+                                    f"got {shown(version)}")
+    design_name = name(raw.get("name"), "name")
+    checks = mapping(raw.get("checks"), "checks", ("min_wall_mm",))
+    min_wall = number(checks.get("min_wall_mm", 0.8), "checks.min_wall_mm", *LIMITS.length_mm, unit=" mm")
+    defaults = _module(raw.get("module"), ModuleSpec(), "module", min_wall)
+    material = _material(raw.get("material"), path.parent)
+    fingers_raw = raw.get("fingers")
+    if not isinstance(fingers_raw, list):
+        raise DesignError("fingers", f"must be a list of fingers, got {shown(fingers_raw)}")
+    count(len(fingers_raw), "fingers", 1, LIMITS.fingers, "fingers")
+    fingers = tuple(_finger(f, i, defaults, path.parent, min_wall) for i, f in enumerate(fingers_raw))
+    seen: set[str] = set()
+    for i, finger in enumerate(fingers):
+        if finger.name in seen:
+            raise DesignError(f"fingers[{i}].name", f"duplicate finger name {finger.name!r}")
+        seen.add(finger.name)
+    return Design(name=design_name, path=path, sha256=sha256(text),
+                  material=material, fingers=fingers, min_wall_mm=min_wall)
+
+
+def load_design(path: str | Path) -> Design:
+    """Read and validate a design file (the only place fabgen reads YAML)."""
+    path = Path(path)
+    return parse_design(read_text(path, "design", LIMITS.design_file_bytes), path)
+
+
+__all__ = ["ActuationSpec", "Design", "FORMAT_VERSION", "FingerSpec", "FingertipTrajectory",
+           "FlexureSpec", "JointTrajectory", "LIMITS", "Limits", "LinkSpec", "MaterialSpec",
+           "ModuleSpec", "REST_TIP_TOLERANCE_MM", "TendonSpec", "load_design", "parse_design",
+           "parse_fingertip_trajectory", "parse_joint_trajectory", "straight_length_mm"]
