@@ -1,5 +1,7 @@
 """design.yaml validation: every bad field is named, with the reason."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -321,3 +323,43 @@ def test_joint_rows_pass_the_same_trajectory_check(design_copy, tmp_path):
         with pytest.raises(DesignError) as info:
             load_design(path)
         assert f"fingers[0].target.joint_trajectory: mine.csv {message}" in str(info.value)
+
+
+LONG = "x" * 1000  # under libyaml's 1024-character limit on a plain key
+
+
+@pytest.mark.parametrize("replace,field", [
+    ({"routing: auto": f"routing: {LONG}"}, "fingers[0].routing: must be one of"),
+    ({"name: soft-sixthfinger": f"name: '{LONG}!'"}, "name: must be a name"),
+    ({"routing: auto": f"routing: auto\n    {LONG}: 1"}, "fingers[0].'xxx"),
+    ({"length_mm: 13": "length_mm: 1" + "x" * 900}, "module.flexure.length_mm: must be a number"),
+    ({"length_mm: 13": "length_mm: 1" + "0" * 900}, "module.flexure.length_mm: must be from"),
+    ({"first-synergy.csv": "mine.csv"}, "fingers[0].target.joint_trajectory: mine.csv line 3:"),
+    ({"flexure: tpu-table1": "flexure: table.csv"}, "material.flexure: table 'table.csv' line 7:"),
+])
+def test_messages_quote_at_most_60_characters_of_a_bad_value(design_copy, tmp_path, replace, field):
+    (tmp_path / "mine.csv").write_text(f"f_n,q1,q2,q3,q4,q5,q6,q7\n0,0,0,0,0,0,0,0\n1,{LONG},0,0,0,0,0,0\n")
+    (tmp_path / "table.csv").write_text(TABLE_TEXT.replace("6.0526", LONG))
+    with pytest.raises(DesignError) as info:
+        load_design(design_copy(SIXTH, replace))
+    message = str(info.value)
+    assert message.startswith(field), message
+    assert re.search(r"[x0]{59}", message) and not re.search(r"[x0]{61}", message), message
+    assert len(message) < 260, message
+
+
+TABLE_TEXT = (SIXTH.parent.parent / "fabgen" / "materials" / "data" / "tpu-table1.csv").read_text()
+
+
+@pytest.mark.parametrize("replace,message", [
+    ({"fabgen: 1": "fabgen: true"}, "fabgen: must be 1 (the design file format version), got true"),
+    ({"fabgen: 1": "fabgen: 1.0"}, "fabgen: must be 1 (the design file format version), got 1.0"),
+    ({"modules: 7": "modules: 7.0"}, "fingers[0].modules: must be a count or a list of modules, got 7.0"),
+    ({"modules: 7": "modules: 31"}, "fingers[0].modules: must be from 1 to 30 modules, got 31"),
+    ({"length_mm: 14": "length_mm: 1e3"}, "module.link.length_mm: must be from 0.01 to 500 mm, got 1000.0"),
+    ({"name: sixth": 'name: "sixth\\n"'}, "fingers[0].name: must be a name of letters"),
+])
+def test_yaml_types_and_ranges_are_checked(design_copy, replace, message):
+    with pytest.raises(DesignError) as info:
+        load_design(design_copy(SIXTH, replace))
+    assert str(info.value).startswith(message)

@@ -43,3 +43,34 @@ def test_the_ci_comment_names_files_that_exist():
     text = (ROOT / ".ci" / "run").read_text()
     for name in re.findall(r"tests/\w+\.py", text):
         assert (ROOT / name).is_file(), name
+
+
+def test_the_limits_section_states_the_limits_the_code_enforces():
+    from fabgen.design import LIMITS
+
+    limits = section("Limits")
+    rows = dict(re.findall(r"^\| (.+?) \| (.+?) \|$", limits, re.M))
+
+    def row(name: str) -> str:
+        assert name in rows, (name, sorted(rows))
+        return rows[name]
+
+    assert f"at most {LIMITS.design_file_bytes} bytes" in row("design file")
+    assert f"at most {LIMITS.csv_file_bytes} bytes" in row("trajectory CSV, material table")
+    assert "no aliases" in row("YAML") and f"at most {LIMITS.yaml_depth} levels" in row("YAML")
+    assert f"at most {LIMITS.name_chars} characters" in row("`name`, `fingers[].name`")
+    assert row("`fingers`") == f"1 to {LIMITS.fingers} fingers"
+    assert row("`fingers[].modules`") == f"1 to {LIMITS.modules} modules"
+    assert f"at most {LIMITS.samples}" in row("trajectory samples")
+    assert row("material table rows") == f"2 to {LIMITS.table_rows}"
+    low, high = LIMITS.length_mm
+    assert row("every length (`*_mm`, `checks.min_wall_mm`)") == f"{low:g} to {high:g} mm"
+    low, high = LIMITS.clearance_mm
+    assert row("`link.pocket_clearance_mm`, `tendon.clearance_mm`, `tendon.chamfer_mm`") == \
+        f"{low:g} to {high:g} mm"
+    low, high = LIMITS.force_n
+    assert row("`actuation.max_force_n`") == f"{low:g} to {high:g} N"
+    low, high = LIMITS.sample_force
+    assert row("`f_n` of a trajectory").startswith(f"{low:g} to {high:g}")
+    assert row("joint angles `q1..qn`").startswith(f"{-LIMITS.joint_angle_rad:g} to {LIMITS.joint_angle_rad:g}")
+    assert f"at most {LIMITS.quoted_chars} characters" in row("a bad value quoted in a message")

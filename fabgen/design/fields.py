@@ -23,11 +23,6 @@ _PLAIN_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 E = TypeVar("E", bound=Enum)
 
 
-def _clip(text: str) -> str:
-    limit = LIMITS.quoted_chars
-    return text if len(text) <= limit else f"{text[:limit]}… ({len(text)} characters)"
-
-
 def quoted(text: str) -> str:
     """``repr`` of at most 60 characters of ``text``, saying how long it was when cut."""
     more = "" if len(text) <= LIMITS.quoted_chars else f"… ({len(text)} characters)"
@@ -41,9 +36,11 @@ def shown(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, int):
-        return _clip(str(value))
+        digits = str(value)
+        more = "" if len(digits) <= LIMITS.quoted_chars else f"… ({len(digits)} digits)"
+        return f"{digits[: LIMITS.quoted_chars]}{more}"
     if isinstance(value, float):
-        return f"{value:g}"
+        return repr(value)  # 7.0 stays a float, 1e+300 and nan read as they are
     if isinstance(value, str):
         return f"text {quoted(value)}"
     if isinstance(value, dict):

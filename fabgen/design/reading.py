@@ -96,6 +96,7 @@ def _reason(error: Exception) -> str:
 
 # ---------------------------------------------------------------- YAML
 
+_INT_CHARS = 1000
 _FLOAT_12 = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$")
 
 
@@ -121,6 +122,13 @@ def _loader():
                 first_line[key] = line
             return super().construct_mapping(node, deep)
 
+        def construct_yaml_int(self, node):
+            if len(node.value) > _INT_CHARS:  # Python refuses to convert more than 4300 digits
+                raise DesignError("", (f"{self.source} line {node.start_mark.line + 1}: a number "
+                                       f"of {len(node.value)} digits, longer than any field takes"))
+            return super().construct_yaml_int(node)
+
+    DesignLoader.add_constructor("tag:yaml.org,2002:int", DesignLoader.construct_yaml_int)
     DesignLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
     return yaml, DesignLoader
 

@@ -144,10 +144,11 @@ def parse_joint_trajectory(text: str, n_joints: int, where: str, source: str) ->
     angle = LIMITS.joint_angle_rad
     _check_samples(rows, (("f_n", *LIMITS.sample_force),) + tuple((q, -angle, angle) for q in names[1:]),
                    extra=1)
-    q0 = rows.data[0, 1:]
-    if np.any(np.abs(q0) > 1e-12):
-        raise rows.error(0, (f"the rest pose is not straight (q = {', '.join(f'{v:g}' for v in q0)}); "
-                             "pre-shaped fingers with pre-bent flexures are not supported yet"))
+    bent = np.flatnonzero(np.abs(rows.data[0, 1:]) > 1e-12)
+    if bent.size:
+        raise rows.error(0, (f"the rest pose is not straight (q{bent[0] + 1} = "
+                             f"{rows.data[0, bent[0] + 1]:g}); pre-shaped fingers with pre-bent "
+                             "flexures are not supported yet"))
     return JointTrajectory(source=source, force_n=_frozen(rows.data[:, 0]),
                            angle_rad=_frozen(rows.data[:, 1:]), sha256=sha256(text))
 
