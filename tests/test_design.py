@@ -363,3 +363,38 @@ def test_yaml_types_and_ranges_are_checked(design_copy, replace, message):
     with pytest.raises(DesignError) as info:
         load_design(design_copy(SIXTH, replace))
     assert str(info.value).startswith(message)
+
+
+TWO = "fabgen: 1\nname: x\nfingers: [{name: f, modules: 2, target: {TARGET}}]\n"
+
+
+@pytest.mark.parametrize("text,files,message", [
+    (TWO.replace("TARGET", "fingertip_trajectory: [[0, 54, 0], [1, 1" + "0" * 400 + ", 0], [2, 1, 1]]"), {},
+     "fingers[0].target.fingertip_trajectory[1][1]: must be a finite number, got 1000"),
+    (TWO.replace("TARGET", "joint_trajectory: t.csv"), {"t.csv": "f_n,q1,q2\n"},
+     "fingers[0].target.joint_trajectory: t.csv: needs the rest pose and at least one more sample"),
+    (TWO.replace("TARGET", "joint_trajectory: t.csv"), {"t.csv": ""},
+     "t.csv: needs the rest pose and at least one more sample"),
+    (TWO.replace("TARGET", "fingertip_trajectory: []"), {},
+     "fingers[0].target.fingertip_trajectory: inline: needs the rest pose and at least two more"),
+    (TWO.replace("TARGET", 'joint_trajectory: "\\0"'), {},
+     "fingers[0].target.joint_trajectory: cannot read"),
+    ("[]", {}, "design.yaml: must be a mapping of fabgen, name, checks, module, material, fingers, got a list of 0"),
+    ("fabgen: 1\nname: x\n? [a, b]\n: 1\n", {}, "design.yaml: not valid YAML at line 3, column 3: found unhashable key"),
+    ("fabgen: 1\nname: !!python/object:os.system x\n", {}, "design.yaml: not valid YAML at line 2"),
+    ("fabgen: 1\nname: 2001-13-45\n", {}, "design.yaml: a value cannot be read: month must be in 1..12"),
+    ("fabgen: 1\nname: x\n---\nfabgen: 1\n", {}, "design.yaml: not valid YAML at line 3, column 1"),
+])
+def test_careless_inputs_end_in_one_line(tmp_path, text, files, message):
+    for name, content in files.items():
+        (tmp_path / name).write_text(content)
+    (tmp_path / "design.yaml").write_text(text)
+    with pytest.raises(DesignError) as info:
+        load_design(tmp_path / "design.yaml")
+    assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_a_design_that_is_not_utf8_is_refused(tmp_path):
+    (tmp_path / "design.yaml").write_bytes(b"\xff\xfefabgen: 1\n")
+    with pytest.raises(DesignError, match=r"design: .*design.yaml is not UTF-8 text \(byte 0\)"):
+        load_design(tmp_path / "design.yaml")

@@ -58,6 +58,7 @@ def test_the_limits_section_states_the_limits_the_code_enforces():
     assert f"at most {LIMITS.design_file_bytes} bytes" in row("design file")
     assert f"at most {LIMITS.csv_file_bytes} bytes" in row("trajectory CSV, material table")
     assert "no aliases" in row("YAML") and f"at most {LIMITS.yaml_depth} levels" in row("YAML")
+    assert f"integers of at most {LIMITS.int_digits} digits" in row("YAML")
     assert f"at most {LIMITS.name_chars} characters" in row("`name`, `fingers[].name`")
     assert row("`fingers`") == f"1 to {LIMITS.fingers} fingers"
     assert row("`fingers[].modules`") == f"1 to {LIMITS.modules} modules"

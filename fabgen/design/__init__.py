@@ -104,9 +104,9 @@ def _check_module(m: ModuleSpec, where: str, min_wall_mm: float) -> None:
         ("tendon.anchor_diameter_mm", k.height_mm / 2 - t.offset_mm - t.anchor_diameter_mm / 2,
          "the wall outside the tip's anchor pocket"),
     )
-    for name, wall, what in walls:
+    for field, wall, what in walls:
         if wall < min_wall_mm:
-            raise DesignError(f"{where}.{name}", (
+            raise DesignError(f"{where}.{field}", (
                 f"{what} is {wall:.3g} mm, thinner than checks.min_wall_mm = {min_wall_mm:g}"))
 
 
@@ -208,8 +208,11 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
 
 def parse_design(text: str, path: Path) -> Design:
     """Validate the text of a design file; relative paths resolve against ``path``'s folder."""
-    raw = mapping(load_yaml(text, path.name), "", ("fabgen", "name", "checks", "module", "material",
-                                                   "fingers"))
+    raw = load_yaml(text, path.name)
+    top = ("fabgen", "name", "checks", "module", "material", "fingers")
+    if raw is not None and not isinstance(raw, dict):
+        raise DesignError("", f"{path.name}: must be a mapping of {', '.join(top)}, got {shown(raw)}")
+    raw = mapping(raw, "", top)
     version = raw.get("fabgen")
     if type(version) is not int or version != FORMAT_VERSION:
         raise DesignError("fabgen", f"must be {FORMAT_VERSION} (the design file format version), "

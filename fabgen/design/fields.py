@@ -76,6 +76,10 @@ def number(value: Any, where: str, low: float, high: float, *, low_open: bool = 
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise DesignError(where, f"must be a number, got {shown(value)}")
     inside = (low < value if low_open else low <= value) and value <= high  # NaN is never inside
+    try:
+        inside = inside and math.isfinite(value)  # an int too large for a float raises here
+    except OverflowError:
+        inside = False
     if not inside:
         raise DesignError(where, f"must be {range_text(low, high, low_open, unit)}, got {shown(value)}")
     return float(value)

@@ -7,15 +7,20 @@ refused at once, without blocking) no larger than its cap in
 read becomes a :class:`~fabgen.errors.DesignError` (exit 2), never an
 ``OSError``.
 
-The YAML is read with libyaml when it is there (6× faster than PyYAML's own
-parser, which takes 5 s for 1 MB) and:
+The YAML is read with libyaml when it is there (measured here: PyYAML's own
+parser takes 5.2 s for 0.5 MB of dense flow tokens, libyaml 1.2 s for 1.1 MB;
+the 256 kB cap then costs at most about 1 s, two passes included) and:
 
 - **no aliases** (``*name``): a design is short and needs none, and aliases are
   how a 600-byte "billion laughs" document expands to gigabytes;
 - nesting at most :attr:`Limits.yaml_depth` deep, checked on the parser's event
   stream (which is iterative) before anything recursive runs;
 - **no duplicate keys** (PyYAML keeps the last silently);
+- integers of at most 1000 digits (Python refuses to convert more than 4300);
 - ``1e-3`` is a number, as in YAML 1.2 (PyYAML's YAML 1.1 wants ``1.0e-3``).
+
+Paths in messages keep their last 160 characters: they are where the file is,
+not a value to quote.
 """
 
 from __future__ import annotations
@@ -96,7 +101,6 @@ def _reason(error: Exception) -> str:
 
 # ---------------------------------------------------------------- YAML
 
-_INT_CHARS = 1000
 _FLOAT_12 = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$")
 
 
@@ -123,7 +127,7 @@ def _loader():
             return super().construct_mapping(node, deep)
 
         def construct_yaml_int(self, node):
-            if len(node.value) > _INT_CHARS:  # Python refuses to convert more than 4300 digits
+            if len(node.value) > LIMITS.int_digits:  # Python refuses to convert more than 4300
                 raise DesignError("", (f"{self.source} line {node.start_mark.line + 1}: a number "
                                        f"of {len(node.value)} digits, longer than any field takes"))
             return super().construct_yaml_int(node)
@@ -147,9 +151,9 @@ def load_yaml(text: str, source: str) -> Any:
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(error, "problem", None) or ""
+        problem = str(getattr(error, "problem", None) or "")[: 2 * LIMITS.quoted_chars]
         raise DesignError("", f"{source}: not valid YAML{at}{': ' + problem if problem else ''}") from None
-    except (ValueError, OverflowError) as error:  # e.g. an integer of more than 4300 digits
+    except (ValueError, OverflowError) as error:  # e.g. a date like 2001-13-45
         raise DesignError("", f"{source}: a value cannot be read: {str(error)[: LIMITS.quoted_chars]}") from None
 
 

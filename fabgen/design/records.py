@@ -27,6 +27,7 @@ class Limits:
     design_file_bytes: int = 256 * 1024  # the YAML; templates are < 2 kB
     csv_file_bytes: int = 1024 * 1024  # a trajectory or material table
     yaml_depth: int = 32  # nested mappings and lists (a design needs 7)
+    int_digits: int = 1000  # of a YAML integer (Python converts at most 4300)
     name_chars: int = 64  # names become folder and file names (file systems allow 255 bytes)
     fingers: int = 16
     modules: int = 30  # per finger

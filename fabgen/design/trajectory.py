@@ -78,13 +78,13 @@ def csv_rows(text: str, where: str, source: str, headers: tuple[tuple[str, ...],
         rows.append([float(c) for c in cells])
         lines.append(line_number)
         widths = {len(cells)}  # every row as wide as the first
-    return Rows(np.array(rows, dtype=float).reshape(len(rows), -1), where, source, tuple(lines))
+    return Rows(_array(rows, min(widths)), where, source, tuple(lines))
 
 
 def _header(cells: list[str], headers, at: str, where: str, accepted: str) -> tuple[str, ...]:
     header = tuple(c.lower() for c in cells)
-    if header[:1] == ("force_n",):
-        header = ("f_n",) + header[1:]
+    if header[0] in FORCE_NAMES:
+        header = (FORCE_NAMES[0],) + header[1:]
     if header not in headers:
         raise DesignError(where, (f"{at}: header {quoted(','.join(cells))} not recognised; "
                                   f"accepted: {accepted} (or no header line)"))
@@ -109,7 +109,12 @@ def inline_rows(raw: list, where: str, widths: tuple[int, ...], columns: str) ->
             raise DesignError(f"{where}[{i}]", (f"must be a row [{columns}] as wide as the first, "
                                                 f"got {shown(row)}"))
         rows.append([number(v, f"{where}[{i}][{j}]", -math.inf, math.inf) for j, v in enumerate(row)])
-    return Rows(np.array(rows, dtype=float).reshape(len(rows), -1), where, "inline", None)
+    return Rows(_array(rows, min(widths)), where, "inline", None)
+
+
+def _array(rows: list[list[float]], width: int) -> np.ndarray:
+    """Samples × columns, also when there are no rows."""
+    return np.array(rows, dtype=float) if rows else np.zeros((0, width))
 
 
 def _check_samples(rows: Rows, ranges: tuple[tuple[str, float, float], ...], extra: int) -> None:

@@ -22,7 +22,6 @@ the paper does not state them), so the manifest records them.
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from importlib import resources
 
