@@ -261,3 +261,52 @@ def test_boolean_flags_show_no_metavar_in_help(rich):
             line = next(line for line in text.splitlines() if flag in line)
             assert not re.search(r"<bool>|BOOLEAN|\bbool\b", line, re.I), line
         assert not re.search(r"<bool>|BOOLEAN", text, re.I), text
+
+
+def screen(output: bytes) -> list[str]:
+    """The lines a terminal shows after ``output``: enough of one for rich's progress display
+    (carriage return, newline, cursor up, erase line; colours and cursor hiding ignored)."""
+    lines, row, col = [""], 0, 0
+    for token in re.findall(rb"\x1b\[[0-9;?]*[A-Za-z]|\r|\n|[^\x1b\r\n]+", output):
+        if token == b"\r":
+            col = 0
+        elif token == b"\n":
+            row, col = row + 1, 0
+            lines += [""] * (row + 1 - len(lines))
+        elif token.startswith(b"\x1b["):
+            if token.endswith(b"A"):
+                row = max(0, row - int(token[2:-1] or 1))
+            elif token == b"\x1b[2K":
+                lines[row] = ""
+        else:
+            text = token.decode()
+            lines[row] = lines[row][:col].ljust(col) + text + lines[row][col + len(text):]
+            col += len(text)
+    while lines and not lines[-1].strip():
+        lines.pop()
+    return [line.rstrip() for line in lines]
+
+
+def test_in_a_terminal_the_progress_display_leaves_no_line_before_an_error(design_copy):
+    import pty
+
+    path = design_copy(SIXTH, {"thickness_mm: 2.5": "thickness_mm: -2"})
+    leader, follower = pty.openpty()
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "100", "TERM": "xterm"}
+    process = subprocess.Popen([sys.executable, "-m", "fabgen", "build", str(path), "-o",
+                                str(path.parent / "out")], stdout=follower, stderr=follower, env=env)
+    os.close(follower)
+    output = b""
+    while True:
+        try:
+            chunk = os.read(leader, 65536)
+        except OSError:  # the child closed the terminal
+            break
+        if not chunk:
+            break
+        output += chunk
+    os.close(leader)
+    assert process.wait(timeout=120) == 2
+    assert b"loading design" in output  # the progress display did show
+    assert screen(output) == [
+        "error: module.flexure.thickness_mm: must be from 0.01 to 500 mm, got -2"]
