@@ -20,7 +20,7 @@ ALLOWED = {
     "geometry": LEAVES | {"geometry"},
     "export": LEAVES | {"export"},
     "manifest": LEAVES | {"manifest", "geometry"},  # the shape records only: see ONLY_SUBMODULES
-    "design": LEAVES | {"materials"},
+    "design": LEAVES | {"design", "materials"},
     "solution": LEAVES | {"design", "materials", "mechanics"},
     "drawing": LEAVES | {"mechanics", "export", "manifest"},
     "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
