@@ -39,23 +39,32 @@ TEMPLATE = ROOT / "templates" / "soft-sixthfinger.yaml"
 TARGETS = {"build": 0.45, "validate": 0.35, "hand": 1.2, "long": 1.0, "rss": 150.0}
 
 
-def run(command: list[str]) -> tuple[float, float, int]:
-    """Wall time (s), peak RSS (MB) and exit code of one whole process."""
+CPU = {}  # command -> median CPU time (user + system), printed beside the wall time
+
+
+def run(command: list[str]) -> tuple[float, float, int, float]:
+    """Wall time (s), peak RSS (MB), exit code and CPU time (s) of one whole process."""
     start = time.perf_counter()
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(process.pid, 0)
     elapsed = time.perf_counter() - start
     process.stderr.close()
-    return elapsed, usage.ru_maxrss / 1024.0, os.waitstatus_to_exitcode(status)
+    return (elapsed, usage.ru_maxrss / 1024.0, os.waitstatus_to_exitcode(status),
+            usage.ru_utime + usage.ru_stime)
 
 
 def median_run(command: list[str], runs: int) -> tuple[float, float]:
-    """Median wall time and peak RSS of ``runs`` processes (after one warm-up); fails loudly."""
-    _, _, code = run(command)
+    """Median wall time and peak RSS of ``runs`` processes (after one warm-up); fails loudly.
+
+    The median CPU time goes to :data:`CPU`: on a loaded machine it moves much less than
+    the wall time, so it shows what a change did while other work runs.
+    """
+    code = run(command)[2]
     if code != 0:
         detail = subprocess.run(command, capture_output=True, text=True).stderr.strip().splitlines()
         raise SystemExit(f"{' '.join(command[2:])}: exit {code}: {detail[-1] if detail else ''}")
     samples = [run(command) for _ in range(runs)]
+    CPU[tuple(command)] = statistics.median(s[3] for s in samples)
     return statistics.median(s[0] for s in samples), statistics.median(s[1] for s in samples)
 
 
@@ -90,30 +99,39 @@ def main() -> None:
     runs = parser.parse_args().runs
     work = Path(tempfile.mkdtemp(prefix="fabgen-bench-"))
     try:
-        floor, _ = median_run([sys.executable, "-c", "import numpy, manifold3d"], runs)
+        floor_command = [sys.executable, "-c", "import numpy, manifold3d"]
+        floor, _ = median_run(floor_command, runs)
         out = work / "out"
-        build, rss = median_run(fabgen("build", str(TEMPLATE), "-o", str(out), "-q"), runs)
-        validate, _ = median_run(fabgen("validate", str(out / "soft-sixthfinger"), "-q"), runs)
-        hand, _ = median_run(fabgen("build", str(design(work, 5, 7)), "-o", str(out), "-q"), runs)
+        commands = {"build": fabgen("build", str(TEMPLATE), "-o", str(out), "-q"),
+                    "validate": fabgen("validate", str(out / "soft-sixthfinger"), "-q"),
+                    "hand": fabgen("build", str(design(work, 5, 7)), "-o", str(out), "-q")}
+        build, rss = median_run(commands["build"], runs)
+        validate, _ = median_run(commands["validate"], runs)
+        hand, _ = median_run(commands["hand"], runs)
         per_module = {}
         for modules in (7, 15, 30, 50):
+            commands[modules] = fabgen("build", str(design(work, 1, modules)), "-o", str(out), "-q")
             try:
-                per_module[modules] = median_run(
-                    fabgen("build", str(design(work, 1, modules)), "-o", str(out), "-q"), runs)[0]
+                per_module[modules] = median_run(commands[modules], runs)[0]
             except SystemExit as error:
                 per_module[modules] = str(error)
+        commands["long"], commands["floor"] = commands[50], floor_command
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+    cpu = {key: CPU[tuple(command)] for key, command in commands.items() if tuple(command) in CPU}
 
     def row(what: str, value: float | str, key: str, unit: str = "s") -> None:
         if isinstance(value, str):
             print(f"  {what:<38} {value}")
             return
         verdict = "ok" if value <= TARGETS[key] else "over"
-        print(f"  {what:<38} {value:7.3f} {unit}   target <= {TARGETS[key]:g} {unit}  {verdict}")
+        print(f"  {what:<38} {value:7.3f} {unit}   target <= {TARGETS[key]:g} {unit}  {verdict}"
+              + (f"   (CPU {cpu[key]:.3f} s)" if key in cpu else ""))
 
-    print(f"fabgen speed: median of {runs} whole processes")
-    print(f"  {'floor: import numpy, manifold3d':<38} {floor:7.3f} s")
+    print(f"fabgen speed: median of {runs} whole processes (wall time; CPU time beside it)")
+    print(f"  {'floor: import numpy, manifold3d':<38} {floor:7.3f} s"
+          f"{'':32}(CPU {cpu['floor']:.3f} s)")
     row("template build, everything included", build, "build")
     row("fabgen validate on its output", validate, "validate")
     row("5-finger x 7-module hand", hand, "hand")
@@ -121,7 +139,8 @@ def main() -> None:
     row("peak RSS of the template build", rss, "rss", "MB")
     print("  build time by module count (one finger, linear tendon, joint target):")
     for modules, value in per_module.items():
-        print(f"    {modules:>3} modules  " + (f"{value:.3f} s" if not isinstance(value, str) else value))
+        print(f"    {modules:>3} modules  " + (f"{value:.3f} s   (CPU {cpu[modules]:.3f} s)"
+                                           if not isinstance(value, str) else value))
 
 
 if __name__ == "__main__":

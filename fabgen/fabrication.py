@@ -284,7 +284,7 @@ class PrintFiles:
 def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
                 thickness_mm: float) -> PrintFiles:
     """STLs in print orientation, the TPU and ABS 3MF plates and the slicer profiles of a finger."""
-    from .export.plate import layout_plate
+    from .export.plate import layout_plates
     from .export.slicer_profile import (export_orca_json, export_prusa_ini,
                                         flexure_print_settings, plate_print_config,
                                         profile_template, profile_values)
@@ -304,19 +304,20 @@ def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
             ("abs", (PartRole.BASE, PartRole.LINK, PartRole.TIP), "link-upright")):
         chosen = [(name, part.vertices_mm, part.faces) for name, (plan, part) in parts.items()
                   if plan.role in roles]
-        plate_name = f"{finger_name}-{material}"
+        stem = f"{finger_name}-{material}"
         infill = {n: infill_by_part[n] for n, _, _ in chosen} if material == "tpu" else None
-        items = layout_plate(chosen, orientation, infill_pct=infill, bed_mm=BED_MM,
-                             plate_name=plate_name)
-        files[f"{plate_name}.3mf"] = export_3mf(
-            items, plate_name=plate_name,
-            print_config=plate_print_config(material, thickness_mm if material == "tpu" else None))
-        plates.append(PlateRecord(
-            file=f"{plate_name}.3mf", material=PrintMaterial(material.upper()), bed_mm=BED_MM,
-            orientation=orientation,
-            objects=tuple(PlateObject(id=i, name=item.name, infill_pct=_pct(item.infill_pct),
-                                      transform=frozen(item.transform))
-                          for i, item in enumerate(items, start=1))))
+        laid = layout_plates(chosen, orientation, infill_pct=infill, bed_mm=BED_MM, plate_name=stem)
+        for number, items in enumerate(laid, start=1):
+            plate_name = stem if len(laid) == 1 else f"{stem}-{number}"  # numbered when split
+            files[f"{plate_name}.3mf"] = export_3mf(
+                items, plate_name=plate_name,
+                print_config=plate_print_config(material, thickness_mm if material == "tpu" else None))
+            plates.append(PlateRecord(
+                file=f"{plate_name}.3mf", material=PrintMaterial(material.upper()), bed_mm=BED_MM,
+                orientation=orientation,
+                objects=tuple(PlateObject(id=i, name=item.name, infill_pct=_pct(item.infill_pct),
+                                          transform=frozen(item.transform))
+                              for i, item in enumerate(items, start=1))))
     writers = {"prusaslicer": ("ini", export_prusa_ini), "orcaslicer": ("json", export_orca_json)}
     for slicer, (ext, write) in writers.items():
         jobs = [(f"{slicer}-tpu-plate", "tpu", None), (f"{slicer}-abs", "abs", None)]

@@ -30,7 +30,7 @@ class Limits:
     int_digits: int = 1000  # of a YAML integer (Python converts at most 4300)
     name_chars: int = 64  # names become folder and file names (file systems allow 255 bytes)
     fingers: int = 16
-    modules: int = 30  # per finger
+    modules: int = 100  # per finger
     samples: int = 1000  # rows of a trajectory
     table_rows: int = 1000  # rows of a material table
     length_mm: tuple[float, float] = (0.01, 500.0)  # every length

@@ -38,7 +38,9 @@ def outline_hull_xy(vertices_mm: np.ndarray) -> np.ndarray:
     Andrew's monotone chain; written out because the hulls have a few hundred
     points and scipy.spatial would add its import (about 0.3 s) to every build.
     """
-    points = np.unique(np.round(np.asarray(vertices_mm, dtype=float)[:, :2], 9), axis=0)
+    # return_index: numpy 2.4's plain unique imports numpy.ma (20 ms, see mesh.distinct_rows)
+    points, _ = np.unique(np.round(np.asarray(vertices_mm, dtype=float)[:, :2], 9), axis=0,
+                          return_index=True)
     if len(points) < 3:
         return points
 
@@ -98,26 +100,28 @@ def place(polygon: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 def first_touch_angle_rad(proximal_hull: np.ndarray, distal_hull: np.ndarray,
                           pose_at: Callable[[np.ndarray], np.ndarray], side: int,
-                          limit_rad: float = np.pi, grid: int = 32, iterations: int = 26,
+                          limit_rad: float = np.pi, grid: int = 32, refinements: int = 5,
                           tolerance_mm: float = TOUCH_TOLERANCE_MM) -> float:
     """Smallest angle ``|q|`` (bending toward ``side``) at which the hulls overlap; inf below ``limit_rad``.
 
     ``pose_at(q)`` gives the distal link's pose in the proximal link's frame at
     joint angles ``q`` (an array; the arc of the flexure, from the mechanics),
-    one 3 × 3 or 4 × 4 transform per angle. The grid of ``grid`` angles is
-    tested in one batch, then the first bracket is bisected ``iterations``
-    times (to ``limit / grid / 2**iterations``, about 1.5e-9 rad by default).
+    one 3 × 3 or 4 × 4 transform per angle. A grid of ``grid`` angles is tested
+    in one batch; the first bracket that touches is then cut into ``grid``
+    again, ``refinements`` times (to ``limit / grid**(refinements + 1)``, about
+    3e-9 rad by default): six batched tests instead of some thirty single ones.
     """
-    def depths(theta: np.ndarray) -> np.ndarray:
-        return overlap_depths_mm(proximal_hull, place(distal_hull, pose_at(side * theta)))
+    def touching(theta: np.ndarray) -> np.ndarray:
+        return overlap_depths_mm(proximal_hull, place(distal_hull, pose_at(side * theta))) > tolerance_mm
 
-    steps = np.linspace(0.0, limit_rad, grid + 1)[1:]
-    touching = np.flatnonzero(depths(steps) > tolerance_mm)
-    if not touching.size:
-        return float("inf")
-    first = int(touching[0])
-    lo, hi = (steps[first - 1] if first else 0.0), steps[first]
-    for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if depths(np.array([mid]))[0] > tolerance_mm else (mid, hi)
+    lo, hi = 0.0, float(limit_rad)
+    for level in range(refinements + 1):
+        steps = np.linspace(lo, hi, grid + 1)[1:]
+        hits = np.flatnonzero(touching(steps))
+        if not hits.size:
+            if level == 0:
+                return float("inf")
+            break  # the bracket's far end touched at the coarser level; keep it
+        first = int(hits[0])
+        lo, hi = (steps[first - 1] if first else lo), steps[first]
     return float(hi)

@@ -78,10 +78,12 @@ def plate_checks(plate: PlateRecord, data: bytes, parts: dict[str, FingerPart],
     problems = [f"{n} outside the {bed[0]:g} x {bed[1]:g} mm bed" for n, lo, hi in boxes
                 if np.any(lo[:2] < -1e-9) or np.any(hi[:2] > bed + 1e-9)]
     problems += [f"{n} not on the bed (z from {lo[2]:.3g})" for n, lo, hi in boxes if abs(lo[2]) > 1e-6]
-    for i, (a, alo, ahi) in enumerate(boxes):
-        for b, blo, bhi in boxes[i + 1:]:
-            if np.all(alo[:2] < bhi[:2]) and np.all(blo[:2] < ahi[:2]):
-                problems.append(f"{a} overlaps {b}")
+    if boxes:  # every pair at once: footprints overlap when each starts before the other ends
+        lo = np.array([b[1][:2] for b in boxes])
+        hi = np.array([b[2][:2] for b in boxes])
+        apart = np.any(lo[:, None, :] >= hi[None, :, :], axis=2) | np.any(lo[None, :, :] >= hi[:, None, :], axis=2)
+        for i, j in zip(*np.nonzero(np.triu(~apart, k=1))):
+            problems.append(f"{boxes[i][0]} overlaps {boxes[j][0]}")
     yield ("plate.layout", not problems, "; ".join(problems) if problems else
            f"{len(boxes)} objects apart, on the bed", "no overlaps, inside the bed, resting on z = 0",
            {"problems": len(problems)})
