@@ -79,7 +79,7 @@ CASES.update({
     "100k-deep nesting": (lambda f: _design(f, text="fabgen: 1\nname: " + "[" * 100_000 + "]" * 100_000),
                           "nested more than 32 levels deep"),
     "a trillion modules": (lambda f: _design(f, {"modules: 7": "modules: 1000000000000"}),
-                           "fingers[0].modules: must be from 1 to 30 modules, got 1000000000000"),
+                           "fingers[0].modules: must be from 1 to 100 modules, got 1000000000000"),
     "1 and 400 zeros": (lambda f: _design(f, {"length_mm: 13": "length_mm: 1" + "0" * 400}),
                         "module.flexure.length_mm: must be from 0.01 to 500 mm, got 1000"),
     "5000 digits": (lambda f: _design(f, {"length_mm: 13": "length_mm: 1" + "0" * 5000}),

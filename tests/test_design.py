@@ -355,7 +355,7 @@ TABLE_TEXT = (SIXTH.parent.parent / "fabgen" / "materials" / "data" / "tpu-table
     ({"fabgen: 1": "fabgen: true"}, "fabgen: must be 1 (the design file format version), got true"),
     ({"fabgen: 1": "fabgen: 1.0"}, "fabgen: must be 1 (the design file format version), got 1.0"),
     ({"modules: 7": "modules: 7.0"}, "fingers[0].modules: must be a count or a list of modules, got 7.0"),
-    ({"modules: 7": "modules: 31"}, "fingers[0].modules: must be from 1 to 30 modules, got 31"),
+    ({"modules: 7": "modules: 101"}, "fingers[0].modules: must be from 1 to 100 modules, got 101"),
     ({"length_mm: 14": "length_mm: 1e3"}, "module.link.length_mm: must be from 0.01 to 500 mm, got 1000.0"),
     ({"name: sixth": 'name: "sixth\\n"'}, "fingers[0].name: must be a name of letters"),
 ])
