@@ -146,7 +146,7 @@ def build_cli(
 @app.command("solve")
 def solve_cli(design: Path = typer.Argument(..., help="design.yaml")) -> None:
     """Print the joint table (stiffness, routing, infill) without building meshes."""
-    from .pipeline import solve
+    from .pipeline import joint_play, solve
 
     out = _console()
     with _command() as err:
@@ -157,6 +157,15 @@ def solve_cli(design: Path = typer.Argument(..., help="design.yaml")) -> None:
             loaded, solutions = solve(design)
         for s in solutions:
             _print_solution(out, loaded, s)
+            play = joint_play(loaded, s)
+            _line(out, "play from the fit per joint (rad): " + ", ".join(f"{p:.4f}" for p in play.per_joint_rad)
+                  + f"; it can move the fingertip {play.tip_at_rest_mm:.3g} mm at rest, "
+                    f"{play.tip_at_full_force_mm:.3g} mm at full force")
+            if play.pin_limit_per_joint_rad is not None:
+                _line(out, "however loose the slots print, the pins hold each joint within "
+                           f"{max(play.pin_limit_per_joint_rad):.4f} rad (the fingertip within "
+                           f"{play.pin_limit_tip_at_rest_mm:.3g} mm at rest, "
+                           f"{play.pin_limit_tip_at_full_force_mm:.3g} mm at full force)")
             _warn(err, s)
 
 

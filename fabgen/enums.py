@@ -122,6 +122,14 @@ class PartRole(TextEnum):
     FLEXURE = "flexure"
     LINK = "link"
     TIP = "tip"
+    COUPON = "coupon"  # the fit-test pair: a pocket block and a short flexure
+
+
+class Termination(TextEnum):
+    """How the tendon is held at the tip."""
+
+    KNOT = "knot"  # a stopper knot in a counterbore on the tip's distal face
+    CRIMP = "crimp"  # a crimped sleeve in a counterbore of the sleeve's size
 
 
 class PrintMaterial(TextEnum):
@@ -132,4 +140,4 @@ class PrintMaterial(TextEnum):
 
 
 __all__ = ["ChannelKind", "DesignMethod", "InfillMapping", "Match", "PartRole", "PrintMaterial",
-           "Routing", "ScaleMode", "Side", "Slicer", "TendonModel", "TextEnum"]
+           "Routing", "ScaleMode", "Side", "Slicer", "TendonModel", "Termination", "TextEnum"]

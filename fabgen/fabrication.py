@@ -19,13 +19,14 @@ import numpy as np
 
 from .design import Design
 from .enums import (DesignMethod, InfillMapping, Match, PartRole, PrintMaterial, ScaleMode, Side,
-                    Slicer, TendonModel)
+                    Slicer, TendonModel, Termination)
 from .geometry.shapes import FlexureShape, LinkShape, channel_sides
 from .manifest import (FRAME, ActuationRecord, ChecksRecord, DesignMethodRecord, DesignRecord,
                        ErrorMetrics, FingerManifest, FitRecord, IKRecord, JointRecord,
                        MaterialRecord, MetricsRecord, PartRecord, PlateObject, PlateRecord, PlateRef,
-                       PredictionRecord, StiffnessSpread, TendonRecord, frozen, manifest_json,
-                       read_manifest)
+                       PlayRecord, PredictionRecord, StiffnessSpread, TendonRecord, frozen,
+                       manifest_json, read_manifest)
+from .assembly import PLAY_MODEL
 from .mechanics.tendon import routed_delta_length_mm
 from .solution import FingerSolution
 
@@ -48,42 +49,60 @@ class PartPlan:
     shape: LinkShape | FlexureShape
 
 
-def plan_parts(solution: FingerSolution) -> tuple[PartPlan, ...]:
-    """Shapes of the base link, every module's flexure and link, and the tip (proximal first).
+def plan_parts(solution: FingerSolution, design: Design) -> tuple[PartPlan, ...]:
+    """Shapes of the base link, every module's flexure and link, the tip, and the fit coupon.
 
     Link i's channel enters on joint i's side and leaves on joint i + 1's
     (:func:`~fabgen.geometry.shapes.channel_sides`): it crosses the mid-plane
-    between a straight and a switched joint (Remark 3) and is named
-    ``link-NN-crossing``.
+    between a straight and a switched joint (Remark 3), is named
+    ``link-NN-crossing`` and is printed on its side. The assembly features
+    (fit, pins, labels, mount, termination) come from the design's
+    ``assembly`` block (:mod:`fabgen.assembly`); a design that leaves one no
+    room is refused here, naming the field, before any mesh.
     """
+    from .assembly import check_crossing, coupon_shapes, flexure_features, link_features, probe_values
+
     finger = solution.finger
     sides = tuple(int(s) for s in solution.stiffness.sides)  # LinkShape sides are plain ints
     n = finger.n_joints
     section = finger.modules[0].flexure
+    fit = design.assembly.fit
 
-    def link_shape(link, tendon, module: int, proximal: bool, distal: bool, tip: bool):
+    def link_shape(link, tendon, module: int, proximal: bool, distal: bool, tip: bool, stem: str):
         entry, exit_ = channel_sides(sides, module)
-        return LinkShape(
+        values = dict(
             length_mm=link.length_mm, height_mm=link.height_mm, width_mm=link.width_mm,
             flexure_thickness_mm=section.thickness_mm, flexure_width_mm=section.width_mm,
-            tab_mm=section.tab_mm, pocket_clearance_mm=link.pocket_clearance_mm,
+            tab_mm=section.tab_mm, pocket_clearance_mm=fit.width_clearance_mm,
             tendon_offset_mm=tendon.offset_mm, channel_diameter_mm=tendon.channel_diameter_mm,
             chamfer_mm=tendon.chamfer_mm, entry_side=entry, exit_side=exit_,
             has_proximal_pocket=proximal, has_distal_pocket=distal, has_anchor=tip,
-            anchor_diameter_mm=tendon.anchor_diameter_mm, anchor_depth_mm=tendon.anchor_depth_mm)
+            **link_features(design, finger, module, entry, exit_))
+        if entry != exit_:
+            check_crossing(probe_values(values), stem, design.min_wall_mm)
+        return LinkShape(**values)
 
     plans = [PartPlan("link-00-base", PartRole.BASE, 0, link_shape(
-        finger.base_link, finger.modules[0].tendon, 0, False, True, False))]
+        finger.base_link, finger.modules[0].tendon, 0, False, True, False, "link-00-base"))]
     for i, module in enumerate(finger.modules, start=1):
         f = module.flexure
         plans.append(PartPlan(f"flexure-{i:02d}", PartRole.FLEXURE, i, FlexureShape(
-            length_mm=f.length_mm, tab_mm=f.tab_mm, thickness_mm=f.thickness_mm,
-            width_mm=f.width_mm)))
+            length_mm=f.length_mm, tab_mm=f.tab_mm, thickness_mm=f.thickness_mm, width_mm=f.width_mm,
+            **flexure_features(design, finger, i, float(solution.infill.infill_pct[i - 1])))))
         tip = i == n
-        shape = link_shape(module.link, module.tendon, i, True, not tip, tip)
-        kind = "tip" if tip else shape.channel_kind.value
-        plans.append(PartPlan(f"link-{i:02d}-{kind}", PartRole.TIP if tip else PartRole.LINK, i, shape))
+        entry, exit_ = channel_sides(sides, i)
+        kind = "tip" if tip else ("straight" if entry == exit_ else "crossing")
+        stem = f"link-{i:02d}-{kind}"
+        shape = link_shape(module.link, module.tendon, i, True, not tip, tip, stem)
+        plans.append(PartPlan(stem, PartRole.TIP if tip else PartRole.LINK, i, shape))
+    if design.assembly.coupon:
+        block, tab = coupon_shapes(design, finger)
+        plans += [PartPlan(COUPON_POCKET, PartRole.COUPON, 0, block),
+                  PartPlan(COUPON_TAB, PartRole.COUPON, 0, tab)]
     return tuple(plans)
+
+
+COUPON_POCKET, COUPON_TAB = "fit-coupon-pocket", "fit-coupon-tab"
 
 
 def build_part(plan: PartPlan):
@@ -97,21 +116,19 @@ def build_part(plan: PartPlan):
 
 # ---------------------------------------------------------------- manifest
 
-ASSEMBLY = (
-    "Print the ABS links and the TPU flexures (each flexure at its joints[].infill_pct).",
-    "From link-00-base, push each flexure's tabs into the pockets of the links on both "
-    "sides, in file order: base, flexure-01, link-01, flexure-02, ... tip.",
-    "Thread the tendon from the base's proximal face through every channel and knot or "
-    "crimp it in the tip's anchor pocket.",
-)
-
-
 def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
                     printed: "PrintFiles") -> FingerManifest:
     """The assembly manifest of one finger (see README for the fields)."""
+    from .assembly import ruler_check
+    from .instructions import assembly_steps, bill_of_materials
+
     finger = solution.finger
     plan = solution.infill
     act = finger.actuation
+    play = finger_play(design, solution, tuple(p.shape for p in _links(parts).values()))
+    records = tuple(_part_record(plan_, part, solution, printed) for plan_, part in parts.values())
+    tendon = _tendon_record(solution, parts, design)
+    ruler = ruler_check(solution, lambda q: _play_at(design, solution, parts, q))
     return FingerManifest(
         design=DesignRecord(name=design.name, file=design.path.name, sha256=design.sha256,
                             target_file=finger.target.source, target_sha256=finger.target.sha256),
@@ -127,25 +144,60 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
             scale_factor=float(solution.scaling.factor),
             force_needed_at_last_sample_n=float(solution.scaling.max_force_n)),
         checks=ChecksRecord(min_wall_mm=float(design.min_wall_mm)),
-        joints=_joint_records(solution, parts, printed),
-        tendon=_tendon_record(solution, parts),
+        joints=_joint_records(solution, parts, printed, play.per_joint_rad),
+        tendon=tendon,
         prediction=_prediction_record(solution),
         metrics=MetricsRecord(before_quantisation=_metrics(solution.designed),
                               after_quantisation=_metrics(solution.quantised)),
         design_method=_method_record(solution),
-        assembly=ASSEMBLY,
-        parts=tuple(_part_record(plan_, part, solution, printed) for plan_, part in parts.values()),
+        play=PlayRecord(model=PLAY_MODEL, per_joint_rad=play.per_joint_rad,
+                        tip_at_rest_mm=play.tip_at_rest_mm, tip_at_full_force_mm=play.tip_at_full_force_mm,
+                        pin_limit_per_joint_rad=play.pin_limit_per_joint_rad,
+                        pin_limit_tip_at_rest_mm=play.pin_limit_tip_at_rest_mm,
+                        pin_limit_tip_at_full_force_mm=play.pin_limit_tip_at_full_force_mm),
+        bom=bill_of_materials(records, printed.plates, tendon, design.assembly),
+        assembly=assembly_steps(records, tuple(Side(s) for s in solution.stiffness.sides), tendon, ruler,
+                                design.assembly),
+        ruler_check=ruler,
+        parts=records,
         plates=printed.plates,
         profiles=printed.profiles,
         warnings=tuple(solution.warnings),
     )
 
 
+def finger_play(design: Design, solution: FingerSolution, links=None):
+    """The fit's play per joint and the fingertip shift it allows at rest and at full force.
+
+    ``links``: the finger's link shapes, base to tip (planned from the design when not given).
+    """
+    from .assembly import joint_play
+
+    if links is None:
+        links = tuple(p.shape for p in plan_parts(solution, design)
+                      if p.role in (PartRole.BASE, PartRole.LINK, PartRole.TIP))
+    q = solution.quantised.angle_rad
+    return joint_play(links, solution.finger.modules[0].flexure.thickness_mm, solution.chain,
+                      np.zeros(q.shape[1]), q[-1])
+
+
+def _play_at(design: Design, solution: FingerSolution, parts: dict, angle_rad) -> float:
+    """The fingertip shift the fit's play allows at joint angles ``angle_rad``."""
+    from .assembly import joint_play
+
+    links = tuple(p.shape for p in _links(parts).values())
+    thickness = solution.finger.modules[0].flexure.thickness_mm
+    return joint_play(links, thickness, solution.chain, angle_rad, angle_rad).tip_at_rest_mm
+
+
 def _links(parts: dict) -> dict[int, PartPlan]:
-    return {plan.index: plan for plan, _ in parts.values() if plan.role is not PartRole.FLEXURE}
+    """The base, the links and the tip by module."""
+    return dict(sorted((plan.index, plan) for plan, _ in parts.values()
+                       if plan.role in (PartRole.BASE, PartRole.LINK, PartRole.TIP)))
 
 
-def _joint_records(solution: FingerSolution, parts: dict, printed: "PrintFiles") -> tuple[JointRecord, ...]:
+def _joint_records(solution: FingerSolution, parts: dict, printed: "PrintFiles",
+                   play_rad: tuple[float, ...]) -> tuple[JointRecord, ...]:
     plan, factor = solution.infill, solution.scaling.factor
     k, k_eq9 = solution.stiffness_nmm_per_rad, solution.eq9_nmm_per_rad
     links = _links(parts)
@@ -176,12 +228,14 @@ def _joint_records(solution: FingerSolution, parts: dict, printed: "PrintFiles")
             link_part=f"parts/{links[i + 1].name}.stl",
             plate=on_plate[flexure],
             print_settings=printed.flexure_settings,
+            play_rad=float(play_rad[i]),
         ))
     return tuple(joints)
 
 
-def _tendon_record(solution: FingerSolution, parts: dict) -> TendonRecord:
-    """Travel at the last sample (sum of eq. 10 over the joints) and the length inside the finger."""
+def _tendon_record(solution: FingerSolution, parts: dict, design: Design) -> TendonRecord:
+    """Travel at the last sample (sum of eq. 10 over the joints), the length inside the finger, the cut."""
+    from .assembly import cut_length_terms
     from .geometry.shapes import link_channel_length_mm
 
     finger = solution.finger
@@ -191,9 +245,13 @@ def _tendon_record(solution: FingerSolution, parts: dict) -> TendonRecord:
     travel = float(np.sum(routed_delta_length_mm(q_full, sides, l, h, finger.tendon_model)))
     inside = sum(link_channel_length_mm(p.shape) for p in _links(parts).values())
     tendon = finger.modules[0].tendon
-    return TendonRecord(travel_mm=travel, rest_length_mm=float(inside + np.sum(l)),
-                        diameter_mm=float(tendon.diameter_mm),
-                        channel_diameter_mm=float(tendon.channel_diameter_mm))
+    rest = float(inside + np.sum(l))
+    terms = cut_length_terms(rest, travel, design.assembly)
+    return TendonRecord(travel_mm=travel, rest_length_mm=rest, diameter_mm=float(tendon.diameter_mm),
+                        channel_diameter_mm=float(tendon.channel_diameter_mm),
+                        material=design.assembly.tendon.material,
+                        termination=Termination(design.assembly.tip.termination),
+                        cut_length_mm=float(sum(t.length_mm for t in terms)), cut_length_terms=terms)
 
 
 def _prediction_record(solution: FingerSolution) -> PredictionRecord:
@@ -217,21 +275,24 @@ def _metrics(prediction) -> ErrorMetrics:
 
 
 def _part_record(plan: PartPlan, part, solution: FingerSolution, printed: "PrintFiles") -> PartRecord:
-    from .geometry.shapes import tendon_route_mm
+    from .geometry.shapes import channel_turning_rad, tendon_route_mm
 
-    flexure = plan.role is PartRole.FLEXURE
+    flexure = isinstance(plan.shape, FlexureShape)
+    designed = plan.role is PartRole.FLEXURE
     return PartRecord(
         file=f"parts/{plan.name}.stl",
         role=plan.role,
         module=plan.index,
         material=PrintMaterial.TPU if flexure else PrintMaterial.ABS,
-        infill_pct=float(solution.infill.infill_pct[plan.index - 1]) if flexure else None,
+        infill_pct=float(solution.infill.infill_pct[plan.index - 1]) if designed else None,
         volume_mm3=float(part.volume_mm3),
         bounds_mm=frozen(part.bounds_mm),
         triangles=int(part.faces.shape[0]),
         shape=plan.shape,
         print_transform=frozen(printed.transforms[plan.name]),
         tendon_route_mm=None if flexure else frozen(tendon_route_mm(plan.shape)),
+        print_orientation=orientation_of(plan),
+        channel_turning_rad=None if flexure else float(channel_turning_rad(plan.shape)),
     )
 
 
@@ -255,9 +316,14 @@ def _method_record(solution: FingerSolution) -> DesignMethodRecord:
     return DesignMethodRecord(method=DesignMethod(solution.method), ik=ik, fit=fit)
 
 
-ORIENTATION = {PartRole.FLEXURE: "flat-flexure", PartRole.BASE: "link-upright",
-               PartRole.LINK: "link-upright", PartRole.TIP: "link-upright"}
 BED_MM = (200.0, 200.0)
+
+
+def orientation_of(plan: PartPlan) -> str:
+    """How a part lies in print: flexures flat, links upright, crossing links on their side."""
+    if isinstance(plan.shape, FlexureShape):
+        return "flat-flexure"
+    return "link-side" if plan.shape.printed_on_side else "link-upright"
 
 
 def _print_transform(vertices: np.ndarray, orientation: str) -> np.ndarray:
@@ -294,7 +360,7 @@ def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
     files: dict[str, bytes] = {}
     transforms = {}
     for name, (plan, part) in parts.items():
-        transform = _print_transform(part.vertices_mm, ORIENTATION[plan.role])
+        transform = _print_transform(part.vertices_mm, orientation_of(plan))
         transforms[name] = transform
         placed = part.vertices_mm @ transform[:3, :3].T + transform[:3, 3]
         files[f"parts/{name}.stl"] = export_stl(placed, part.faces, header=f"fabgen {name}")
@@ -306,7 +372,10 @@ def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
                   if plan.role in roles]
         stem = f"{finger_name}-{material}"
         infill = {n: infill_by_part[n] for n, _, _ in chosen} if material == "tpu" else None
-        laid = layout_plates(chosen, orientation, infill_pct=infill, bed_mm=BED_MM, plate_name=stem)
+        each = {n: orientation_of(parts[n][0]) for n, _, _ in chosen}
+        if set(each.values()) != {orientation}:
+            orientation = "mixed"
+        laid = layout_plates(chosen, each, infill_pct=infill, bed_mm=BED_MM, plate_name=stem)
         for number, items in enumerate(laid, start=1):
             plate_name = stem if len(laid) == 1 else f"{stem}-{number}"  # numbered when split
             files[f"{plate_name}.3mf"] = export_3mf(
@@ -339,6 +408,7 @@ class FingerFiles:
 
     files: dict[str, bytes]
     manifest: FingerManifest  # read back from manifest.json's bytes, as `fabgen report` reads it
+    meshes: dict[str, tuple[np.ndarray, np.ndarray]]  # each part's (vertices, faces) in its own frame
 
 
 def _pct(value: float | None) -> float | None:
@@ -351,7 +421,7 @@ def finger_files(design: Design, solution: FingerSolution,
     from .export.jsondoc import export_json
 
     name = solution.finger.name
-    plans = plan_parts(solution)
+    plans = plan_parts(solution, design)
     parts = {}
     for done, plan in enumerate(plans):
         progress(f"{name}: {plan.name}", done, len(plans))
@@ -362,4 +432,5 @@ def finger_files(design: Design, solution: FingerSolution,
     printed = print_files(name, parts, infill, solution.finger.modules[0].flexure.thickness_mm)
     files = dict(printed.files)
     files["manifest.json"] = export_json(manifest_json(finger_manifest(design, solution, parts, printed)))
-    return FingerFiles(files=files, manifest=read_manifest(files["manifest.json"], f"{name}/manifest.json"))
+    return FingerFiles(files=files, manifest=read_manifest(files["manifest.json"], f"{name}/manifest.json"),
+                       meshes={stem: (part.vertices_mm, part.faces) for stem, (_, part) in parts.items()})

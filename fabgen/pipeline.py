@@ -2,8 +2,10 @@
 
 A build runs, per finger, :func:`fabgen.solution.solve_finger` (stiffness,
 routing, scale, infill, predicted motion), :func:`fabgen.fabrication.finger_files`
-(meshes, plates, profiles, manifest), :func:`fabgen.drawing.report_files` (the
-report, from the manifest as written) and then
+(meshes, plates, profiles, manifest), :func:`fabgen.sheet.assembly_sheet`
+(``assembly.html``), :func:`fabgen.drawing.report_files` (the report, from the
+manifest as written; with it :func:`fabgen.sheet.assembly_scene`,
+``assembly.glb``) and then
 :func:`fabgen.validation.validate_files` on everything it made. Only when every
 check passes does :func:`build` write, into a temporary folder that is renamed
 into place, so a failed build leaves the previous output as it was.
@@ -21,7 +23,7 @@ from .design import FingertipTrajectory, load_design
 from .drawing import report_files
 from .errors import ChecksFailed, ValidationInputError
 from .fabrication import Progress, no_progress, finger_files
-from .manifest import read_manifest
+from .sheet import assembly_scene, assembly_sheet
 from .solution import FingerSolution, solve_finger
 from .validation import ValidationReport, validate_files
 
@@ -32,23 +34,40 @@ def solve(design_path: str | Path):
     return design, tuple(solve_finger(design, f) for f in design.fingers)
 
 
+def joint_play(design, solution: FingerSolution):
+    """The fit's play per joint and the fingertip shift it allows (``fabgen solve`` shows it).
+
+    Plans the finger's parts (no mesh), so a design whose assembly features
+    find no room is refused here as in a build, naming the field.
+    """
+    from .fabrication import finger_play
+
+    return finger_play(design, solution)
+
+
 def report(folder: str | Path, progress: Progress = no_progress) -> tuple[Path, ...]:
     """``fabgen report``: re-render every finger's report below ``folder`` from its manifest."""
     from .validation import finger_prefixes
 
+    from .sheet import assembly_scene
+    from .validation.model import load_finger
+
     root = Path(folder)
-    tree = {name: data for name, data in read_tree(root).items() if name.endswith("manifest.json")}
+    tree = {name: data for name, data in read_tree(root).items()
+            if name.endswith("manifest.json") or name.endswith(".stl")}
     prefixes = finger_prefixes(tree)
     if not prefixes:
         raise ValidationInputError(f"{root}: no manifest.json found: not a fabgen build output")
     written = []
     for done, prefix in enumerate(prefixes):
         progress(f"report {prefix or root.name}", done, len(prefixes))
-        name = f"{prefix}manifest.json"
-        files = report_files(read_manifest(tree[name], name))
+        manifest, parts = load_finger(prefix, tree)
+        files = report_files(manifest)
+        scene = assembly_scene(manifest, {stem: (p.vertices, p.faces) for stem, p in parts.items()})
         target = root / prefix / "report"
         _write_tree(target, files)
-        written += [target / name for name in sorted(files)]
+        _write_file(root / prefix / "assembly.glb", scene)
+        written += [target / name for name in sorted(files)] + [root / prefix / "assembly.glb"]
     return tuple(written)
 
 
@@ -112,10 +131,13 @@ def build(design_path: str | Path, out_dir: str | Path = "out",
         with_report = report if report is not None else isinstance(finger.target, FingertipTrajectory)
         made = finger_files(design, solution, progress)
         files.update({f"{finger.name}/{relative}": data for relative, data in made.files.items()})
+        progress(f"{finger.name}: assembly sheet", 0, 1)
+        files[f"{finger.name}/assembly.html"] = assembly_sheet(made.manifest, made.meshes)
         if with_report:
             progress(f"{finger.name}: report", 0, 1)
             drawn = report_files(made.manifest)  # as `fabgen report` redraws it
             files.update({f"{finger.name}/report/{name}": data for name, data in drawn.items()})
+            files[f"{finger.name}/assembly.glb"] = assembly_scene(made.manifest, made.meshes)
     progress("checking parts", 0, 1)
     report = validate_files(files, progress)
     if not report.passed:

@@ -2,10 +2,11 @@
 
     python scripts/make_broken_corpus.py
 
-Each case is a folder holding only the files it changes, relative to the
-template's output folder ``out/soft-sixthfinger/``, and ``expect.json``: which
+Each case is a folder holding only the files it changes, relative to a
+template's output folder (``out/soft-sixthfinger/``; ``out/second-synergy/``
+for the cases on its crossing link), and ``expect.json``: the template, which
 check must fail on which item, and a fragment of its message. The test suite
-overlays a case on a fresh build of the template and runs ``fabgen validate``;
+overlays a case on a fresh build of its template and runs ``fabgen validate``;
 it also checks that this script still produces exactly the committed corpus.
 """
 
@@ -24,12 +25,14 @@ from manifold3d import Manifold
 
 from fabgen.export.jsondoc import export_json
 from fabgen.export.stl import export_stl, read_stl
+from fabgen.geometry import build_flexure, build_link
 from fabgen.geometry.measure import to_manifold
 from fabgen.manifest import frozen, manifest_json, read_manifest
 from fabgen.pipeline import build
 
 ROOT = Path(__file__).resolve().parent.parent
 TEMPLATE = ROOT / "templates" / "soft-sixthfinger.yaml"
+TEMPLATES = {"soft-sixthfinger": TEMPLATE, "second-synergy": ROOT / "templates" / "second-synergy.yaml"}
 CORPUS = ROOT / "tests" / "data" / "broken"
 PARTS = "sixth/parts"
 MANIFEST = "sixth/manifest.json"
@@ -94,6 +97,33 @@ def blocked_channel(files):
     return _put(files, "link-04-straight", np.asarray(mesh.vert_properties)[:, :3], np.asarray(mesh.tri_verts))
 
 
+def _shape(files, name):
+    return next(p for p in _manifest(files).parts if p.stem == name).shape
+
+
+def misaligned_pin_hole(files):
+    """flexure-03's pin holes sit 0.5 mm nearer its free length than the links' (its walls still hold)."""
+    shape = _shape(files, "flexure-03")
+    moved = replace(shape, pins=replace(shape.pins, inset_mm=shape.pins.inset_mm - 0.5))
+    part = build_flexure(moved, "flexure-03")
+    return _put(files, "flexure-03", part.vertices_mm, part.faces)
+
+
+def blocked_curved_channel(files):
+    """A 0.5 mm bead in the middle of the crossing link's S-shaped channel."""
+    v, f = _stl(files, "link-01-crossing")
+    shape = _shape(files, "link-01-crossing")
+    bead = Manifold.sphere(0.5, 16).translate((shape.length_mm / 2, 0.3, 0.0))
+    mesh = (to_manifold(v, f) + bead).to_mesh()
+    return _put(files, "link-01-crossing", np.asarray(mesh.vert_properties)[:, :3], np.asarray(mesh.tri_verts))
+
+
+def missing_label(files):
+    """link-04-straight printed without its label (the manifest still says it carries one)."""
+    part = build_link(replace(_shape(files, "link-04-straight"), label=None), "link-04-straight")
+    return _put(files, "link-04-straight", part.vertices_mm, part.faces)
+
+
 def colliding_links(files):
     """The manifest predicts joint 3 bending to 2 rad at full force, past where its links touch."""
     manifest = _manifest(files)
@@ -120,40 +150,47 @@ def wrong_3mf_infill(files):
     return {"sixth/sixth-tpu.3mf": buffer.getvalue()}
 
 
-CASES = {
+CASES = {  # case: (edit, template, failing (item, check), a fragment of their messages)
     "hole": (hole, [("flexure-03", "mesh.closed")], "open edges"),
     "flipped-face": (flipped_face, [("link-02-straight", "mesh.oriented")], "traversed twice"),
     "overlapping-bodies": (overlapping_bodies, [("flexure-04", "mesh.bodies"),
                                                 ("flexure-04", "mesh.self_intersection")], "overlap"),
     "thin-channel-wall": (thin_channel_wall, [("link-03-straight", "wall.channel")], "0.550"),
     "flexure-does-not-fit": (flexure_too_wide, [("joint-05", "fit.pocket")], "clearance"),
-    "blocked-channel": (blocked_channel, [("link-04-straight", "tendon.path")], "cuts"),
+    "blocked-channel": (blocked_channel, [("link-04-straight", "tendon.path")], "0.000 mm clear"),
     "colliding-links": (colliding_links, [("joint-03", "motion.collision")], "at 2.000 rad"),
     "wrong-3mf-infill": (wrong_3mf_infill, [("sixth-tpu.3mf", "plate.infill")],
                          "flexure-03 prusaslicer '40%'"),
+    "misaligned-pin-hole": (misaligned_pin_hole, [("joint-03", "fit.pin")], "holes 0.500 mm apart"),
+    "blocked-curved-channel": (blocked_curved_channel, [("link-01-crossing", "tendon.path")], "mm clear"),
+    "missing-label": (missing_label, [("link-04-straight", "label.deboss")], "differs from the label's outline"),
 }
+#: the template each case edits (soft-sixthfinger when not named)
+CASE_TEMPLATE = {"blocked-curved-channel": "second-synergy"}
 
 
-def good_build() -> dict[str, bytes]:
+def good_build(template: str = "soft-sixthfinger") -> dict[str, bytes]:
     with tempfile.TemporaryDirectory() as out:
-        result = build(TEMPLATE, out)
+        result = build(TEMPLATES[template], out)
         return {p.relative_to(result.out_dir).as_posix(): p.read_bytes() for p in result.files}
 
 
-def corpus(files: dict[str, bytes]) -> dict[str, bytes]:
-    """Every file of the corpus by its path below tests/data/broken/."""
+def corpus(builds: dict[str, dict[str, bytes]]) -> dict[str, bytes]:
+    """Every file of the corpus by its path below tests/data/broken/ (``builds``: files by template)."""
     out = {}
     for case, (edit, fails, fragment) in CASES.items():
-        for name, data in edit(files).items():
+        template = CASE_TEMPLATE.get(case, "soft-sixthfinger")
+        for name, data in edit(builds[template]).items():
             out[f"{case}/{name}"] = data
-        expect = {"fails": [list(f) for f in fails], "message": fragment}
+        expect = {"template": template, "fails": [list(f) for f in fails], "message": fragment}
         out[f"{case}/expect.json"] = (json.dumps(expect, indent=2) + "\n").encode()
     return out
 
 
 def main() -> None:
     shutil.rmtree(CORPUS, ignore_errors=True)
-    for name, data in corpus(good_build()).items():
+    builds = {name: good_build(name) for name in TEMPLATES}
+    for name, data in corpus(builds).items():
         path = CORPUS / name
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(data)

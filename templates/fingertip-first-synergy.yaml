@@ -3,7 +3,7 @@ fabgen: 1
 name: fingertip-first-synergy
 module:
   flexure: {length_mm: 13, thickness_mm: 2.5, width_mm: 21, tab_mm: 4}
-  link:    {length_mm: 14, height_mm: 16, width_mm: 25, pocket_clearance_mm: 0.15}
+  link:    {length_mm: 14, height_mm: 16, width_mm: 25}
   tendon:  {offset_mm: 6, diameter_mm: 1.0, clearance_mm: 0.3}
 material:
   flexure: tpu-table1

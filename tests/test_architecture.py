@@ -24,9 +24,13 @@ ALLOWED = {
     "solution": LEAVES | {"design", "materials", "mechanics"},
     "drawing": LEAVES | {"mechanics", "export", "manifest"},
     "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
-    "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest"},
+    "assembly": LEAVES | {"design", "mechanics", "geometry", "manifest"},
+    "instructions": LEAVES | {"design", "geometry", "manifest"},
+    "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest",
+                             "assembly", "instructions"},
+    "sheet": LEAVES | {"geometry", "export", "manifest", "mechanics"},
     "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
-                          "manifest"},
+                          "manifest", "sheet"},
     "cli": LEAVES | {"pipeline"},
     "__init__": LEAVES | {"design", "pipeline"},
     "__main__": {"cli"},
@@ -34,7 +38,7 @@ ALLOWED = {
 # where a layer may reach into a package only for some of its modules
 ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"}}
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
-                       "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(),
+                       "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": {"export"},
                        "scipy": {"mechanics"}}
 
 

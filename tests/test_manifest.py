@@ -54,7 +54,7 @@ def test_record_to_json_to_record_is_equal(builds):
         assert data == result.files["manifest.json"], name  # the bytes fabrication wrote
         again = read_manifest(data, NAME)
         assert again == record and export_json(manifest_json(again)) == data, name
-        assert json.loads(data)["fabgen_manifest"] == MANIFEST_VERSION == 2
+        assert json.loads(data)["fabgen_manifest"] == MANIFEST_VERSION == 3
 
 
 def test_records_come_back_as_their_types(builds):
@@ -62,7 +62,8 @@ def test_records_come_back_as_their_types(builds):
     assert isinstance(m, FingerManifest) and m.tendon_model is TendonModel.EXACT
     assert m.sides == (Side.SWITCHED,) + (Side.STRAIGHT,) * 6
     for part in m.parts:
-        assert isinstance(part.shape, FlexureShape if part.role is PartRole.FLEXURE else LinkShape)
+        flat = part.role is PartRole.FLEXURE or part.stem == "fit-coupon-tab"
+        assert isinstance(part.shape, FlexureShape if flat else LinkShape)
     assert [p.stem for p in m.link_parts][:2] == ["link-00-base", "link-01-crossing"]
     assert m.link_parts[1].channel is ChannelKind.CROSSING and m.flexure_parts[0].channel is None
     assert document(builds, "second")["parts"][2]["shape"]["kind"] == "link"
@@ -125,7 +126,7 @@ def _set(path: str, value):
     ("joints[0].infill_pct", "y" * 500, "joints[0].infill_pct: must be a number, got 'yyyy"),
     ("parts[1].shape.kind", "link", "parts[1].shape.thickness_mm: unknown field"),  # read as a link
     ("joints[0].routing", "sideways", "joints[0].routing: must be one of straight, switched, got 'sideways'"),
-    ("parts[0].role", "wheel", "parts[0].role: must be one of base, flexure, link, tip, got 'wheel'"),
+    ("parts[0].role", "wheel", "parts[0].role: must be one of base, flexure, link, tip, coupon, got 'wheel'"),
     ("parts[0].colour", "red", "parts[0].colour: unknown field"),
     ("parts[0].shape.tendon_offset_mm", 7.5, "parts[0].shape: invalid LinkShape: tendon_offset_mm"),
     ("joints[0].print_settings.prusaslicer.perimeters", 1,
@@ -147,8 +148,9 @@ def test_a_bad_field_is_named_in_one_line(builds, path, value, message):
 @pytest.mark.parametrize("version, message", [
     (1, "written by an older fabgen (manifest version 1); rebuild with fabgen build"),
     (KeyError, "written by an older fabgen (no manifest version); rebuild with fabgen build"),
-    (3, "written by a newer fabgen (manifest version 3); this fabgen reads version 2"),
-    ("2", "fabgen_manifest: must be an integer, got '2'"),
+    (2, "written by an older fabgen (manifest version 2); rebuild with fabgen build"),
+    (4, "written by a newer fabgen (manifest version 4); this fabgen reads version 3"),
+    ("3", "fabgen_manifest: must be an integer, got '3'"),
     (True, "fabgen_manifest: must be an integer, got true"),
 ])
 def test_another_version_is_refused(builds, version, message):

@@ -73,7 +73,12 @@ def test_manifest_fields(built):
     by_hand = np.sum(13 - 2 * (13 / q) * np.sin(q / 2) * (13 / q - 6) / (13 / q))
     assert tendon["travel_mm"] == pytest.approx(by_hand, rel=1e-9)
     # straight channels: 6 links of 14 mm, tip to its anchor (14 - 3), 7 flexure gaps of 13
-    assert tendon["rest_length_mm"] == pytest.approx(7 * 14 + 11 + 7 * 13)
+    # base and six links 14 mm each, the flexures 13 mm, and the tip's channel to its counterbore
+    # (11 mm along x, jogging 0.75 mm toward the mid-plane where the knot's counterbore fits)
+    tip_route = np.array(next(p for p in m["parts"] if p["role"] == "tip")["tendon_route_mm"])
+    tip = float(np.sum(np.linalg.norm(np.diff(tip_route, axis=0), axis=1)))
+    assert 11 < tip < 11.1 and tip_route[-1][0] == pytest.approx(11)
+    assert tendon["rest_length_mm"] == pytest.approx(7 * 14 + tip + 7 * 13)
     prediction = m["prediction"]
     assert len(prediction["fingertip_mm"]) == len(prediction["target_fingertip_mm"]) == 21
     assert m["metrics"]["after_quantisation"]["rms_error_mm"] == pytest.approx(
@@ -101,7 +106,7 @@ def test_actuation_records_the_users_force_or_null(design_copy):
 def test_every_part_is_a_valid_volume(built):
     for result in built.values():
         stls = sorted((result.out_dir / "sixth" / "parts").glob("*.stl"))
-        assert len(stls) == 15
+        assert len(stls) == 15 + 2  # and the fit coupon's pocket and tab
         rows = {r["file"]: r for r in manifest(result)["parts"]}
         for path in stls:
             mesh = trimesh.load(path, file_type="stl")

@@ -148,7 +148,8 @@ def test_missing_slicer_skips_outside_ci_and_fails_in_ci(monkeypatch):
 def test_abs_plate_slices(template, tmp_path):
     _slicer()
     folder, manifest, _ = template
-    links = {r["file"][len("parts/"):-len(".stl")] for r in manifest["parts"] if r["role"] != "flexure"}
+    links = {r["file"][len("parts/"):-len(".stl")] for r in manifest["parts"]
+             if r["role"] not in ("flexure", "coupon")}
     assert len(links) == 8
     text, elapsed = slice_file(folder / "sixth-abs.3mf", tmp_path / "sixth-abs.gcode")
     print(f"\nPrusaSlicer ABS plate sliced in {elapsed:.2f} s")

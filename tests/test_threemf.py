@@ -34,10 +34,12 @@ GAP = 5.0
 @pytest.fixture(scope="module")
 def template():
     """The template finger's flexures (with their infill) and links, as (name, vertices, faces)."""
-    _, solutions = solve(SIXTH)
+    design, solutions = solve(SIXTH)
     solution = solutions[0]
     flexures, links = [], []
-    for plan in plan_parts(solution):
+    for plan in plan_parts(solution, design):
+        if plan.role == "coupon":
+            continue
         part = build_part(plan)
         (flexures if plan.role == "flexure" else links).append((plan.name, part.vertices_mm, part.faces))
     infill = {f"flexure-{i:02d}": float(v) for i, v in enumerate(solution.infill.infill_pct, start=1)}

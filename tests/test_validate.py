@@ -27,6 +27,12 @@ def good(tmp_path_factory):
     return build(SIXTH, out).out_dir
 
 
+@pytest.fixture(scope="module")
+def good_second(tmp_path_factory):
+    """The second-synergy template: its link 1 crosses (on its side, an S-shaped channel)."""
+    return build(SECOND, tmp_path_factory.mktemp("second")).out_dir
+
+
 TEMPLATE_FILES = sorted((ROOT / "templates").glob("*.yaml"))
 
 
@@ -42,9 +48,11 @@ def test_every_part_of_every_template_passes(tmp_path, template):
     checks = {r.check for r in report.results}
     assert {"mesh.closed", "mesh.self_intersection", "dimensions.bounds", "wall.channel",
             "wall.pocket", "wall.anchor", "tendon.path", "tendon.side", "fit.pocket",
-            "motion.collision", "plate.objects", "plate.infill", "plate.layout"} <= checks
-    # 15 parts, 7 joints and 2 plates
-    assert len({r.item for r in report.results}) == 15 + 7 + 2
+            "motion.collision", "plate.objects", "plate.infill", "plate.layout", "fit.pin", "wall.pin",
+            "label.text", "label.deboss", "mount.screws", "mount.nuts", "wall.mount",
+            "tip.termination"} <= checks
+    # 15 parts, 7 joints and 2 plates, and the fit coupon's two parts and their fit
+    assert len({r.item for r in report.results}) == 15 + 7 + 2 + 3
 
 
 def test_measured_figures_match_the_geometry(good):
@@ -52,7 +60,15 @@ def test_measured_figures_match_the_geometry(good):
     figures = {(r.item, r.check): r.figures for r in report.results}
     assert figures[("link-02-straight", "wall.channel")]["wall_mm"] == pytest.approx(8 - 6 - 0.65, abs=2e-3)
     assert figures[("link-02-straight", "wall.pocket")]["wall_mm"] == pytest.approx((25 - 21.3) / 2, abs=1e-3)
-    assert figures[("link-07-tip", "wall.anchor")]["wall_mm"] == pytest.approx(8 - 6 - 1.1, abs=5e-3)
+    # the knot's counterbore (3 + 0.5 mm) where its outer wall is checks.min_wall_mm + 0.1 mm
+    assert figures[("link-07-tip", "wall.anchor")]["wall_mm"] == pytest.approx(0.8 + 0.1, abs=5e-3)
+    # a straight channel stands upright in print: its 32-sided bore of 1.3 mm stays whole
+    # (less the measure's 0.02 mm bound for its sample spacing)
+    bore = figures[("link-02-straight", "tendon.path")]["clear_bore_mm"]
+    assert bore == pytest.approx(1.3 * np.cos(np.pi / 32) - 0.02, abs=2e-3)
+    assert figures[("joint-03", "fit.pin")]["worst_offset_mm"] < 1e-3
+    assert figures[("joint-03", "fit.pin")]["worst_cut_mm3"] == 0
+    assert figures[("flexure-03", "label.deboss")]["worst_difference_frac"] < 1e-3
     assert figures[("joint-03", "fit.pocket")]["worst_deviation_mm"] < 1e-4
     # box links of height H touch when the flexure's radius of curvature is H / 2: q = l / (H / 2)
     touch = figures[("joint-03", "motion.collision")]["touch_angle_rad"]
@@ -70,9 +86,10 @@ def overlay(good, case, tmp_path):
 
 
 @pytest.mark.parametrize("case", CASES)
-def test_broken_case_is_caught_by_its_own_check(good, tmp_path, case):
+def test_broken_case_is_caught_by_its_own_check(good, good_second, tmp_path, case):
     expect = json.loads((CORPUS / case / "expect.json").read_text())
-    report = validate(overlay(good, case, tmp_path))
+    base = {"soft-sixthfinger": good, "second-synergy": good_second}[expect["template"]]
+    report = validate(overlay(base, case, tmp_path))
     failed = {(r.item, r.check) for r in report.failures}
     for item, check in expect["fails"]:
         assert (item, check) in failed, (case, sorted(failed))
@@ -80,11 +97,11 @@ def test_broken_case_is_caught_by_its_own_check(good, tmp_path, case):
     assert expect["message"] in messages
 
 
-def test_corpus_is_what_the_script_makes(good):
+def test_corpus_is_what_the_script_makes(good, good_second):
     spec = importlib.util.spec_from_file_location("corpus", ROOT / "scripts" / "make_broken_corpus.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    made = module.corpus(read_tree(good.parent / good.name))
+    made = module.corpus({"soft-sixthfinger": read_tree(good), "second-synergy": read_tree(good_second)})
     committed = {p.relative_to(CORPUS).as_posix(): p.read_bytes()
                  for p in CORPUS.rglob("*") if p.is_file()}
     assert made.keys() == committed.keys()

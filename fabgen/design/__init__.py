@@ -15,8 +15,9 @@ The file (lengths in mm, forces in N, angles in rad)::
     checks: {min_wall_mm: 0.8}     # printability limits that build and validate enforce
     module:                        # defaults for every module
       flexure: {length_mm: 13, thickness_mm: 2.5, width_mm: 21, tab_mm: 4}
-      link:    {length_mm: 14, height_mm: 16, width_mm: 25, pocket_clearance_mm: 0.15}
+      link:    {length_mm: 14, height_mm: 16, width_mm: 25}
       tendon:  {offset_mm: 6, diameter_mm: 1.0, clearance_mm: 0.3, chamfer_mm: 0.4}
+    assembly: {...}                # fits, pins, labels, mount, tip, tendon: see design/assembly.py
     material:
       flexure: tpu-table1          # built-in table, or a path to a CSV table
       mapping: pchip               # pchip | linear | proportional
@@ -44,6 +45,7 @@ from typing import Any
 from ..enums import DesignMethod, InfillMapping, Match, Routing, ScaleMode, TendonModel
 from ..errors import DesignError
 from ..materials import BUILTIN_TABLES, builtin_table, parse_table
+from .assembly import AssemblySpec, FitSpec, parse_assembly, refuse_moved
 from .fields import choice, count, mapping, name, number, quoted, record, shown
 from .reading import load_yaml, read_text
 from .records import (FORMAT_VERSION, LIMITS, REST_TIP_TOLERANCE_MM, ActuationSpec, Design,
@@ -52,57 +54,47 @@ from .records import (FORMAT_VERSION, LIMITS, REST_TIP_TOLERANCE_MM, ActuationSp
 from .trajectory import parse_fingertip_trajectory, parse_joint_trajectory, sha256
 
 
-def _module(raw: Any, base: ModuleSpec, where: str, min_wall_mm: float) -> ModuleSpec:
+def _module(raw: Any, base: ModuleSpec, where: str, min_wall_mm: float, fit: FitSpec) -> ModuleSpec:
     raw = mapping(raw, where, ("flexure", "link", "tendon"))
+    refuse_moved(raw, where)
     module = ModuleSpec(
         flexure=record(FlexureSpec, base.flexure, raw.get("flexure"), f"{where}.flexure"),
         link=record(LinkSpec, base.link, raw.get("link"), f"{where}.link"),
         tendon=record(TendonSpec, base.tendon, raw.get("tendon"), f"{where}.tendon"),
     )
-    _check_module(module, where, min_wall_mm)
+    _check_module(module, where, min_wall_mm, fit)
     return module
 
 
-def _check_module(m: ModuleSpec, where: str, min_wall_mm: float) -> None:
+def _check_module(m: ModuleSpec, where: str, min_wall_mm: float, fit: FitSpec) -> None:
     """Relations between fields that the geometry needs, walls of at least ``min_wall_mm``."""
     f, k, t = m.flexure, m.link, m.tendon
-    if f.width_mm + 2 * k.pocket_clearance_mm >= k.width_mm:
+    side, across, deeper = fit.width_clearance_mm, fit.thickness_clearance_mm, fit.depth_clearance_mm
+    if f.width_mm + 2 * side >= k.width_mm:
         raise DesignError(f"{where}.link.width_mm", (
-            f"must exceed the flexure pocket ({f.width_mm:g} + 2 × {k.pocket_clearance_mm:g} mm), "
+            f"must exceed the flexure pocket ({f.width_mm:g} + 2 × {side:g} mm), "
             f"got {k.width_mm:g}"))
-    if f.thickness_mm / 2 + k.pocket_clearance_mm >= t.offset_mm - t.channel_diameter_mm / 2:
+    if f.thickness_mm / 2 + across >= t.offset_mm - t.channel_diameter_mm / 2:
         raise DesignError(f"{where}.tendon.offset_mm", (
             f"the tendon channel must clear the flexure pocket: need > "
-            f"{f.thickness_mm / 2 + k.pocket_clearance_mm + t.channel_diameter_mm / 2:g}, "
+            f"{f.thickness_mm / 2 + across + t.channel_diameter_mm / 2:g}, "
             f"got {t.offset_mm:g}"))
     if t.offset_mm + t.channel_diameter_mm / 2 + t.chamfer_mm >= k.height_mm / 2:
         raise DesignError(f"{where}.link.height_mm", (
             f"must leave a wall outside the tendon channel: need > "
             f"{2 * (t.offset_mm + t.channel_diameter_mm / 2 + t.chamfer_mm):g}, got {k.height_mm:g}"))
-    if t.anchor_diameter_mm <= t.channel_diameter_mm:
-        raise DesignError(f"{where}.tendon.anchor_diameter_mm", (
-            f"must exceed the channel diameter {t.channel_diameter_mm:g}, got {t.anchor_diameter_mm:g}"))
-    if t.offset_mm + t.anchor_diameter_mm / 2 >= k.height_mm / 2:
-        raise DesignError(f"{where}.tendon.anchor_diameter_mm", (
-            f"the anchor pocket breaks through the link: need < "
-            f"{k.height_mm - 2 * t.offset_mm:g}, got {t.anchor_diameter_mm:g}"))
-    if t.anchor_depth_mm >= k.length_mm:
-        raise DesignError(f"{where}.tendon.anchor_depth_mm", (
-            f"must be shorter than the link ({k.length_mm:g}), got {t.anchor_depth_mm:g}"))
-    if k.length_mm <= 2 * (f.tab_mm + k.pocket_clearance_mm):
+    if k.length_mm <= 2 * (f.tab_mm + deeper):
         raise DesignError(f"{where}.link.length_mm", (
-            f"must be longer than two flexure pockets (2 × {f.tab_mm + k.pocket_clearance_mm:g} mm),"
+            f"must be longer than two flexure pockets (2 × {f.tab_mm + deeper:g} mm),"
             f" got {k.length_mm:g}"))
     walls = (
-        ("link.width_mm", (k.width_mm - f.width_mm) / 2 - k.pocket_clearance_mm,
+        ("link.width_mm", (k.width_mm - f.width_mm) / 2 - side,
          "the wall beside the flexure pocket"),
         ("link.height_mm", k.height_mm / 2 - t.offset_mm - t.channel_diameter_mm / 2,
          "the wall outside the tendon channel"),
         ("tendon.offset_mm", t.offset_mm - t.channel_diameter_mm / 2 - t.chamfer_mm
-         - f.thickness_mm / 2 - k.pocket_clearance_mm,
+         - f.thickness_mm / 2 - across,
          "the wall between the tendon channel's mouth and the flexure pocket"),
-        ("tendon.anchor_diameter_mm", k.height_mm / 2 - t.offset_mm - t.anchor_diameter_mm / 2,
-         "the wall outside the tip's anchor pocket"),
     )
     for field, wall, what in walls:
         if wall < min_wall_mm:
@@ -129,7 +121,7 @@ def _material(raw: Any, base_dir: Path) -> MaterialSpec:
     return MaterialSpec(table=table, mapping=mapping_, infill_step_pct=step)
 
 
-def _modules(raw: Any, finger_module: ModuleSpec, where: str, min_wall_mm: float):
+def _modules(raw: Any, finger_module: ModuleSpec, where: str, min_wall_mm: float, fit: FitSpec):
     """``modules``: a count, or a list of per-module overrides."""
     if isinstance(raw, list):
         overrides = raw
@@ -138,7 +130,7 @@ def _modules(raw: Any, finger_module: ModuleSpec, where: str, min_wall_mm: float
         overrides = [None] * count(raw, f"{where}.modules", 1, LIMITS.modules, "modules")
     else:
         raise DesignError(f"{where}.modules", f"must be a count or a list of modules, got {shown(raw)}")
-    modules = tuple(_module(o, finger_module, f"{where}.modules[{i}]", min_wall_mm)
+    modules = tuple(_module(o, finger_module, f"{where}.modules[{i}]", min_wall_mm, fit)
                     for i, o in enumerate(overrides))
     for i, m in enumerate(modules[1:], start=1):
         for key in ("thickness_mm", "width_mm", "tab_mm"):
@@ -170,13 +162,13 @@ def _actuation(raw: Any, where: str) -> ActuationSpec:
 
 
 def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
-            min_wall_mm: float) -> FingerSpec:
+            min_wall_mm: float, fit: FitSpec) -> FingerSpec:
     where = f"fingers[{index}]"
     raw = mapping(raw, where, ("name", "modules", "module", "routing", "tendon_model",
                                "actuation", "target", "design_method", "match"))
     finger_name = name(raw.get("name"), f"{where}.name")
-    finger_module = _module(raw.get("module"), defaults, f"{where}.module", min_wall_mm)
-    modules = _modules(raw.get("modules"), finger_module, where, min_wall_mm)
+    finger_module = _module(raw.get("module"), defaults, f"{where}.module", min_wall_mm, fit)
+    modules = _modules(raw.get("modules"), finger_module, where, min_wall_mm, fit)
     target_raw = mapping(raw.get("target"), f"{where}.target", ("joint_trajectory", "fingertip_trajectory"))
     if len(target_raw) != 1:
         raise DesignError(f"{where}.target", "must give exactly one of joint_trajectory or fingertip_trajectory")
@@ -209,7 +201,7 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
 def parse_design(text: str, path: Path) -> Design:
     """Validate the text of a design file; relative paths resolve against ``path``'s folder."""
     raw = load_yaml(text, path.name)
-    top = ("fabgen", "name", "checks", "module", "material", "fingers")
+    top = ("fabgen", "name", "checks", "module", "material", "assembly", "fingers")
     if raw is not None and not isinstance(raw, dict):
         raise DesignError("", f"{path.name}: must be a mapping of {', '.join(top)}, got {shown(raw)}")
     raw = mapping(raw, "", top)
@@ -220,20 +212,22 @@ def parse_design(text: str, path: Path) -> Design:
     design_name = name(raw.get("name"), "name")
     checks = mapping(raw.get("checks"), "checks", ("min_wall_mm",))
     min_wall = number(checks.get("min_wall_mm", 0.8), "checks.min_wall_mm", *LIMITS.length_mm, unit=" mm")
-    defaults = _module(raw.get("module"), ModuleSpec(), "module", min_wall)
+    assembly = parse_assembly(raw.get("assembly"))
+    defaults = _module(raw.get("module"), ModuleSpec(), "module", min_wall, assembly.fit)
     material = _material(raw.get("material"), path.parent)
     fingers_raw = raw.get("fingers")
     if not isinstance(fingers_raw, list):
         raise DesignError("fingers", f"must be a list of fingers, got {shown(fingers_raw)}")
     count(len(fingers_raw), "fingers", 1, LIMITS.fingers, "fingers")
-    fingers = tuple(_finger(f, i, defaults, path.parent, min_wall) for i, f in enumerate(fingers_raw))
+    fingers = tuple(_finger(f, i, defaults, path.parent, min_wall, assembly.fit)
+                    for i, f in enumerate(fingers_raw))
     seen: set[str] = set()
     for i, finger in enumerate(fingers):
         if finger.name in seen:
             raise DesignError(f"fingers[{i}].name", f"duplicate finger name {finger.name!r}")
         seen.add(finger.name)
     return Design(name=design_name, path=path, sha256=sha256(text),
-                  material=material, fingers=fingers, min_wall_mm=min_wall)
+                  material=material, fingers=fingers, min_wall_mm=min_wall, assembly=assembly)
 
 
 def load_design(path: str | Path) -> Design:
@@ -242,7 +236,7 @@ def load_design(path: str | Path) -> Design:
     return parse_design(read_text(path, "design", LIMITS.design_file_bytes), path)
 
 
-__all__ = ["ActuationSpec", "Design", "FORMAT_VERSION", "FingerSpec", "FingertipTrajectory",
+__all__ = ["ActuationSpec", "AssemblySpec", "Design", "FORMAT_VERSION", "FingerSpec", "FingertipTrajectory",
            "FlexureSpec", "JointTrajectory", "LIMITS", "Limits", "LinkSpec", "MaterialSpec",
            "ModuleSpec", "REST_TIP_TOLERANCE_MM", "TendonSpec", "load_design", "parse_design",
            "parse_fingertip_trajectory", "parse_joint_trajectory", "straight_length_mm"]

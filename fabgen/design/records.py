@@ -10,6 +10,7 @@ import numpy as np
 
 from ..enums import DesignMethod, InfillMapping, Match, Routing, ScaleMode, TendonModel
 from ..materials import MaterialTable
+from .assembly import AssemblySpec
 
 FORMAT_VERSION = 1
 #: how far the first fingertip sample may be from the straight finger's tip, mm
@@ -61,7 +62,6 @@ class LinkSpec:
     length_mm: float = 14.0
     height_mm: float = 16.0
     width_mm: float = 25.0
-    pocket_clearance_mm: float = 0.15
 
 
 @dataclass(frozen=True)
@@ -72,8 +72,6 @@ class TendonSpec:
     diameter_mm: float = 1.0
     clearance_mm: float = 0.3
     chamfer_mm: float = 0.4
-    anchor_diameter_mm: float = 2.2  # knot or crimp pocket in the tip link
-    anchor_depth_mm: float = 3.0
 
     @property
     def channel_diameter_mm(self) -> float:
@@ -81,7 +79,7 @@ class TendonSpec:
 
 
 #: fields that may be 0 (every other length must be positive)
-NON_NEGATIVE = frozenset({"pocket_clearance_mm", "clearance_mm", "chamfer_mm"})
+NON_NEGATIVE = frozenset({"clearance_mm", "chamfer_mm"})
 
 
 @dataclass(frozen=True)
@@ -171,3 +169,4 @@ class Design:
     material: MaterialSpec
     fingers: tuple[FingerSpec, ...]
     min_wall_mm: float = 0.8  # printability: thinnest wall a part may have
+    assembly: AssemblySpec = AssemblySpec()  # how the parts go together (design/assembly.py)

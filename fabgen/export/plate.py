@@ -3,7 +3,7 @@
 Pure numpy. A part keeps its mesh in its own local frame (x along the
 finger, y the bending direction, z across the width); its place on the plate
 is a 4 × 4 transform, which the 3MF exporter writes as the build item's
-``transform``. Two orientations:
+``transform``. Three orientations:
 
 ``"flat-flexure"``
     Local y (the flexure thickness) becomes build z, so a 2.5 mm plate lies
@@ -11,6 +11,11 @@ is a 4 × 4 transform, which the 3MF exporter writes as the build item's
 ``"link-upright"``
     Local x becomes build z: a link stands on its proximal face and a
     straight tendon channel (along x) is vertical, printed without support.
+``"link-side"``
+    Local z stays build z: a crossing link lies on its side, so its channel,
+    which changes side in the x-y plane, runs level with a teardrop section.
+
+A plate may mix orientations: :func:`layout_plates` takes one per part.
 
 Bed coordinates are PrusaSlicer's: the bed is ``[0, bed_x] × [0, bed_y]``
 and the layout is centred on its middle.
@@ -25,13 +30,15 @@ import numpy as np
 
 from fabgen.errors import ExportError
 
-ORIENTATIONS = ("flat-flexure", "link-upright")
+ORIENTATIONS = ("flat-flexure", "link-upright", "link-side")
 
 ROTATION = {
     # (x, y, z) -> (x, -z, y): rotation by +90 degrees about x; local y -> build z.
     "flat-flexure": np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]),
     # (x, y, z) -> (y, z, x): cyclic permutation (a proper rotation); local x -> build z.
     "link-upright": np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]),
+    # on its side, local z up: a crossing link, whose channel then runs level (teardrop section).
+    "link-side": np.eye(3),
 }
 """Rotation of each orientation, acting on column vectors (build = R @ local)."""
 
@@ -100,10 +107,10 @@ def _shelf_rows(sizes: np.ndarray, usable_x: float, gap_mm: float) -> list[list[
     return rows
 
 
-def _footprints(parts, rotation: np.ndarray, plate_name: str):
+def _footprints(parts, rotations: Sequence[np.ndarray], plate_name: str):
     """Validated read-only meshes, and the rotated bounding box (low corner, size) of each part."""
     meshes, low, size = [], [], []
-    for name, vertices_mm, faces in parts:
+    for (name, vertices_mm, faces), rotation in zip(parts, rotations):
         vertices = np.array(vertices_mm, dtype=np.float64)
         tris = np.array(faces, dtype=np.int64)
         if vertices.ndim != 2 or vertices.shape[1] != 3 or len(vertices) == 0 or not np.isfinite(vertices).all():
@@ -132,11 +139,12 @@ def _pack(size_xy: np.ndarray, usable: np.ndarray, gap_mm: float) -> list[list[l
     return plates
 
 
-def _check_inputs(parts, orientation: str, infill: Mapping[str, float], bed: np.ndarray,
+def _check_inputs(parts, orientations: Mapping[str, str], infill: Mapping[str, float], bed: np.ndarray,
                   gap_mm: float, plate_name: str) -> None:
-    if orientation not in ROTATION:
-        raise ExportError(f"plate {plate_name!r}: unknown orientation {orientation!r}, "
-                          f"expected one of {', '.join(ORIENTATIONS)}")
+    for orientation in orientations.values():
+        if orientation not in ROTATION:
+            raise ExportError(f"plate {plate_name!r}: unknown orientation {orientation!r}, "
+                              f"expected one of {', '.join(ORIENTATIONS)}")
     if not parts:
         raise ExportError(f"plate {plate_name!r}: no parts to lay out")
     if bed.shape != (2,) or not np.all(bed > 0) or not gap_mm >= 0:
@@ -144,12 +152,15 @@ def _check_inputs(parts, orientation: str, infill: Mapping[str, float], bed: np.
     names = [name for name, _, _ in parts]
     if len(set(names)) != len(names) or not all(names):
         raise ExportError(f"plate {plate_name!r}: part names must be unique and non-empty, got {names}")
+    missing = [name for name in names if name not in orientations]
+    if missing:
+        raise ExportError(f"plate {plate_name!r}: no orientation for {missing}")
     unknown = sorted(set(infill) - set(names))
     if unknown:
         raise ExportError(f"plate {plate_name!r}: infill given for parts not on the plate: {unknown}")
 
 
-def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientation: str, *,
+def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientation: str | Mapping[str, str], *,
                   infill_pct: Mapping[str, float] | None = None,
                   bed_mm: tuple[float, float] = (200.0, 200.0), gap_mm: float = 5.0,
                   plate_name: str = "plate") -> tuple[tuple[PlateItem, ...], ...]:
@@ -163,7 +174,8 @@ def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientati
 
     Args:
         parts: ``(name, vertices_mm, faces)`` per part, in the part's local frame.
-        orientation: ``"flat-flexure"`` or ``"link-upright"`` (see the module docstring).
+        orientation: ``"flat-flexure"``, ``"link-upright"`` or ``"link-side"`` (see the module
+            docstring), or one of them per part name (a mixed plate).
         infill_pct: Per-part infill density by name; parts not named get None.
         bed_mm: Bed size ``(x, y)``; the bed is ``[0, x] × [0, y]``.
         gap_mm: Clearance between parts and to the bed edge.
@@ -178,9 +190,10 @@ def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientati
     """
     bed = np.array(bed_mm, dtype=np.float64)
     infill = dict(infill_pct or {})
-    _check_inputs(parts, orientation, infill, bed, gap_mm, plate_name)
-    rotation = ROTATION[orientation]
-    meshes, low, size = _footprints(parts, rotation, plate_name)
+    names = [name for name, _, _ in parts]
+    orientations = dict(orientation) if isinstance(orientation, Mapping) else dict.fromkeys(names, orientation)
+    _check_inputs(parts, orientations, infill, bed, gap_mm, plate_name)
+    meshes, low, size = _footprints(parts, [ROTATION[orientations[n]] for n in names], plate_name)
     usable = bed - 2 * gap_mm
     too_big = [meshes[i][0] for i in range(len(parts)) if np.any(size[i, :2] > usable + 1e-9)]
     if too_big:
@@ -198,7 +211,7 @@ def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientati
             for i in row:
                 name, vertices, tris = meshes[i]
                 transform = np.eye(4)
-                transform[:3, :3] = rotation
+                transform[:3, :3] = ROTATION[orientations[name]]
                 transform[:3, 3] = (x - low[i, 0], y + (depth - size[i, 1]) / 2 - low[i, 1], -low[i, 2])
                 value = infill.get(name)
                 items.append(PlateItem(name=name, vertices_mm=vertices, faces=tris,
@@ -210,7 +223,7 @@ def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientati
     return tuple(plates)
 
 
-def layout_plate(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientation: str, *,
+def layout_plate(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientation: str | Mapping[str, str], *,
                  infill_pct: Mapping[str, float] | None = None, bed_mm: tuple[float, float] = (200.0, 200.0),
                  gap_mm: float = 5.0, plate_name: str = "plate") -> tuple[PlateItem, ...]:
     """:func:`layout_plates` for parts that must fit one plate (ExportError when they do not)."""

@@ -8,12 +8,14 @@ The shapes (:class:`~fabgen.geometry.shapes.FlexureShape`,
 from __future__ import annotations
 
 import numpy as np
-from manifold3d import Error, Manifold, OpType
+from manifold3d import CrossSection, Error, FillRule, Manifold, OpType
 
-from fabgen.enums import ChannelKind
 from fabgen.errors import GeometryError
+from fabgen.geometry.channel import channel_path_mm, channel_section, section_polygon, trumpet_profile_mm
+from fabgen.geometry.features import Label, pin_positions_mm
 from fabgen.geometry.mesh import Part, canonical_order, check_part, make_part
-from fabgen.geometry.shapes import FlexureShape, LinkShape, link_expected_volume_mm3
+from fabgen.geometry.shapes import (FlexureShape, LinkShape, flexure_expected_volume_mm3,
+                                    link_expected_volume_mm3)
 
 CIRCULAR_SEGMENTS = 32
 """Facets per circle; fixed so that output is deterministic."""
@@ -55,17 +57,9 @@ def tube(points, radius: float, segments: int = CIRCULAR_SEGMENTS) -> Manifold:
 def _pockets(s: LinkShape) -> list[Manifold]:
     """Blind flexure slots, open to the proximal and/or distal face."""
     a, e = s.pocket_depth_mm, OVERSHOOT_MM
-    half_y = s.flexure_thickness_mm / 2 + s.pocket_clearance_mm
-    half_z = s.flexure_width_mm / 2 + s.pocket_clearance_mm
+    half_y, half_z = s.pocket_half_mm
     spans = [(-e, a)] * s.has_proximal_pocket + [(s.length_mm - a, s.length_mm + e)] * s.has_distal_pocket
     return [_box((x0, -half_y, -half_z), (x1, half_y, half_z)) for x0, x1 in spans]
-
-
-def _channel_path(s: LinkShape) -> list[tuple[float, float]]:
-    """Polyline (x, y) of the channel axis of a crossing link, reaching past its open ends."""
-    y0, y1 = s.entry_side * s.tendon_offset_mm, s.exit_side * s.tendon_offset_mm
-    a = s.pocket_depth_mm
-    return [(-OVERSHOOT_MM, y0), (a, y0), (s.length_mm - a, y1), (_channel_far_x(s), y1)]
 
 
 def _channel_far_x(s: LinkShape) -> float:
@@ -73,38 +67,201 @@ def _channel_far_x(s: LinkShape) -> float:
     return s.length_mm - s.anchor_depth_mm / 2 if s.has_anchor else s.length_mm + OVERSHOOT_MM
 
 
+def _extended_path(s: LinkShape) -> np.ndarray:
+    """The channel's axis reaching OVERSHOOT_MM before the proximal face and past its far end."""
+    path = np.array(channel_path_mm(s), dtype=float)
+    path[0, 0] = -OVERSHOOT_MM
+    path[-1, 0] = _channel_far_x(s)
+    return path
+
+
+def _frames(path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit tangents and in-plane normals at each vertex of a planar path (bisectors at bends)."""
+    steps = np.diff(path, axis=0)
+    steps /= np.linalg.norm(steps, axis=1, keepdims=True)
+    tangents = np.vstack([steps[:1], steps[:-1] + steps[1:], steps[-1:]])
+    tangents /= np.linalg.norm(tangents, axis=1, keepdims=True)
+    return tangents, np.stack([-tangents[:, 1], tangents[:, 0]], axis=1)
+
+
+def swept(path: np.ndarray, section: np.ndarray) -> Manifold:
+    """A section (u, v) swept along a planar path (x, y): u along the in-plane normal, v along z.
+
+    Made as one mesh (rings of the section at every vertex, joined by
+    quadrilaterals, closed by fans): a union of per-segment hulls costs 15 times
+    as long (0.3 s for one crossing link, measured) and leaves seams. Valid
+    while the path's bend radius exceeds the section's half-width.
+    """
+    from manifold3d import Mesh64
+
+    _, normals = _frames(path)
+    section = _ccw(section)
+    m, k = len(section), len(path)
+    rings = [np.column_stack([p + section[:, :1] * n, section[:, 1]]) for p, n in zip(path, normals)]
+    vertices = np.vstack(rings)
+    i = np.arange(m)
+    j = (i + 1) % m
+    sides = []
+    for ring in range(k - 1):
+        a, b = ring * m, (ring + 1) * m
+        sides += [np.stack([a + i, b + j, a + j], axis=1), np.stack([a + i, b + i, b + j], axis=1)]
+    fan = np.stack([np.zeros(m - 2, dtype=int), np.arange(2, m), np.arange(1, m - 1)], axis=1)
+    faces = np.vstack(sides + [fan[:, ::-1], (k - 1) * m + fan])
+    solid = Manifold(Mesh64(vert_properties=vertices, tri_verts=faces.astype(np.uint64)))
+    if solid.status() != Error.NoError or solid.volume() <= 0:
+        faces = faces[:, ::-1]
+        solid = Manifold(Mesh64(vert_properties=vertices, tri_verts=faces.astype(np.uint64)))
+    return solid
+
+
 def _channel(s: LinkShape) -> Manifold:
-    """The tendon channel cutter: a straight cylinder, or a smooth tube that crosses sides."""
-    r = s.channel_diameter_mm / 2
-    if s.channel_kind is ChannelKind.STRAIGHT:
-        return _x_cylinder(-OVERSHOOT_MM, _channel_far_x(s), s.entry_side * s.tendon_offset_mm, r)
-    return tube(_channel_path(s), r)
+    """The tendon channel cutter: a straight cylinder, or a section swept along its smooth path.
+
+    A kinked channel (``bend_radius_mm`` 0) keeps its ball tube, whose capsules
+    fill the corners a swept section would leave open.
+    """
+    r, stretch, teardrop = channel_section(s)
+    path = _extended_path(s)
+    if len(path) == 2:
+        return _x_cylinder(float(path[0, 0]), float(path[1, 0]), float(path[0, 1]), r)
+    if s.bend_radius_mm <= 0:
+        return tube(path, r)
+    return swept(path, section_polygon(r, stretch, teardrop))
+
+
+#: a level channel's mouth chamfer is turned this much about the channel's axis, so that its facets
+#: cross the bore's instead of meeting them along their edges (which leaves zero-area faces)
+CHAMFER_TWIST_DEG = 1.0
+
+
+def _frustum(x_wide: float, x_narrow: float, y: float, wide: float, narrow: float, stretch: float) -> Manifold:
+    """The hull of two teardrop sections across x (apex +z): a level channel's 45 degree mouth chamfer."""
+    a, b = section_polygon(wide, stretch, True), section_polygon(narrow, stretch, True)
+    points = [np.column_stack([np.full(len(p), x), p[:, 0], p[:, 1]]) for x, p in ((x_wide, a), (x_narrow, b))]
+    return Manifold.hull_points(np.vstack(points)).rotate((CHAMFER_TWIST_DEG, 0.0, 0.0)).translate((0.0, y, 0.0))
 
 
 def _mouth_chamfers(s: LinkShape) -> list[Manifold]:
-    """45 degree cones where the channel meets an outer face (not inside the anchor pocket).
+    """45 degree chamfers where the channel meets an outer face (not inside the anchor pocket).
 
-    Each cone reaches OVERSHOOT_MM outside the face and tapers a little below
-    the channel radius inside it, so it cuts the channel wall transversally.
+    Each reaches OVERSHOOT_MM outside the face and tapers a little below the
+    channel's radius inside it, so it cuts the channel wall transversally. A
+    level channel's chamfers are teardrops like it; the base's proximal mouth
+    has its rounded exit instead (:func:`_exit_guide`).
     """
     if s.chamfer_mm == 0:
         return []
-    r, k, e = s.channel_diameter_mm / 2, s.chamfer_mm, OVERSHOOT_MM
+    r, stretch, teardrop = channel_section(s)
+    k, e = s.chamfer_mm, OVERSHOOT_MM
     dip = r / 4
     wide, narrow = r + k + e, r - dip
-    cones = [_x_cylinder(-e, k + dip, s.entry_side * s.tendon_offset_mm, wide, narrow)]
+    mouths = [(-e, k + dip, s.entry_side * s.tendon_offset_mm)] * (s.exit_guide is None)
     if not s.has_anchor:
-        x_face = s.length_mm
-        cones.append(_x_cylinder(x_face - k - dip, x_face + e, s.exit_side * s.tendon_offset_mm, narrow, wide))
-    return cones
+        mouths.append((s.length_mm + e, s.length_mm - k - dip, s.exit_y_mm))
+    if teardrop:
+        return [_frustum(x_face, x_in, y, wide, narrow, stretch) for x_face, x_in, y in mouths]
+    return [_x_cylinder(min(x_face, x_in), max(x_face, x_in), y, *((wide, narrow) if x_face < x_in else (narrow, wide)))
+            for x_face, x_in, y in mouths]
 
 
 def _anchor(s: LinkShape) -> list[Manifold]:
-    """Cylindrical knot/crimp pocket coaxial with the channel exit, open on the distal face."""
+    """The tip's termination pocket (a counterbore for a knot, or a crimp's sleeve), open on the distal face."""
     if not s.has_anchor:
         return []
     x0 = s.length_mm - s.anchor_depth_mm
-    return [_x_cylinder(x0, s.length_mm + OVERSHOOT_MM, s.exit_side * s.tendon_offset_mm, s.anchor_diameter_mm / 2)]
+    return [_x_cylinder(x0, s.length_mm + OVERSHOOT_MM, s.exit_y_mm, s.anchor_diameter_mm / 2)]
+
+
+def _ccw(points: np.ndarray) -> np.ndarray:
+    """A polygon counter-clockwise (manifold3d fills positive winding)."""
+    x, y = points[:, 0], points[:, 1]
+    return points if np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) > 0 else points[::-1]
+
+
+def _prism(polygon: np.ndarray, length: float, frame: np.ndarray) -> Manifold:
+    """A polygon in a plane (u, v) extruded ``length`` along w, placed by a proper 3 x 4 ``frame``."""
+    return Manifold.extrude(CrossSection([_ccw(polygon)], FillRule.Positive), length).transform(frame)
+
+
+def _pins(s: LinkShape) -> list[Manifold]:
+    """A cross-pin hole along y through both walls of each pocket, a teardrop pointing up in print."""
+    if s.pins is None:
+        return []
+    u, v = section_polygon(s.pins.diameter_mm / 2, 0.0, True).T  # apex toward +v
+    x, z = (u, v) if s.printed_on_side else (v, u)  # up in print: +z on its side, +x upright
+    H, e = s.height_mm, OVERSHOOT_MM
+    # the plane (x, -z) extruded along w -> y = w - H/2 - e: a proper rotation
+    frame = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, -H / 2 - e], [0.0, -1.0, 0.0, 0.0]])
+    prism = _prism(np.column_stack([x, -z]), H + 2 * e, frame)
+    return [prism.translate((px, 0.0, s.pins.offset_mm)) for px in pin_positions_mm(s)]
+
+
+def _mount(s: LinkShape) -> list[Manifold]:
+    """The base's screw holes (along x from the proximal face) and nut traps with their slots."""
+    m = s.mount
+    if m is None:
+        return []
+    e, cutters = OVERSHOOT_MM, []
+    far_y = m.slot_side * (s.height_mm / 2 + e)
+    for z in m.positions_z_mm:
+        hole = Manifold.cylinder(m.hole_depth_mm + e, m.hole_diameter_mm / 2, circular_segments=CIRCULAR_SEGMENTS)
+        cutters.append(hole.rotate((0.0, 90.0, 0.0)).translate((-e, 0.0, z)))
+        # the trap (hexagon) and its slot to the face, one polygon in the plane (y, z), extruded along x
+        d, big, flats = m.slot_side, m.trap_flats_mm / np.sqrt(3), m.trap_flats_mm / 2
+        trap = np.array([(-d * big, 0.0), (-d * big / 2, flats), (far_y, flats), (far_y, -flats),
+                         (-d * big / 2, -flats)])
+        frame = np.array([[0.0, 0.0, 1.0, m.nut_x_mm], [1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, z]])
+        cutters.append(_prism(trap, m.trap_height_mm, frame))
+    return cutters
+
+
+def _exit_guide(s: LinkShape) -> list[Manifold]:
+    """The base's rounded tendon exit: the arc profile revolved about the channel's axis."""
+    guide = s.exit_guide
+    if guide is None:
+        return []
+    r, e = s.channel_diameter_mm / 2, OVERSHOOT_MM
+    profile = trumpet_profile_mm(r, guide.radius_mm, guide.growth_mm)
+    depth = float(profile[-1, 0])
+    outline = [(0.0, -e), (r + guide.growth_mm + e, -e)] + [(rho, x) for x, rho in profile]
+    outline += [(r - r / 4, depth + r), (0.0, depth + r)]
+    solid = CrossSection([np.array(outline)], FillRule.Positive).revolve(CIRCULAR_SEGMENTS)
+    return [solid.rotate((0.0, 90.0, 0.0)).translate((0.0, s.entry_side * s.tendon_offset_mm, 0.0))]
+
+
+def _labels(labels) -> list[Manifold]:
+    """Each label's text (and arrow) extruded from its cached section, depth_mm into its face."""
+    from fabgen.geometry.text import label_section
+
+    cutters = []
+    for label in labels:
+        section = label_section(label.text, label.em_mm, label.arrow_mm)
+        prism = Manifold.extrude(section, label.depth_mm + OVERSHOOT_MM)
+        normal = label.normal
+        origin = np.asarray(label.centre_mm) - label.depth_mm * normal
+        frame = np.column_stack([label.right, label.up, normal, origin])
+        cutters.append(prism.transform(frame))
+    return cutters
+
+
+def label_area_mm2(label: Label) -> float:
+    """Area of a label's section (its text and arrow), from the cached outlines."""
+    from fabgen.geometry.text import label_section
+
+    return float(label_section(label.text, label.em_mm, label.arrow_mm).area())
+
+
+def _flexure_pins(s: FlexureShape) -> list[Manifold]:
+    """Round pin holes through each tab (vertical in print), at both ±offset."""
+    if s.pins is None:
+        return []
+    t, e, p = s.thickness_mm, OVERSHOOT_MM, s.pins
+    # circumscribed: the facets lie on the pin's circle, so the line-to-line hole takes the pin
+    radius = p.tab_diameter_mm / 2 / np.cos(np.pi / CIRCULAR_SEGMENTS)
+    hole = Manifold.cylinder(t + 2 * e, radius, circular_segments=CIRCULAR_SEGMENTS)
+    along_y = hole.rotate((-90.0, 0.0, 0.0)).translate((0.0, -t / 2 - e, 0.0))
+    xs = (s.tab_mm - p.inset_mm, s.tab_mm + s.length_mm + p.inset_mm)
+    return [along_y.translate((x, 0.0, z)) for x in xs for z in (-p.offset_mm, p.offset_mm)]
 
 
 # ---------------------------------------------------------------- builders
@@ -126,16 +283,23 @@ def _to_part(solid: Manifold, name: str, expected_volume_mm3: float) -> Part:
 
 
 def build_flexure(shape: FlexureShape, name: str) -> Part:
-    """Build the flexure plate as a checked Part."""
+    """Build the flexure plate (its pin holes and labels cut) as a checked Part."""
     t, w = shape.thickness_mm, shape.width_mm
     solid = _box((0.0, -t / 2, -w / 2), (shape.total_length_mm, t / 2, w / 2))
-    return _to_part(solid, name, shape.total_length_mm * t * w)
+    cutters = _flexure_pins(shape) + _labels(shape.labels)
+    if cutters:
+        solid = Manifold.batch_boolean([solid, *cutters], OpType.Subtract)
+    labels = sum(label_area_mm2(label) * label.depth_mm for label in shape.labels)
+    return _to_part(solid, name, flexure_expected_volume_mm3(shape) - labels)
 
 
 def build_link(shape: LinkShape, name: str) -> Part:
-    """Build a link (body minus pockets, channel, chamfers and anchor) as a checked Part."""
+    """Build a link (body minus pockets, channel, chamfers, anchor and assembly features) as a checked Part."""
     L, H, W = shape.length_mm, shape.height_mm, shape.width_mm
     body = _box((0.0, -H / 2, -W / 2), (L, H / 2, W / 2))
-    cutters = _pockets(shape) + [_channel(shape)] + _mouth_chamfers(shape) + _anchor(shape)
+    labels = (shape.label,) if shape.label is not None else ()
+    cutters = (_pockets(shape) + [_channel(shape)] + _mouth_chamfers(shape) + _anchor(shape) + _pins(shape)
+               + _mount(shape) + _exit_guide(shape) + _labels(labels))
     solid = Manifold.batch_boolean([body, *cutters], OpType.Subtract)
-    return _to_part(solid, name, link_expected_volume_mm3(shape))
+    label_volume = sum(label_area_mm2(label) * label.depth_mm for label in labels)
+    return _to_part(solid, name, link_expected_volume_mm3(shape) - label_volume)

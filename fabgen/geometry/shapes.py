@@ -18,6 +18,9 @@ import numpy as np
 
 from fabgen.enums import ChannelKind
 from fabgen.errors import GeometryError
+from fabgen.geometry.channel import (chamfer_extra_mm3, channel_fits, channel_path_mm, channel_section,
+                                     polyline_length_mm, polyline_turning_rad, section_area_mm2)
+from fabgen.geometry.features import ExitGuide, Label, Mount, PinHoles, feature_problems, link_feature_volume_mm3
 
 
 @dataclass(frozen=True)
@@ -29,12 +32,16 @@ class FlexureShape:
         tab_mm: Length of each end that sits in a link pocket.
         thickness_mm: Plate thickness t (along y).
         width_mm: Plate width w (along z).
+        pins: The cross-pin holes through each tab (at both ±z, so either face may be up).
+        labels: Text debossed on the tabs (the joint number, the infill).
     """
 
     length_mm: float
     tab_mm: float
     thickness_mm: float
     width_mm: float
+    pins: PinHoles | None = None
+    labels: tuple[Label, ...] = ()
 
     def __post_init__(self) -> None:
         _require_positive(self, ("length_mm", "tab_mm", "thickness_mm", "width_mm"))
@@ -72,6 +79,20 @@ class LinkShape:
         has_anchor: The channel ends in an anchor pocket opened on the distal face (tip link).
         anchor_diameter_mm: Anchor pocket diameter.
         anchor_depth_mm: Anchor pocket depth.
+        thickness_clearance_mm: Pocket clearance per side across the flexure's thickness
+            (y; may be negative, an interference fit); None: ``pocket_clearance_mm``.
+        depth_clearance_mm: Pocket depth beyond the tab (x); None: ``pocket_clearance_mm``.
+            ``pocket_clearance_mm`` is then the clearance per side across the width (z).
+        bend_radius_mm: A crossing channel (and the tip's jog to its anchor) is a smooth
+            S of arcs of this radius; 0: straight runs joined by a kinked diagonal.
+        printed_on_side: Printed lying on its -z face (local z up; a crossing channel
+            then runs level, with a teardrop section); else upright on its proximal face.
+        layer_mm: The print's layer height, which a level channel's section allows for.
+        exit_offset_mm: The tip's channel offset at its anchor (None: ``tendon_offset_mm``).
+        pins: A cross-pin hole through both walls of each pocket.
+        label: Text (and an arrow) debossed on the +z face.
+        mount: The base's bolt pattern and nut traps.
+        exit_guide: The base's rounded tendon exit on its proximal face (None: a chamfer).
     """
 
     length_mm: float
@@ -91,6 +112,16 @@ class LinkShape:
     has_anchor: bool = False
     anchor_diameter_mm: float = 3.0
     anchor_depth_mm: float = 3.0
+    thickness_clearance_mm: float | None = None
+    depth_clearance_mm: float | None = None
+    bend_radius_mm: float = 0.0
+    printed_on_side: bool = False
+    layer_mm: float = 0.0
+    exit_offset_mm: float | None = None
+    pins: PinHoles | None = None
+    label: Label | None = None
+    mount: Mount | None = None
+    exit_guide: ExitGuide | None = None
 
     def __post_init__(self) -> None:
         problems = _link_problems(self)
@@ -103,9 +134,36 @@ class LinkShape:
         return ChannelKind.STRAIGHT if self.entry_side == self.exit_side else ChannelKind.CROSSING
 
     @property
+    def thickness_fit_mm(self) -> float:
+        """Pocket clearance per side across the flexure's thickness (y)."""
+        return self.pocket_clearance_mm if self.thickness_clearance_mm is None else self.thickness_clearance_mm
+
+    @property
+    def depth_fit_mm(self) -> float:
+        """How much deeper a pocket is than the tab (x)."""
+        return self.pocket_clearance_mm if self.depth_clearance_mm is None else self.depth_clearance_mm
+
+    @property
     def pocket_depth_mm(self) -> float:
-        """Depth a = tab + clearance of a pocket; also the straight run of a crossing channel."""
-        return self.tab_mm + self.pocket_clearance_mm
+        """Depth a = tab + depth clearance of a pocket; also the straight run of a kinked channel."""
+        return self.tab_mm + self.depth_fit_mm
+
+    @property
+    def pocket_half_mm(self) -> tuple[float, float]:
+        """Half the pocket's size across the thickness (y) and the width (z)."""
+        return (self.flexure_thickness_mm / 2 + self.thickness_fit_mm,
+                self.flexure_width_mm / 2 + self.pocket_clearance_mm)
+
+    @property
+    def exit_y_mm(self) -> float:
+        """y of the channel where it leaves the link (the distal face, or the tip's anchor)."""
+        offset = self.tendon_offset_mm if self.exit_offset_mm is None else self.exit_offset_mm
+        return self.exit_side * offset
+
+    @property
+    def level_channel(self) -> bool:
+        """Whether the channel runs level in print (a crossing link on its side): a teardrop section."""
+        return self.printed_on_side and self.channel_kind is ChannelKind.CROSSING
 
     @property
     def pocket_count(self) -> int:
@@ -139,13 +197,14 @@ def _point_segment_distance(p: tuple[float, float], a: tuple[float, float], b: t
     return float(np.linalg.norm(pa - s * ba))
 
 
-def _diagonal_pocket_clearance(s: LinkShape) -> float:
-    """Smallest distance from the diagonal of a crossing channel to a pocket's inner corners."""
-    a, half = s.pocket_depth_mm, s.flexure_thickness_mm / 2 + s.pocket_clearance_mm
-    start, end = (a, s.entry_side * s.tendon_offset_mm), (s.length_mm - a, s.exit_side * s.tendon_offset_mm)
+def _path_pocket_clearance(s: LinkShape) -> float:
+    """Smallest distance from a changing channel's axis to a pocket's inner corners."""
+    a, half = s.pocket_depth_mm, s.pocket_half_mm[0]
     corners = [(a, y) for y in (-half, half)] * s.has_proximal_pocket
     corners += [(s.length_mm - a, y) for y in (-half, half)] * s.has_distal_pocket
-    return min((_point_segment_distance(c, start, end) for c in corners), default=math.inf)
+    path = channel_path_mm(s)
+    return min((_point_segment_distance(c, p, q) for c in corners for p, q in zip(path[:-1], path[1:])),
+               default=math.inf)
 
 
 def _link_problems(s: LinkShape) -> list[str]:
@@ -161,9 +220,9 @@ def _link_problems(s: LinkShape) -> list[str]:
     L, H, W, h, a = s.length_mm, s.height_mm, s.width_mm, s.tendon_offset_mm, s.pocket_depth_mm
     r = s.channel_diameter_mm / 2
     mouth = r + s.chamfer_mm
-    pocket_y = s.flexure_thickness_mm + 2 * s.pocket_clearance_mm
-    pocket_z = s.flexure_width_mm + 2 * s.pocket_clearance_mm
+    pocket_y, pocket_z = (2 * half for half in s.pocket_half_mm)
     anchor_r = s.anchor_diameter_mm / 2
+    changing = s.entry_side * h != s.exit_y_mm
     crossing = s.channel_kind is ChannelKind.CROSSING
     checks = [
         (s.has_anchor and s.has_distal_pocket,
@@ -189,19 +248,20 @@ def _link_problems(s: LinkShape) -> list[str]:
          f"length_mm = {L:g} must exceed 2*(tab_mm + pocket_clearance_mm) = {2 * a:g} for a crossing channel"),
         (crossing and s.chamfer_mm >= a,
          f"chamfer_mm = {s.chamfer_mm:g} must be < tab_mm + pocket_clearance_mm = {a:g} for a crossing channel"),
-        (crossing and L > 2 * a and _diagonal_pocket_clearance(s) <= r,
+        (changing and L > 2 * a and channel_fits(s) and _path_pocket_clearance(s) <= r,
          "the crossing channel would cut a flexure pocket (increase length_mm or tendon_offset_mm)"),
     ]
     if s.has_anchor:
         checks += [
             (anchor_r <= r,
              f"anchor_diameter_mm = {s.anchor_diameter_mm:g} must exceed channel_diameter_mm = {2 * r:g}"),
-            (h + anchor_r >= H / 2,
-             f"tendon_offset_mm + anchor_diameter_mm/2 = {h + anchor_r:g} must be < height_mm/2 = {H / 2:g}"),
+            (abs(s.exit_y_mm) + anchor_r >= H / 2,
+             f"exit offset + anchor_diameter_mm/2 = {abs(s.exit_y_mm) + anchor_r:g} must be"
+             f" < height_mm/2 = {H / 2:g}"),
             (anchor_r >= W / 2,
              f"anchor_diameter_mm = {s.anchor_diameter_mm:g} must be < width_mm = {W:g}"),
-            (s.has_proximal_pocket and h - anchor_r <= pocket_y / 2,
-             f"tendon_offset_mm - anchor_diameter_mm/2 = {h - anchor_r:g} must exceed the pocket"
+            (s.has_proximal_pocket and abs(s.exit_y_mm) - anchor_r <= pocket_y / 2,
+             f"exit offset - anchor_diameter_mm/2 = {abs(s.exit_y_mm) - anchor_r:g} must exceed the pocket"
              f" half-height {pocket_y / 2:g}"),
             (crossing and s.anchor_depth_mm + r >= a,
              f"anchor_depth_mm + channel_diameter_mm/2 = {s.anchor_depth_mm + r:g} must be"
@@ -209,7 +269,7 @@ def _link_problems(s: LinkShape) -> list[str]:
             (not crossing and s.anchor_depth_mm + s.chamfer_mm >= L,
              f"anchor_depth_mm + chamfer_mm = {s.anchor_depth_mm + s.chamfer_mm:g} must be < length_mm = {L:g}"),
         ]
-    return [message for bad, message in checks if bad]
+    return [message for bad, message in checks if bad] + feature_problems(s)
 
 
 # ---------------------------------------------------------------- measures
@@ -230,43 +290,46 @@ def tendon_route_mm(s: LinkShape) -> np.ndarray:
     """The tendon's axis through the link at rest, (K, 3) points in the link's frame.
 
     From the proximal face (x = 0) to the distal face, or to the bottom of the
-    tip's anchor pocket; a crossing route crosses between the pockets.
+    tip's anchor pocket (:func:`~fabgen.geometry.features.channel_path_mm`).
     """
-    y0, y1 = s.entry_side * s.tendon_offset_mm, s.exit_side * s.tendon_offset_mm
-    end = s.channel_end_x_mm
-    if s.channel_kind is ChannelKind.STRAIGHT:
-        points = [(0.0, y0), (end, y0)]
-    else:
-        a = s.pocket_depth_mm
-        points = [(0.0, y0), (a, y0), (s.length_mm - a, y1), (end, y1)]
-    route = np.array([(x, y, 0.0) for x, y in points])
+    path = channel_path_mm(s)
+    route = np.column_stack([path, np.zeros(len(path))])
     route.setflags(write=False)
     return route
 
 
 def link_channel_length_mm(s: LinkShape) -> float:
     """Length of the channel axis inside the body (up to the anchor bottom for the tip)."""
-    if s.channel_kind is ChannelKind.STRAIGHT:
-        return s.channel_end_x_mm
-    a = s.pocket_depth_mm
-    diagonal = math.hypot(s.length_mm - 2 * a, 2 * s.tendon_offset_mm)
-    return a + diagonal + (s.channel_end_x_mm - (s.length_mm - a))
+    return polyline_length_mm(channel_path_mm(s))
+
+
+def channel_turning_rad(s: LinkShape) -> float:
+    """Total turning of the link's channel: the sum of its heading changes (the capstan's angle)."""
+    return polyline_turning_rad(channel_path_mm(s))
+
+
+def flexure_expected_volume_mm3(s: FlexureShape) -> float:
+    """Analytic volume of a flexure plate less its pin holes (its labels are the builder's to subtract)."""
+    n = 32  # the holes circumscribe their circle: a regular n-gon of inradius r has area n r² tan(π/n)
+    holes = 4 * n * (s.pins.tab_diameter_mm / 2) ** 2 * math.tan(math.pi / n) * s.thickness_mm \
+        if s.pins is not None else 0.0
+    return s.total_length_mm * s.thickness_mm * s.width_mm - holes
 
 
 def link_expected_volume_mm3(s: LinkShape) -> float:
-    """Analytic volume: box minus pockets, channel, mouth chamfers and anchor (exact circles).
+    """Analytic volume: box minus pockets, channel, mouth chamfers, anchor and the assembly features.
 
-    A ball swept along a polyline has volume pi r^2 times the path length
-    (the gap outside a bend equals the overlap inside it), so the crossing
-    channel needs no bend correction.
+    A section swept along a planar path has its area times the path's length
+    in volume when the section is symmetric across the path (Pappus), so the
+    crossing channel needs no bend correction. Labels are the builder's to
+    subtract (their area comes from the font's outlines).
     """
-    r, k = s.channel_diameter_mm / 2, s.chamfer_mm
-    pocket = s.pocket_depth_mm * (s.flexure_thickness_mm + 2 * s.pocket_clearance_mm) * (
-        s.flexure_width_mm + 2 * s.pocket_clearance_mm)
-    cone_extra = math.pi * k / 3 * ((r + k) ** 2 + (r + k) * r + r * r) - math.pi * r * r * k
-    mouths = 1 if s.has_anchor else 2
+    r, stretch, teardrop = channel_section(s)
+    pocket = s.pocket_depth_mm * 4 * s.pocket_half_mm[0] * s.pocket_half_mm[1]
+    chamfer = chamfer_extra_mm3(r, s.chamfer_mm, stretch, teardrop)
+    mouths = (0 if s.has_anchor else 1) + (0 if s.exit_guide is not None else 1)
     anchor = math.pi * (s.anchor_diameter_mm / 2) ** 2 * s.anchor_depth_mm if s.has_anchor else 0.0
     body = s.length_mm * s.height_mm * s.width_mm
-    return body - s.pocket_count * pocket - math.pi * r * r * link_channel_length_mm(s) - mouths * cone_extra - anchor
-
-
+    channel = section_area_mm2(r, stretch, teardrop) * link_channel_length_mm(s)
+    return (body - s.pocket_count * pocket - channel - mouths * chamfer - anchor
+            - link_feature_volume_mm3(s))

@@ -23,14 +23,16 @@ is bumped on every incompatible change.
 
 from fabgen.manifest.codec import (MANIFEST_VERSION, SHAPE_KINDS, manifest_json, read_manifest,
                                   record_fields, to_json)
-from fabgen.manifest.records import (FRAME, ActuationRecord, ChecksRecord, DesignMethodRecord,
-                                    DesignRecord, ErrorMetrics, FingerManifest, FitRecord,
-                                    FlexureShape, IKRecord, JointRecord, LinkShape, Matrix4,
-                                    MaterialRecord, MetricsRecord, PartRecord, PlateObject,
-                                    PlateRecord, PlateRef, PredictionRecord, StiffnessSpread,
-                                    TendonRecord, frozen)
+from fabgen.manifest.records import (FRAME, ActuationRecord, AssemblyStep, BomItem, ChecksRecord,
+                                    DesignMethodRecord, DesignRecord, ErrorMetrics, FingerManifest,
+                                    FitRecord, FlexureShape, IKRecord, JointRecord, LengthTerm,
+                                    LinkShape, Matrix4, MaterialRecord, MetricsRecord, PartRecord,
+                                    PlateObject, PlateRecord, PlateRef, PlayRecord, PredictionRecord,
+                                    RulerCheck, RulerPoint, StiffnessSpread, TendonRecord,
+                                    coupon_parts, frozen)
 
-__all__ = ["ActuationRecord", "ChecksRecord", "DesignMethodRecord", "DesignRecord", "ErrorMetrics",
+__all__ = ["ActuationRecord", "AssemblyStep", "BomItem", "ChecksRecord", "LengthTerm", "PlayRecord",
+           "RulerCheck", "RulerPoint", "coupon_parts", "DesignMethodRecord", "DesignRecord", "ErrorMetrics",
            "FRAME", "FingerManifest", "FitRecord", "FlexureShape", "IKRecord", "JointRecord",
            "LinkShape", "MANIFEST_VERSION",
            "MaterialRecord", "Matrix4", "MetricsRecord", "PartRecord", "PlateObject", "PlateRecord",

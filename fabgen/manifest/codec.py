@@ -23,7 +23,7 @@ from fabgen.errors import FabgenError, ManifestError
 from fabgen.geometry.shapes import FlexureShape, LinkShape
 from fabgen.manifest.records import FingerManifest
 
-MANIFEST_VERSION = 2
+MANIFEST_VERSION = 3
 """Version of the manifest's layout, written as ``fabgen_manifest``."""
 
 SHAPE_KINDS: dict[str, type] = {"link": LinkShape, "flexure": FlexureShape}
@@ -215,6 +215,11 @@ def _consistent(m: FingerManifest) -> None:
             if not isinstance(part.shape, shape) or (shape is LinkShape) != (part.tendon_route_mm is not None):
                 raise _Bad(f"{where}.shape", f"a {part.role} needs a {role} shape"
                            " (and a tendon route exactly when it is a link)")
+    coupons = [p for p in m.parts if p.role is PartRole.COUPON]
+    if coupons and sorted(type(p.shape).__name__ for p in coupons) != ["FlexureShape", "LinkShape"]:
+        raise _Bad("parts", "the fit coupon must be one pocket block (a link shape) and one tab (a flexure shape)")
+    if len(m.play.per_joint_rad) != n:
+        raise _Bad("play.per_joint_rad", f"must have {n} values (one per joint), got {len(m.play.per_joint_rad)}")
     p = m.prediction
     samples = len(p.force_n)
     for name in ("target_fingertip_mm", "fingertip_mm", "error_mm", "designed_fingertip_mm",

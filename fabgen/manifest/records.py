@@ -15,7 +15,7 @@ from typing import Literal, Mapping, Union
 import numpy as np
 
 from fabgen.enums import (ChannelKind, DesignMethod, InfillMapping, Match, PartRole, PrintMaterial,
-                          ScaleMode, Side, Slicer, TendonModel)
+                          ScaleMode, Side, Slicer, TendonModel, Termination)
 from fabgen.geometry.shapes import FlexureShape, LinkShape
 
 Floats = tuple[float, ...]
@@ -109,6 +109,15 @@ class JointRecord:
     link_part: str
     plate: PlateRef
     print_settings: Mapping[Slicer, Mapping[str, str]]  # the settings the table assumes
+    play_rad: float  # angular play the fit leaves the joint (both pockets), PlayRecord's model
+
+
+@dataclass(frozen=True)
+class LengthTerm:
+    """One term of a sum of lengths, named."""
+
+    name: str
+    length_mm: float
 
 
 @dataclass(frozen=True)
@@ -117,6 +126,66 @@ class TendonRecord:
     rest_length_mm: float  # inside the straight finger, base face to anchor
     diameter_mm: float
     channel_diameter_mm: float
+    material: str  # the line, as the design names it
+    termination: Termination
+    cut_length_mm: float  # to cut: the sum of cut_length_terms
+    cut_length_terms: tuple[LengthTerm, ...]
+
+
+@dataclass(frozen=True)
+class PlayRecord:
+    """Angular play of the joints from the fit, and how far it lets the fingertip move (worst case)."""
+
+    model: str  # in words
+    per_joint_rad: Floats  # at the design's fit
+    tip_at_rest_mm: float
+    tip_at_full_force_mm: float
+    pin_limit_per_joint_rad: Floats | None  # the most the pins allow, however loose the slot prints
+    pin_limit_tip_at_rest_mm: float | None
+    pin_limit_tip_at_full_force_mm: float | None
+
+
+@dataclass(frozen=True)
+class BomItem:
+    """One line of the bill of materials."""
+
+    item: str  # a part's file stem, or what to buy
+    kind: Literal["printed", "pin", "screw", "nut", "tendon", "sleeve"]
+    quantity: int
+    description: str
+    material: str
+    plate: str | None  # printed parts: the 3MF plate that holds it (None: print its STL)
+    infill_pct: float | None  # printed flexures
+    print_time_s: float | None  # None: not known until sliced
+    length_mm: float | None  # pins, screws, the tendon
+
+
+@dataclass(frozen=True)
+class AssemblyStep:
+    """One numbered step of the assembly sheet; ``drawing`` names the drawing that goes with it."""
+
+    number: int
+    title: str
+    text: str
+    parts: tuple[str, ...]  # the part stems it uses
+    drawing: Literal["coupon", "flexures", "pins", "routing", "mount", "threading", "ruler"]
+
+
+@dataclass(frozen=True)
+class RulerPoint:
+    force_n: float  # tendon force
+    mass_g: float  # the mass that hangs that force
+    fingertip_mm: Vec2  # where the fingertip should be (finger frame)
+    tolerance_mm: float  # how far off it may be, across the band
+    band_mm: tuple[Vec2, ...]  # the tips with every flexure 10 % softer to 10 % stiffer (along the path)
+
+
+@dataclass(frozen=True)
+class RulerCheck:
+    """A check a maker does with a ruler: hang a mass on the tendon, measure the fingertip."""
+
+    setup: str  # how to hold the finger, in words
+    points: tuple[RulerPoint, ...]
 
 
 @dataclass(frozen=True)
@@ -134,6 +203,8 @@ class PartRecord:
     shape: Shape
     print_transform: Matrix4  # local frame -> the STL's print orientation
     tendon_route_mm: tuple[Vec3, ...] | None  # links: the tendon's axis at rest, local frame
+    print_orientation: Literal["flat-flexure", "link-upright", "link-side"]
+    channel_turning_rad: float | None  # links: the channel's total turning (the capstan's angle)
 
     @property
     def stem(self) -> str:
@@ -157,7 +228,7 @@ class PlateRecord:
     file: str
     material: PrintMaterial
     bed_mm: Vec2
-    orientation: Literal["flat-flexure", "link-upright"]
+    orientation: Literal["flat-flexure", "link-upright", "mixed"]  # mixed: see each part's print_orientation
     objects: tuple[PlateObject, ...]
 
 
@@ -234,7 +305,10 @@ class FingerManifest:
     prediction: PredictionRecord
     metrics: MetricsRecord
     design_method: DesignMethodRecord
-    assembly: tuple[str, ...]
+    play: PlayRecord
+    bom: tuple[BomItem, ...]
+    assembly: tuple[AssemblyStep, ...]
+    ruler_check: RulerCheck
     parts: tuple[PartRecord, ...]
     plates: tuple[PlateRecord, ...]
     profiles: tuple[str, ...]
@@ -248,7 +322,7 @@ class FingerManifest:
     @property
     def link_parts(self) -> tuple[PartRecord, ...]:
         """The base, every link and the tip, by module (0 to n)."""
-        return tuple(sorted((p for p in self.parts if p.role is not PartRole.FLEXURE),
+        return tuple(sorted((p for p in self.parts if p.role not in (PartRole.FLEXURE, PartRole.COUPON)),
                             key=lambda p: p.module))
 
     @property
@@ -266,3 +340,9 @@ def frozen(array, missing_as_none: bool = False):
         return None if missing_as_none and not math.isfinite(value) else value
 
     return freeze(np.asarray(array, dtype=float).tolist())
+
+
+def coupon_parts(manifest: FingerManifest) -> tuple[PartRecord, ...]:
+    """The fit-test pair (pocket block first), or () when the design asked for none."""
+    return tuple(sorted((p for p in manifest.parts if p.role is PartRole.COUPON),
+                        key=lambda p: not isinstance(p.shape, LinkShape)))

@@ -11,7 +11,9 @@ validate`` runs them on a folder.
   manifold3d solid made once);
 - :mod:`.parts`: per part (``mesh.*``, ``dimensions.*``, ``wall.*``, ``tendon.*``);
 - :mod:`.joints`: per joint (``fit.pocket``, ``motion.collision``);
-- :mod:`.plates`: per 3MF plate (``plate.*``).
+- :mod:`.plates`: per 3MF plate (``plate.*``);
+- :mod:`.assembly`: that the parts go together (``fit.pin``, ``wall.pin``,
+  ``label.*``, ``mount.*``, ``tip.termination``, and ``tendon.path``'s bore as printed).
 """
 
 from __future__ import annotations
@@ -21,8 +23,8 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from ..enums import PartRole
 from ..errors import FabgenError, ValidationInputError
+from .assembly import coupon_checks, part_checks, pin_fit_check
 from .joints import fit_check, motion_check
 from .model import CONTACT_VOLUME_MM3, DIMENSION_TOLERANCE_FRAC, FIT_TOLERANCE_MM, load_finger
 from .parts import dimension_checks, mesh_checks, tendon_checks, wall_checks
@@ -95,7 +97,8 @@ def validate_files(files: Mapping[str, bytes],
 def _finger_results(prefix: str, files: Mapping[str, bytes],
                     progress: Callable[[str, int, int], None] | None) -> list[CheckResult]:
     """Every check of one finger: its parts, its joints and its plates."""
-    from ..geometry.shapes import channel_sides
+    from ..geometry.shapes import LinkShape, channel_sides
+    from ..manifest import coupon_parts
 
     manifest, parts = load_finger(prefix, files)
     finger, sides, n = manifest.finger, manifest.sides, manifest.modules
@@ -107,10 +110,12 @@ def _finger_results(prefix: str, files: Mapping[str, bytes],
         if progress:
             progress(f"{finger}: {part.stem}", done, total)
         rows = list(mesh_checks(part)) + list(dimension_checks(part))
-        if part.record.role is not PartRole.FLEXURE:
-            entry, exit_ = channel_sides(sides, part.record.module)
+        if isinstance(part.shape, LinkShape):
+            entry, exit_ = (part.shape.entry_side, part.shape.exit_side) if part.record.module == 0 and \
+                part.record.role.value == "coupon" else channel_sides(sides, part.record.module)
             rows += list(wall_checks(part, manifest.checks.min_wall_mm))
             rows += list(tendon_checks(part, manifest.tendon.diameter_mm, entry, exit_))
+        rows += list(part_checks(part, manifest))
         results += [_result(finger, part.stem, row) for row in rows]
     angles = np.array(manifest.prediction.joint_angles_rad)
     for i in range(n):
@@ -118,7 +123,13 @@ def _finger_results(prefix: str, files: Mapping[str, bytes],
             progress(f"{finger}: joint {i + 1}", len(parts) + i, total)
         item, pair = f"joint-{i + 1:02d}", (links[i], links[i + 1])
         results.append(_result(finger, item, fit_check(flexures[i], pair)))
+        if pair[0].shape.pins is not None:
+            results.append(_result(finger, item, pin_fit_check(flexures[i], pair, ("distal", "proximal"))))
         results.append(_result(finger, item, motion_check(*pair, flexures[i], sides[i], angles[:, i])))
+    coupon = coupon_parts(manifest)
+    if coupon:
+        results += [_result(finger, "fit-coupon", row)
+                    for row in coupon_checks(parts[coupon[0].stem], parts[coupon[1].stem])]
     infill = {j.plate.object: j.infill_pct for j in manifest.joints}
     for plate in manifest.plates:
         path = f"{prefix}{plate.file}"

@@ -26,20 +26,26 @@ def _pocket_size(part: FingerPart, proximal: bool) -> tuple[float, float, float]
     return up + down, left + right, 0.5 + ahead
 
 
-def fit_check(flexure: FingerPart, links: tuple[FingerPart, FingerPart]) -> tuple:
+def fit_check(flexure: FingerPart, links: tuple[FingerPart, ...]) -> tuple:
+    """``fit.pocket``: each tab's clearance in its pocket(s), per axis, against the links' fit.
+
+    ``links``: the proximal and distal link of a joint, or the coupon's pocket block alone.
+    """
     lo, hi = flexure.vertices.min(axis=0), flexure.vertices.max(axis=0)
     thickness, width = hi[1] - lo[1], hi[2] - lo[2]
     tab = ((hi[0] - lo[0]) - flexure.shape.length_mm) / 2
-    clearance = links[1].shape.pocket_clearance_mm
+    s = links[-1].shape
+    clearance = (s.thickness_fit_mm, s.pocket_clearance_mm, s.depth_fit_mm)  # thickness, width, depth
     worst, measured = 0.0, []
-    for link, proximal in ((links[0], False), (links[1], True)):
+    for link, proximal in zip(links, (False, True) if len(links) == 2 else (True,)):
         pt, pw, pd = _pocket_size(link, proximal)
         gaps = ((pt - thickness) / 2, (pw - width) / 2, pd - tab)
         measured.append(f"{link.stem}: " + "/".join(f"{g:.3f}" for g in gaps))
-        worst = max(worst, max(abs(g - clearance) for g in gaps))
+        worst = max(worst, max(abs(g - c) for g, c in zip(gaps, clearance)))
     return ("fit.pocket", worst <= FIT_TOLERANCE_MM,
             "clearance thickness/width/depth " + "; ".join(measured) + " mm",
-            f"{clearance:g} ± {FIT_TOLERANCE_MM:g} mm", {"worst_deviation_mm": worst})
+            "/".join(f"{c:g}" for c in clearance) + f" ± {FIT_TOLERANCE_MM:g} mm",
+            {"worst_deviation_mm": worst})
 
 
 def relative_pose(link_length_mm: float, flexure_length_mm: float, angle_rad) -> np.ndarray:

@@ -7,7 +7,7 @@ from typing import Iterator
 import numpy as np
 
 from ..enums import Side
-from .model import CONTACT_VOLUME_MM3, DIMENSION_TOLERANCE_FRAC, FingerPart, mm_text
+from .model import CONTACT_VOLUME_MM3, DIMENSION_TOLERANCE_FRAC, FingerPart, mm_text  # noqa: F401
 
 
 def mesh_checks(part: FingerPart) -> Iterator[tuple]:
@@ -93,31 +93,24 @@ def wall_checks(part: FingerPart, min_wall_mm: float) -> Iterator[tuple]:
         yield ("wall.pocket", wall >= min_wall_mm, mm_text(wall), f">= {min_wall_mm:g} mm",
                {"wall_mm": wall})
     if s.has_anchor:
-        y = s.exit_side * s.tendon_offset_mm
-        wall = _thinnest_wall(part, [(s.length_mm - s.anchor_depth_mm / 2, y, 0.0)])
+        wall = _thinnest_wall(part, [(s.length_mm - s.anchor_depth_mm / 2, s.exit_y_mm, 0.0)])
         yield ("wall.anchor", wall >= min_wall_mm, mm_text(wall), f">= {min_wall_mm:g} mm",
                {"wall_mm": wall})
 
 
 def tendon_checks(part: FingerPart, tendon_diameter_mm: float, entry: int, exit_: int) -> Iterator[tuple]:
-    from ..geometry.measure import inside, tube_overlap_mm3
+    from ..geometry.measure import inside
+    from .assembly import bore_check
 
     s = part.shape
     route = np.array(part.record.tendon_route_mm)
-    extended = route.copy()
-    extended[0, 0] -= 1.0
-    if not s.has_anchor:
-        extended[-1, 0] += 1.0
-    cut = tube_overlap_mm3(part.solid, extended, tendon_diameter_mm)
-    yield ("tendon.path", cut <= CONTACT_VOLUME_MM3,
-           f"a {tendon_diameter_mm:g} mm tendon along the route cuts {cut:.3g} mm³",
-           f"<= {CONTACT_VOLUME_MM3:g} mm³", {"cut_volume_mm3": cut})
-    h, length = s.tendon_offset_mm, s.length_mm
-    probes = {"proximal": (0.3, entry), "distal": (length - 0.3, exit_)}
-    points = [(x, sign * side * h, 0.0) for x, side in probes.values() for sign in (1, -1)]
+    yield bore_check(part, tendon_diameter_mm)
+    length = s.length_mm
+    probes = {"proximal": (0.3, entry, abs(route[0][1])), "distal": (length - 0.3, exit_, abs(route[-1][1]))}
+    points = [(x, sign * side * y, 0.0) for x, side, y in probes.values() for sign in (1, -1)]
     solid = inside(part.vertices, part.faces, points).reshape(2, 2)  # per face: (routed side, other)
     wrong = []
-    for (face, (_, side)), (on_route, across) in zip(probes.items(), solid):
+    for (face, (_, side, _)), (on_route, across) in zip(probes.items(), solid):
         route_side = int(np.sign(route[0 if face == "proximal" else -1][1]))
         if on_route or not across or route_side != side:
             wrong.append(face)

@@ -1,0 +1,113 @@
+"""The clear bore of a channel through a part as its print's layers make it.
+
+A slicer cuts each layer at its middle height and prints that contour over
+the whole layer (PrusaSlicer slices at ``print_z - h/2``): the printed part is
+a stack of prisms ``S_k × [z_k, z_k + h]``, ``S_k`` the section at the layer's
+middle. A horizontal round hole loses up to half a layer at its top and bottom
+that way (the 1.3 mm kinked channel printed upright came out 1.11 mm clear); a
+teardrop stretched by one layer
+(:func:`fabgen.geometry.features.section_polygon`) loses nothing.
+
+The largest round tendon that passes along a route without touching that
+stack has, at each point ``q`` of the route, the radius of the distance from
+``q`` to the nearest prism: ``sqrt(D_k(q)² + dz_k(q)²)`` with ``D_k`` the
+distance in the plane from ``q`` to ``S_k`` (0 inside it) and ``dz_k`` the
+height from ``q`` to the layer (0 within it). :func:`clear_bore_mm` takes the
+least over dense samples of the route, less half their spacing (the distance
+is 1-Lipschitz along the route), so it never overstates the bore. All of it is
+2-D arithmetic on the layers' sections: the 3-D booleans of a tube against
+the stacked prisms took 0.15 s each (measured), this about 5 ms per link.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from manifold3d import Manifold
+
+from .measure import transform_points
+
+
+@dataclass(frozen=True, eq=False)
+class Layer:
+    """One printed layer near a route: its height range and its section's edges (E × 2 × 2)."""
+
+    z_low: float
+    z_high: float
+    edges: np.ndarray
+
+
+def layer_sections(solid: Manifold, to_print: np.ndarray, layer_mm: float, region) -> tuple[Layer, ...]:
+    """The layers of ``solid`` (local frame; ``to_print`` 4 × 4) within ``region`` (print coordinates).
+
+    The first layer starts at z = 0 and is ``layer_mm`` high like every other.
+    """
+    m = np.asarray(to_print, dtype=float)
+    low, high = (np.asarray(c, dtype=float) for c in region)
+    printed = solid.transform(m[:3, :4]) ^ Manifold.cube(tuple(high - low)).translate(tuple(low))
+    if printed.is_empty():
+        return ()
+    box = printed.bounding_box()
+    layers = []
+    for k in range(int(math.floor(box[2] / layer_mm)), int(math.ceil(box[5] / layer_mm))):
+        polygons = printed.slice((k + 0.5) * layer_mm).to_polygons()
+        edges = [np.stack([p, np.roll(p, -1, axis=0)], axis=1) for p in map(np.asarray, polygons) if len(p) >= 2]
+        if edges:
+            layers.append(Layer(k * layer_mm, (k + 1) * layer_mm, np.concatenate(edges)))
+    return tuple(layers)
+
+
+def _plane_distance(points: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Per point (P × 2), its distance in the plane to the region the edges bound (0 inside; even-odd)."""
+    a, b = edges[:, 0], edges[:, 1]
+    ab = b - a
+    ap = points[:, None, :] - a[None]
+    t = np.clip(np.einsum("pei,ei->pe", ap, ab) / np.maximum(np.einsum("ei,ei->e", ab, ab), 1e-300), 0, 1)
+    distance = np.linalg.norm(ap - t[..., None] * ab[None], axis=2).min(axis=1)
+    y = points[:, 1:2]
+    spans = (a[None, :, 1] > y) != (b[None, :, 1] > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_cross = a[None, :, 0] + (y - a[None, :, 1]) * ab[None, :, 0] / ab[None, :, 1]
+    inside = np.count_nonzero(spans & (x_cross > points[:, :1]), axis=1) % 2 == 1
+    return np.where(inside, 0.0, distance)
+
+
+def resample(route_mm: np.ndarray, spacing_mm: float) -> np.ndarray:
+    """Points along a polyline at most ``spacing_mm`` apart, its vertices included."""
+    route = np.asarray(route_mm, dtype=float)
+    out = [route[:1]]
+    for p, q in zip(route[:-1], route[1:]):
+        steps = max(1, int(math.ceil(np.linalg.norm(q - p) / spacing_mm)))
+        out.append(p + (q - p) * (np.arange(1, steps + 1) / steps)[:, None])
+    return np.vstack(out)
+
+
+def clear_bore_mm(layers: tuple[Layer, ...], route_print_mm: np.ndarray, largest_mm: float,
+                  spacing_mm: float = 0.02) -> float:
+    """Diameter of the largest round tendon along the route (print coordinates) that touches no layer.
+
+    At most ``largest_mm`` (layers farther than that are not looked at).
+    """
+    samples = resample(route_print_mm, spacing_mm)
+    cap = largest_mm / 2 + spacing_mm
+    radius = np.full(len(samples), cap)
+    for layer in layers:
+        dz = np.maximum(np.maximum(layer.z_low - samples[:, 2], samples[:, 2] - layer.z_high), 0.0)
+        near = dz < radius
+        if not np.any(near):
+            continue
+        d = _plane_distance(samples[near, :2], layer.edges)
+        radius[near] = np.minimum(radius[near], np.hypot(d, dz[near]))
+    return float(max(0.0, min(2 * (radius.min() - spacing_mm / 2), largest_mm)))
+
+
+def route_in_print(route_mm: np.ndarray, to_print: np.ndarray) -> np.ndarray:
+    """A route (K × 3, the part's frame) in print coordinates."""
+    return transform_points(np.asarray(route_mm, dtype=float), to_print)
+
+
+def route_region(route_print_mm: np.ndarray, margin_mm: float):
+    """The box (print coordinates) around a route, ``margin_mm`` beyond it on every side."""
+    return route_print_mm.min(axis=0) - margin_mm, route_print_mm.max(axis=0) + margin_mm
