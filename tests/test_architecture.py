@@ -18,7 +18,7 @@ ALLOWED = {
     "materials": LEAVES | {"materials"},
     "mechanics": LEAVES | {"mechanics"},
     "geometry": LEAVES | {"geometry"},
-    "export": LEAVES | {"export"},
+    "export": LEAVES | {"export", "materials"},  # the whole-layer rule of materials/process.py
     "design": LEAVES | {"materials"},
     "solution": LEAVES | {"design", "materials", "mechanics"},
     "drawing": LEAVES | {"mechanics", "export"},

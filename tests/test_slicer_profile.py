@@ -133,16 +133,22 @@ def test_flexure_print_settings_per_slicer():
 
 
 def test_layer_height_splits_the_flexure_into_whole_layers():
+    # issue 9: the largest of the printer's heights (0.05 mm steps, 25-75 % of a 0.4 mm nozzle)
+    # that divides the thickness; 2.4 and 1.5 mm were 0.2 / 0.15 under the former "nearest to 0.2" rule
     assert flexure_layer_height_mm(2.5) == 0.25  # not 0.2: 12.5 layers would print 2.4 or 2.6 mm
-    assert flexure_layer_height_mm(2.4) == 0.2
-    assert flexure_layer_height_mm(1.5) == 0.15  # tie between 0.15 and 0.25: the thinner
-    for thickness in (2.5, 2.4, 1.5, 1.3, 2.57, 3.1):
+    assert flexure_layer_height_mm(2.4) == 0.3
+    assert flexure_layer_height_mm(1.5) == 0.3
+    for thickness in (2.5, 2.4, 1.5, 1.3, 3.1):
         height = flexure_layer_height_mm(thickness)
-        assert 0.05 <= height <= 0.3
+        assert 0.1 <= height <= 0.3
         assert thickness / height == pytest.approx(round(thickness / height), abs=1e-6)
-    assert flexure_print_settings("prusaslicer", thickness_mm=2.4)["first_layer_height"] == "0.2"
-    assert flexure_print_settings("orcaslicer", thickness_mm=2.4)["initial_layer_print_height"] == "0.2"
+    assert flexure_layer_height_mm(2.4, nozzle_mm=0.6, layer_step_mm=0.04) == pytest.approx(0.4)
+    assert flexure_print_settings("prusaslicer", thickness_mm=2.4)["first_layer_height"] == "0.3"
+    assert flexure_print_settings("orcaslicer", thickness_mm=2.4)["initial_layer_print_height"] == "0.3"
     assert flexure_print_settings()["layer_height"] == "0.25"
-    assert plate_print_config("tpu", thickness_mm=2.4)["prusaslicer"]["layer_height"] == "0.2"
+    assert flexure_print_settings(layer_height_mm=0.2)["first_layer_height"] == "0.2"
+    assert plate_print_config("tpu", thickness_mm=2.4)["prusaslicer"]["layer_height"] == "0.3"
     with pytest.raises(ExportError, match="positive"):
         flexure_layer_height_mm(0)
+    with pytest.raises(ExportError, match=r"2.57 mm is not a whole number.*2.55 mm \(17 x 0.15 mm\)"):
+        flexure_print_settings(thickness_mm=2.57)

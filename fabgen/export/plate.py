@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fabgen.errors import ExportError
+from fabgen.export.print_intent import PrintIntent
 
 ORIENTATIONS = ("flat-flexure", "link-upright")
 
@@ -34,6 +35,20 @@ ROTATION = {
     "link-upright": np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]),
 }
 """Rotation of each orientation, acting on column vectors (build = R @ local)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Modifier:
+    """A settings region of a part: a closed mesh in the part's local frame and what prints inside it.
+
+    Written as a PrusaSlicer modifier volume, an Orca/Bambu ``modifier_part``
+    and a Cura infill mesh (see :mod:`fabgen.export.threemf`).
+    """
+
+    name: str
+    vertices_mm: np.ndarray
+    faces: np.ndarray
+    intent: PrintIntent
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,6 +63,10 @@ class PlateItem:
             ``build = transform @ [x, y, z, 1]``.
         infill_pct: The part's own sparse-infill density (0-100), or None to
             use the plate's print configuration.
+        intent: Every per-object setting of the part (see
+            :class:`~fabgen.export.print_intent.PrintIntent`); its
+            ``infill_pct`` must agree with ``infill_pct`` when both are given.
+        modifiers: Settings regions of the part (e.g. its solid tabs).
     """
 
     name: str
@@ -55,6 +74,19 @@ class PlateItem:
     faces: np.ndarray
     transform: np.ndarray
     infill_pct: float | None = None
+    intent: PrintIntent | None = None
+    modifiers: tuple[Modifier, ...] = ()
+
+    @property
+    def settings(self) -> PrintIntent:
+        """The per-object intent, with ``infill_pct`` folded in (empty when nothing is set)."""
+        intent = self.intent or PrintIntent()
+        if self.infill_pct is None or intent.infill_pct == self.infill_pct:
+            return intent
+        if intent.infill_pct is not None:
+            raise ExportError(f"object {self.name!r}: infill_pct {self.infill_pct:g} % disagrees with its "
+                              f"intent's {intent.infill_pct:g} %")
+        return intent.with_(infill_pct=float(self.infill_pct))
 
     def placed_vertices_mm(self) -> np.ndarray:
         """Vertices in build (plate) coordinates."""
@@ -81,6 +113,49 @@ def orient_for_print(vertices_mm: np.ndarray, orientation: str) -> np.ndarray:
     return rotated
 
 
+def box_mesh(low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A closed axis-aligned box: 8 vertices and 12 outward (counter-clockwise) triangles."""
+    low, high = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
+    vertices = np.array([[(low, high)[i >> 2 & 1][0], (low, high)[i >> 1 & 1][1], (low, high)[i & 1][2]]
+                         for i in range(8)])
+    faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                      [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]], dtype=np.int64)
+    return vertices, faces
+
+
+TAB_INSET_MM = 0.01
+"""How far a tab modifier stays inside the flexure's outer faces.
+
+Inside, not flush or beyond: a slicer that reads the plate's mesh without its
+PrusaSlicer volume table (Cura, Orca, trimesh) sees the box as a shell nested
+inside the flexure, which unions away, instead of a part that sticks out.
+The 0.01 mm band it leaves lies under the flexure's perimeter, so the infill
+regions are the same.
+"""
+
+
+def tab_modifiers(length_mm: float, tab_mm: float, thickness_mm: float, width_mm: float,
+                  intent: PrintIntent, name: str = "tab") -> tuple[Modifier, Modifier]:
+    """The two tab regions of a flat flexure (``FlexureShape`` frame) as modifier boxes.
+
+    The flexure is x in [0, l + 2 tab], y in [-t/2, t/2], z in [-w/2, w/2];
+    each box covers a first or last ``tab_mm`` along x, the full width and
+    thickness (less :data:`TAB_INSET_MM` at the outer faces), so only the free
+    length ``l`` between them keeps the object's own infill.
+    """
+    values = [float(v) for v in (length_mm, tab_mm, thickness_mm, width_mm)]
+    if not all(np.isfinite(values)) or min(values) <= 2 * TAB_INSET_MM:
+        raise ExportError(f"tab modifiers need positive flexure dimensions, got {values}")
+    length, tab, thickness, width = values
+    inset = TAB_INSET_MM
+    side = np.array([thickness / 2 - inset, width / 2 - inset])
+    boxes = []
+    for suffix, (x0, x1) in (("proximal", (inset, tab)), ("distal", (length + tab, length + 2 * tab - inset))):
+        vertices, faces = box_mesh(np.array([x0, -side[0], -side[1]]), np.array([x1, side[0], side[1]]))
+        boxes.append(Modifier(f"{name}-{suffix}", _read_only(vertices), _read_only(faces), intent))
+    return boxes[0], boxes[1]
+
+
 def _read_only(array: np.ndarray) -> np.ndarray:
     array.setflags(write=False)
     return array
@@ -100,10 +175,10 @@ def _shelf_rows(sizes: np.ndarray, usable_x: float, gap_mm: float) -> list[list[
     return rows
 
 
-def _footprints(parts, rotation: np.ndarray, plate_name: str):
+def _footprints(parts, rotations: Sequence[np.ndarray], plate_name: str):
     """Validated read-only meshes, and the rotated bounding box (low corner, size) of each part."""
     meshes, low, size = [], [], []
-    for name, vertices_mm, faces in parts:
+    for (name, vertices_mm, faces), rotation in zip(parts, rotations):
         vertices = np.array(vertices_mm, dtype=np.float64)
         tris = np.array(faces, dtype=np.int64)
         if vertices.ndim != 2 or vertices.shape[1] != 3 or len(vertices) == 0 or not np.isfinite(vertices).all():
@@ -132,11 +207,12 @@ def _pack(size_xy: np.ndarray, usable: np.ndarray, gap_mm: float) -> list[list[l
     return plates
 
 
-def _check_inputs(parts, orientation: str, infill: Mapping[str, float], bed: np.ndarray,
+def _check_inputs(parts, orientations: Mapping[str, str], named: set[str], bed: np.ndarray,
                   gap_mm: float, plate_name: str) -> None:
-    if orientation not in ROTATION:
-        raise ExportError(f"plate {plate_name!r}: unknown orientation {orientation!r}, "
-                          f"expected one of {', '.join(ORIENTATIONS)}")
+    for orientation in orientations.values():
+        if orientation not in ROTATION:
+            raise ExportError(f"plate {plate_name!r}: unknown orientation {orientation!r}, "
+                              f"expected one of {', '.join(ORIENTATIONS)}")
     if not parts:
         raise ExportError(f"plate {plate_name!r}: no parts to lay out")
     if bed.shape != (2,) or not np.all(bed > 0) or not gap_mm >= 0:
@@ -144,15 +220,20 @@ def _check_inputs(parts, orientation: str, infill: Mapping[str, float], bed: np.
     names = [name for name, _, _ in parts]
     if len(set(names)) != len(names) or not all(names):
         raise ExportError(f"plate {plate_name!r}: part names must be unique and non-empty, got {names}")
-    unknown = sorted(set(infill) - set(names))
+    missing = [name for name in names if name not in orientations]
+    if missing:
+        raise ExportError(f"plate {plate_name!r}: no orientation for {missing}")
+    unknown = sorted(named - set(names))
     if unknown:
-        raise ExportError(f"plate {plate_name!r}: infill given for parts not on the plate: {unknown}")
+        raise ExportError(f"plate {plate_name!r}: infill or settings given for parts not on the plate: {unknown}")
 
 
-def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientation: str, *,
+def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientation: str | Mapping[str, str], *,
                   infill_pct: Mapping[str, float] | None = None,
                   bed_mm: tuple[float, float] = (200.0, 200.0), gap_mm: float = 5.0,
-                  plate_name: str = "plate") -> tuple[tuple[PlateItem, ...], ...]:
+                  plate_name: str = "plate", intent: Mapping[str, PrintIntent] | None = None,
+                  modifiers: Mapping[str, Sequence[Modifier]] | None = None
+                  ) -> tuple[tuple[PlateItem, ...], ...]:
     """Orient every part, rest it on z = 0 and pack the parts in rows on as many plates as they need.
 
     Parts are placed in the given order, left to right (+x), rows stacked
@@ -163,8 +244,11 @@ def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientati
 
     Args:
         parts: ``(name, vertices_mm, faces)`` per part, in the part's local frame.
-        orientation: ``"flat-flexure"`` or ``"link-upright"`` (see the module docstring).
+        orientation: ``"flat-flexure"`` or ``"link-upright"`` (see the module
+            docstring), or one of them per part name (a mixed plate).
         infill_pct: Per-part infill density by name; parts not named get None.
+        intent: Per-part settings by name (:attr:`PlateItem.intent`).
+        modifiers: Per-part settings regions by name, in the part's local frame.
         bed_mm: Bed size ``(x, y)``; the bed is ``[0, x] × [0, y]``.
         gap_mm: Clearance between parts and to the bed edge.
         plate_name: Name used in error messages, e.g. ``"sixth-tpu"``.
@@ -178,9 +262,11 @@ def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientati
     """
     bed = np.array(bed_mm, dtype=np.float64)
     infill = dict(infill_pct or {})
-    _check_inputs(parts, orientation, infill, bed, gap_mm, plate_name)
-    rotation = ROTATION[orientation]
-    meshes, low, size = _footprints(parts, rotation, plate_name)
+    intents, regions = dict(intent or {}), {name: tuple(m) for name, m in (modifiers or {}).items()}
+    names = [name for name, _, _ in parts]
+    orientations = dict(orientation) if isinstance(orientation, Mapping) else dict.fromkeys(names, orientation)
+    _check_inputs(parts, orientations, set(infill) | set(intents) | set(regions), bed, gap_mm, plate_name)
+    meshes, low, size = _footprints(parts, [ROTATION[orientations[n]] for n in names], plate_name)
     usable = bed - 2 * gap_mm
     too_big = [meshes[i][0] for i in range(len(parts)) if np.any(size[i, :2] > usable + 1e-9)]
     if too_big:
@@ -198,24 +284,26 @@ def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientati
             for i in row:
                 name, vertices, tris = meshes[i]
                 transform = np.eye(4)
-                transform[:3, :3] = rotation
+                transform[:3, :3] = ROTATION[orientations[name]]
                 transform[:3, 3] = (x - low[i, 0], y + (depth - size[i, 1]) / 2 - low[i, 1], -low[i, 2])
                 value = infill.get(name)
                 items.append(PlateItem(name=name, vertices_mm=vertices, faces=tris,
                                        transform=_read_only(transform),
-                                       infill_pct=None if value is None else float(value)))
+                                       infill_pct=None if value is None else float(value),
+                                       intent=intents.get(name), modifiers=regions.get(name, ())))
                 x += size[i, 0] + gap_mm
             y += depth + gap_mm
         plates.append(tuple(items))
     return tuple(plates)
 
 
-def layout_plate(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientation: str, *,
+def layout_plate(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientation: str | Mapping[str, str], *,
                  infill_pct: Mapping[str, float] | None = None, bed_mm: tuple[float, float] = (200.0, 200.0),
-                 gap_mm: float = 5.0, plate_name: str = "plate") -> tuple[PlateItem, ...]:
+                 gap_mm: float = 5.0, plate_name: str = "plate", intent: Mapping[str, PrintIntent] | None = None,
+                 modifiers: Mapping[str, Sequence[Modifier]] | None = None) -> tuple[PlateItem, ...]:
     """:func:`layout_plates` for parts that must fit one plate (ExportError when they do not)."""
     plates = layout_plates(parts, orientation, infill_pct=infill_pct, bed_mm=bed_mm, gap_mm=gap_mm,
-                           plate_name=plate_name)
+                           plate_name=plate_name, intent=intent, modifiers=modifiers)
     if len(plates) > 1:
         bed = np.array(bed_mm, dtype=np.float64)
         raise ExportError(f"plate {plate_name!r}: {len(parts)} parts need {len(plates)} plates of "

@@ -1,39 +1,28 @@
 """Slicer print settings for the TPU flexures and ABS links, and profiles filled from templates.
 
-Why the flexure settings are what they are (measured with PrusaSlicer 2.5 on
-a flat 13 × 21 × 2.5 mm flexure, see the project's slicer notes): with a
-default profile (2 perimeters, 4 top + 4 bottom solid layers) the solid layers
-dominate a 2.5 mm plate, and the filament used changes by only 6 % from 14 %
-to 33.6 % infill, so infill would hardly set the bending stiffness. With one
-perimeter and no solid top or bottom layers, the sparse infill tracks the
-requested density (effective 17 / 36 / 51 / 96 % for 14 / 33.6 / 50 / 100 %).
-``solid_infill_below_area`` 0 keeps small regions sparse too. The layer
-height divides the thickness into whole layers (0.25 mm for 2.5 mm, see
-:func:`flexure_layer_height_mm`), so the printed plate is as thick as designed.
-The k(infill) table holds only under these settings, which is why the
-manifest records them (:func:`flexure_print_settings`).
+The flexure settings are :func:`~fabgen.export.print_intent.flexure_intent`
+written in each slicer's keys by
+:func:`~fabgen.export.print_intent.slicer_settings` (see that module for why
+each one matters to the bending stiffness); this module adds the material
+and process settings of :mod:`fabgen.export.print_process` and fills the
+profile templates.
 
-Not verified by slicing: the Orca/Bambu and Cura keys (read from their
-sources), and whether Orca imports the process presets as they are.
-
-Each slicer gets the same intent in its own keys:
-
-- PrusaSlicer: ``perimeters``, ``top_solid_layers``, ``bottom_solid_layers``,
-  ``solid_infill_below_area``, ``fill_pattern`` (and ``fill_density`` per part).
-- OrcaSlicer / Bambu Studio: ``wall_loops``, ``top_shell_layers``,
-  ``bottom_shell_layers``, ``minimum_sparse_infill_area``,
-  ``sparse_infill_pattern`` (``zig-zag`` is Orca's name for rectilinear) and
-  ``sparse_infill_density``.
-- Cura: ``wall_line_count``, ``top_layers``, ``bottom_layers``,
-  ``min_infill_area``, ``infill_pattern`` (``lines``) and
-  ``infill_sparse_density`` (a number, no ``%``); per object only, because a
-  plain 3MF carries no Cura global settings.
+The layer height is the largest of the printer's heights that divides the
+flexure thickness (:func:`fabgen.materials.process.whole_layer_height_mm`:
+0.25 mm for 2.5 mm, 10 layers), and the first layer is as thick: PrusaSlicer
+and Orca set the first-layer height for the whole plate only, and a thinner
+first layer makes the flexure one layer-height difference thinner (0.2 mm
+first layer: 2.45 mm, measured), so a profile loaded for the flexures must
+keep it equal to the flexure layer height.
 
 Profiles: the base profiles live in ``templates/profiles/`` with ``@key@``
 placeholders; :func:`profile_values` gives the values for one of them and
-:func:`export_prusa_ini` / :func:`export_orca_json` fill it in. Every
-placeholder must get a value and every value a placeholder, so a template
-cannot drift from the settings defined here.
+:func:`export_prusa_ini` / :func:`export_orca_json` /
+:func:`export_cura_definition` fill it in. Every placeholder must get a value
+and every value a placeholder, so a template cannot drift from the settings
+defined here. Cura's profile is a machine definition (``.def.json``,
+``inherits: fdmprinter``) for CuraEngine, since Cura keeps the layer height
+print-wide.
 """
 
 from __future__ import annotations
@@ -45,142 +34,45 @@ from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
 
-from fabgen.errors import ExportError
+from fabgen.errors import ExportError, FieldError
+from fabgen.export.print_intent import PrintIntent, flexure_intent, slicer_settings
+from fabgen.export.print_process import (  # noqa: F401 - re-exported, the settings' former home
+    ABS_FILAMENT_SETTINGS,
+    ABS_PRINT_SETTINGS,
+    MULTI_EXTRUDERS,
+    MULTI_PLATE_SETTINGS,
+    TABLE_PROVENANCE,
+    TPU_FILAMENT_SETTINGS,
+    TPU_PROCESS_SETTINGS,
+)
+from fabgen.materials.process import DEFAULT_LAYER_STEP_MM, DEFAULT_NOZZLE_MM, whole_layer_height_mm
 
 SLICERS = ("prusaslicer", "orcaslicer", "cura")
-MATERIALS = ("tpu", "abs")
-
-
-def _frozen(settings: dict[str, dict[str, str]]) -> Mapping[str, Mapping[str, str]]:
-    return MappingProxyType({slicer: MappingProxyType(dict(keys)) for slicer, keys in settings.items()})
-
-
-FLEXURE_PRINT_SETTINGS: Mapping[str, Mapping[str, str]] = _frozen({
-    "prusaslicer": {
-        "layer_height": "0.25",
-        "first_layer_height": "0.25",
-        "perimeters": "1",
-        "top_solid_layers": "0",
-        "bottom_solid_layers": "0",
-        "top_solid_min_thickness": "0",
-        "bottom_solid_min_thickness": "0",
-        "solid_infill_below_area": "0",
-        "fill_pattern": "rectilinear",
-        "fill_angle": "45",
-        "infill_every_layers": "1",
-    },
-    "orcaslicer": {
-        "layer_height": "0.25",
-        "initial_layer_print_height": "0.25",
-        "wall_loops": "1",
-        "top_shell_layers": "0",
-        "bottom_shell_layers": "0",
-        "top_shell_thickness": "0",
-        "bottom_shell_thickness": "0",
-        "minimum_sparse_infill_area": "0",
-        "sparse_infill_pattern": "zig-zag",
-        "infill_direction": "45",
-    },
-    "cura": {
-        "wall_line_count": "1",
-        "top_layers": "0",
-        "bottom_layers": "0",
-        "min_infill_area": "0",
-        "infill_pattern": "lines",
-    },
-})
-"""The thin-flexure print settings the k(infill) table assumes, per slicer (read-only).
-
-Layer heights are for a 2.5 mm flexure (Table I); :func:`flexure_print_settings`
-adapts them to another thickness. Cura sets the layer height only globally,
-so its per-object settings leave it out.
-"""
+MATERIALS = ("tpu", "abs", "multi")
 
 TABLE_THICKNESS_MM = 2.5
 """Flexure thickness the layer heights in :data:`FLEXURE_PRINT_SETTINGS` are chosen for."""
 
-COMMON_LAYER_HEIGHTS_MM = (0.1, 0.15, 0.2, 0.25, 0.3)
-NOMINAL_LAYER_HEIGHT_MM = 0.2
-
 LAYER_HEIGHT_KEYS = {"prusaslicer": ("layer_height", "first_layer_height"),
                      "orcaslicer": ("layer_height", "initial_layer_print_height"), "cura": ()}
-"""Each slicer's keys for the layer height and the first layer's height."""
+"""Each slicer's keys for the layer height and the first layer's height (Cura: print-wide only)."""
 
-TPU_FILAMENT_SETTINGS: Mapping[str, Mapping[str, str]] = _frozen({
-    "prusaslicer": {
-        "filament_type": "FLEX",
-        "temperature": "230",
-        "first_layer_temperature": "230",
-        "bed_temperature": "50",
-        "first_layer_bed_temperature": "50",
-        "filament_max_volumetric_speed": "2",
-    },
-    "orcaslicer": {
-        "filament_type": "TPU",
-        "nozzle_temperature": "230",
-        "nozzle_temperature_initial_layer": "230",
-        "hot_plate_temp": "50",
-        "hot_plate_temp_initial_layer": "50",
-        "textured_plate_temp": "50",
-        "textured_plate_temp_initial_layer": "50",
-        "filament_max_volumetric_speed": "2",
-    },
-    "cura": {},
-})
-"""Filament settings of the TPU plate (not part of what the table assumes; Cura: none per object)."""
+_SCOPE = {"prusaslicer": "global", "orcaslicer": "global", "cura": "object"}
+"""Plate-level settings: PrusaSlicer and Orca have a plate configuration; a plain 3MF carries Cura's per object."""
 
-ABS_PRINT_SETTINGS: Mapping[str, Mapping[str, str]] = _frozen({
-    "prusaslicer": {
-        "layer_height": "0.2",
-        "first_layer_height": "0.2",
-        "perimeters": "3",
-        "top_solid_layers": "5",
-        "bottom_solid_layers": "4",
-        "fill_density": "20%",
-        "fill_pattern": "grid",
-        "support_material": "0",
-    },
-    "orcaslicer": {
-        "layer_height": "0.2",
-        "initial_layer_print_height": "0.2",
-        "wall_loops": "3",
-        "top_shell_layers": "5",
-        "bottom_shell_layers": "4",
-        "sparse_infill_density": "20%",
-        "sparse_infill_pattern": "grid",
-        "enable_support": "0",
-    },
-    "cura": {
-        "wall_line_count": "3",
-        "top_layers": "5",
-        "bottom_layers": "4",
-        "infill_sparse_density": "20",
-        "infill_pattern": "grid",
-    },
-})
-"""Ordinary print (process) settings of the ABS link plate, per slicer (read-only)."""
 
-ABS_FILAMENT_SETTINGS: Mapping[str, Mapping[str, str]] = _frozen({
-    "prusaslicer": {
-        "filament_type": "ABS",
-        "temperature": "245",
-        "first_layer_temperature": "250",
-        "bed_temperature": "100",
-        "first_layer_bed_temperature": "100",
-        "cooling": "0",
-    },
-    "orcaslicer": {
-        "filament_type": "ABS",
-        "nozzle_temperature": "245",
-        "nozzle_temperature_initial_layer": "250",
-        "hot_plate_temp": "100",
-        "hot_plate_temp_initial_layer": "100",
-        "textured_plate_temp": "100",
-        "textured_plate_temp_initial_layer": "100",
-    },
-    "cura": {},
-})
-"""Filament settings of the ABS plate, per slicer (read-only)."""
+def _flexure_settings(slicer: str, layer_height_mm: float, nozzle_mm: float = DEFAULT_NOZZLE_MM) -> dict[str, str]:
+    return slicer_settings(flexure_intent(None, layer_height_mm, nozzle_mm=nozzle_mm), slicer, _SCOPE[slicer])
+
+
+FLEXURE_PRINT_SETTINGS: Mapping[str, Mapping[str, str]] = MappingProxyType({
+    slicer: MappingProxyType(_flexure_settings(slicer, 0.25)) for slicer in SLICERS})
+"""The thin-flexure print settings, per slicer (read-only), for a 2.5 mm flexure (0.25 mm layers).
+
+:func:`flexure_print_settings` adapts them to another thickness or printer.
+Cura sets the layer height only print-wide, so its per-object settings leave
+it out.
+"""
 
 PRINT_SETTINGS = {"tpu": FLEXURE_PRINT_SETTINGS, "abs": ABS_PRINT_SETTINGS}
 FILAMENT_SETTINGS = {"tpu": TPU_FILAMENT_SETTINGS, "abs": ABS_FILAMENT_SETTINGS}
@@ -195,8 +87,10 @@ INFILL_KEY = {"prusaslicer": "fill_density", "orcaslicer": "sparse_infill_densit
 PROFILE_TEMPLATES = {
     ("prusaslicer", "tpu"): "prusaslicer-tpu-flexure.ini",
     ("prusaslicer", "abs"): "prusaslicer-abs-link.ini",
+    ("prusaslicer", "multi"): "prusaslicer-multi-material.ini",
     ("orcaslicer", "tpu"): "orcaslicer-tpu-flexure.json",
     ("orcaslicer", "abs"): "orcaslicer-abs-link.json",
+    ("cura", "tpu"): "cura-tpu-flexure.def.json",
 }
 """Template file in :func:`profiles_dir` of each (slicer, material)."""
 
@@ -224,97 +118,133 @@ def format_infill(infill_pct: float, slicer: str) -> str:
     return text if slicer == "cura" else text + "%"
 
 
-def flexure_layer_height_mm(thickness_mm: float) -> float:
-    """A layer height that splits a flat flexure's thickness into whole layers.
+def flexure_layer_height_mm(thickness_mm: float, nozzle_mm: float = DEFAULT_NOZZLE_MM,
+                            layer_step_mm: float = DEFAULT_LAYER_STEP_MM) -> float:
+    """The layer height that splits a flat flexure's thickness into whole layers (ExportError if none does).
 
-    A slicer cuts each layer at its mid-height; when the thickness is not a
-    whole number of layers the top face falls on (or near) a cut, and the
-    part gets one layer more or less depending on rounding: measured with
-    PrusaSlicer 2.5, a 2.5 mm flexure at 0.2 mm printed 12 layers from the
-    3MF and 13 from the float32 STL (8 % more infill), i.e. 2.4 or 2.6 mm,
-    which is -11 % / +12 % bending stiffness (t³).
-
-    Returns the common height (0.1-0.3 mm in 0.05 mm steps) nearest to
-    0.2 mm that divides the thickness exactly (the thinner one on a tie);
-    failing that, ``thickness / round(thickness / 0.2)``.
+    :func:`fabgen.materials.process.whole_layer_height_mm`: the largest
+    multiple of the printer's z step, from 25 % to 75 % of the nozzle, that
+    divides the thickness (2.5 mm -> 0.25 mm). A slicer cuts each layer at
+    its mid-height, so a thickness that is not whole layers prints a layer
+    more or less: measured with PrusaSlicer 2.5, 2.5 mm at 0.2 mm printed
+    2.4 mm, and CuraEngine 4.13 2.6 mm (-11 % / +12.5 % stiffness, t³).
     """
-    thickness = float(thickness_mm)
-    if not (math.isfinite(thickness) and thickness > 0):
-        raise ExportError(f"flexure thickness {thickness_mm!r} mm must be positive")
-    dividing = [h for h in COMMON_LAYER_HEIGHTS_MM
-                if abs(thickness / h - round(thickness / h)) < 1e-6 and round(thickness / h) >= 1]
-    if dividing:
-        return min(dividing, key=lambda h: (round(abs(h - NOMINAL_LAYER_HEIGHT_MM), 9), h))
-    return thickness / max(1, round(thickness / NOMINAL_LAYER_HEIGHT_MM))
+    try:
+        return whole_layer_height_mm(thickness_mm, nozzle_mm, layer_step_mm).layer_height_mm
+    except FieldError as error:
+        raise ExportError(f"flexure {error.message}") from None
 
 
-def _with_layer_height(settings: dict[str, str], slicer: str, thickness_mm: float | None) -> dict[str, str]:
-    if thickness_mm is not None:
-        height = f"{flexure_layer_height_mm(thickness_mm):.6g}"
-        settings.update({key: height for key in LAYER_HEIGHT_KEYS[slicer]})
-    return settings
+def _layer_height(thickness_mm: float | None, layer_height_mm: float | None, nozzle_mm: float,
+                  layer_step_mm: float) -> float:
+    if layer_height_mm is not None:
+        return float(layer_height_mm)
+    if thickness_mm is None:
+        return flexure_layer_height_mm(TABLE_THICKNESS_MM)
+    return flexure_layer_height_mm(thickness_mm, nozzle_mm, layer_step_mm)
 
 
-def flexure_print_settings(slicer: str = "prusaslicer", thickness_mm: float | None = None) -> dict[str, str]:
-    """The thin-flexure print settings the k(infill) table assumes, in ``slicer``'s keys (a new dict).
+def flexure_print_settings(slicer: str = "prusaslicer", thickness_mm: float | None = None, *,
+                           layer_height_mm: float | None = None, nozzle_mm: float = DEFAULT_NOZZLE_MM,
+                           layer_step_mm: float = DEFAULT_LAYER_STEP_MM) -> dict[str, str]:
+    """The thin-flexure print settings in ``slicer``'s keys (a new dict; PrusaSlicer and Orca print-wide).
 
     Args:
-        slicer: ``"prusaslicer"``, ``"orcaslicer"`` or ``"cura"``.
+        slicer: ``"prusaslicer"``, ``"orcaslicer"`` or ``"cura"`` (Cura: the
+            per-object settings, without the print-wide layer heights).
         thickness_mm: Flexure thickness; sets the layer height with
-            :func:`flexure_layer_height_mm` (default: the values for 2.5 mm).
+            :func:`flexure_layer_height_mm` (default: 2.5 mm).
+        layer_height_mm: The layer height itself (e.g. chosen when the
+            design was loaded); overrides ``thickness_mm``.
+        nozzle_mm, layer_step_mm: The printer (design fields
+            ``printer.nozzle_mm`` and ``printer.layer_step_mm``).
     """
     _check(slicer)
-    return _with_layer_height(dict(FLEXURE_PRINT_SETTINGS[slicer]), slicer, thickness_mm)
+    height = _layer_height(thickness_mm, layer_height_mm, nozzle_mm, layer_step_mm)
+    return _flexure_settings(slicer, height, nozzle_mm)
 
 
-def plate_print_config(material: str, thickness_mm: float | None = None) -> dict[str, dict[str, str]]:
+def plate_print_config(material: str, thickness_mm: float | None = None, *, layer_height_mm: float | None = None,
+                       nozzle_mm: float = DEFAULT_NOZZLE_MM, layer_step_mm: float = DEFAULT_LAYER_STEP_MM
+                       ) -> dict[str, dict[str, str]]:
     """The print configuration of a plate per slicer, as :func:`~fabgen.export.threemf.export_3mf` takes it.
 
-    ``"tpu"``: the thin-flexure settings (layer height for ``thickness_mm``,
-    see :func:`flexure_print_settings`) plus TPU temperatures; each flexure
-    carries its own infill as object metadata. ``"abs"``: ordinary ABS
-    settings (``thickness_mm`` is ignored).
+    ``"tpu"``: the thin-flexure settings (layer height and first-layer height
+    for ``thickness_mm``, see :func:`flexure_print_settings`) plus TPU
+    filament and speed settings; each flexure also carries its own settings
+    as object metadata. ``"abs"``: ordinary ABS settings (``thickness_mm`` is
+    ignored). ``"multi"``: both materials on one bed: the flexure layer height
+    for every object, a wipe tower, the one bed temperature
+    (:data:`~fabgen.export.print_process.MULTI_PLATE_SETTINGS`) and the TPU
+    speeds.
     """
     _check("prusaslicer", material)
-    config = {slicer: {**PRINT_SETTINGS[material][slicer], **FILAMENT_SETTINGS[material][slicer]}
-              for slicer in SLICERS}
-    if material == "tpu":
-        for slicer, settings in config.items():
-            _with_layer_height(settings, slicer, thickness_mm)
+    if material == "abs":
+        return {slicer: {**ABS_PRINT_SETTINGS[slicer], **ABS_FILAMENT_SETTINGS[slicer]} for slicer in SLICERS}
+    height = _layer_height(thickness_mm, layer_height_mm, nozzle_mm, layer_step_mm)
+    config = {}
+    for slicer in SLICERS:
+        flexure = _flexure_settings(slicer, height, nozzle_mm)
+        if material == "tpu":
+            config[slicer] = {**flexure, **TPU_FILAMENT_SETTINGS[slicer]}
+            if slicer != "cura":
+                config[slicer].update(TPU_PROCESS_SETTINGS[slicer])
+        else:
+            layers = slicer_settings(PrintIntent(layer_height_mm=height, first_layer_height_mm=height), slicer,
+                                     _SCOPE[slicer])
+            process = TPU_PROCESS_SETTINGS[slicer] if slicer != "cura" else {}
+            config[slicer] = {**process, **layers, **MULTI_PLATE_SETTINGS[slicer]}
     return config
 
 
 def profile_values(slicer: str, material: str, infill_pct: float | None = None,
-                   name: str | None = None, thickness_mm: float | None = None) -> dict[str, str]:
+                   name: str | None = None, thickness_mm: float | None = None, *,
+                   layer_height_mm: float | None = None, nozzle_mm: float = DEFAULT_NOZZLE_MM,
+                   layer_step_mm: float = DEFAULT_LAYER_STEP_MM) -> dict[str, str]:
     """Placeholder values of the ``(slicer, material)`` profile template.
 
     A PrusaSlicer ``.ini`` holds print and filament settings; an OrcaSlicer
     profile is a process preset (``"type": "process"``), so it holds only the
-    print settings, and the filament is chosen in Orca.
+    print settings, and the filament is chosen in Orca; the Cura profile is a
+    CuraEngine machine definition holding print and material settings.
 
     Args:
-        slicer: ``"prusaslicer"`` or ``"orcaslicer"`` (Cura has no plain profile file).
-        material: ``"tpu"`` or ``"abs"``.
+        slicer: ``"prusaslicer"``, ``"orcaslicer"`` or ``"cura"`` (TPU only).
+        material: ``"tpu"``, ``"abs"`` or (PrusaSlicer) ``"multi"``.
         infill_pct: Sparse-infill density of this profile: a flexure's own
             infill for a per-flexure TPU profile. None for a plate profile
             (ABS: its 20 %; TPU: :data:`PLATE_DEFAULT_INFILL_PCT`, which the
             per-object infill in the 3MF overrides).
         name: Profile name written into the file (default: the template's stem).
         thickness_mm: TPU only: flexure thickness, for the layer height.
+        layer_height_mm, nozzle_mm, layer_step_mm: as for :func:`flexure_print_settings`.
     """
     _check(slicer, material)
     if (slicer, material) not in PROFILE_TEMPLATES:
         raise ExportError(f"no {slicer} profile template for {material}")
-    values = dict(PRINT_SETTINGS[material][slicer])
-    if material == "tpu":
-        _with_layer_height(values, slicer, thickness_mm)
-    if slicer == "prusaslicer":  # a PrusaSlicer config bundles print and filament settings
-        values.update(FILAMENT_SETTINGS[material][slicer])
-    if infill_pct is not None:
-        values[INFILL_KEY[slicer]] = format_infill(infill_pct, slicer)
+    if material == "multi":
+        values = dict(plate_print_config("multi", thickness_mm, layer_height_mm=layer_height_mm, nozzle_mm=nozzle_mm,
+                                         layer_step_mm=layer_step_mm)[slicer])
+    elif material == "tpu":
+        height = _layer_height(thickness_mm, layer_height_mm, nozzle_mm, layer_step_mm)
+        scope = "global" if slicer == "cura" else _SCOPE[slicer]
+        values = slicer_settings(flexure_intent(None, height, nozzle_mm=nozzle_mm), slicer, scope)
+        values.update(TPU_PROCESS_SETTINGS[slicer])
+        if slicer != "orcaslicer":  # Orca: a process preset; the filament is a preset of its own
+            values.update(TPU_FILAMENT_SETTINGS[slicer])
     else:
-        values.setdefault(INFILL_KEY[slicer], format_infill(PLATE_DEFAULT_INFILL_PCT, slicer))
-    values["profile_name"] = name or Path(PROFILE_TEMPLATES[slicer, material]).stem
+        values = dict(ABS_PRINT_SETTINGS[slicer])
+        if slicer == "prusaslicer":  # a PrusaSlicer config bundles print and filament settings
+            values.update(ABS_FILAMENT_SETTINGS[slicer])
+    if material != "multi":
+        if infill_pct is not None:
+            values[INFILL_KEY[slicer]] = format_infill(infill_pct, slicer)
+        else:
+            values.setdefault(INFILL_KEY[slicer], format_infill(PLATE_DEFAULT_INFILL_PCT, slicer))
+    if slicer == "cura":  # derived from the density: the fdmprinter formula CuraEngine does not evaluate
+        intent = flexure_intent(float(values["infill_sparse_density"]), 1.0, nozzle_mm=nozzle_mm)
+        values["infill_line_distance"] = slicer_settings(intent, "cura")["infill_line_distance"]
+    values["profile_name"] = name or Path(PROFILE_TEMPLATES[slicer, material]).stem.removesuffix(".def")
     return values
 
 
@@ -389,9 +319,23 @@ def export_orca_json(template_text: str, values: Mapping[str, str]) -> bytes:
     Placeholders must be whole JSON strings; the key order of the template is
     kept and the result is indented JSON with a final newline.
     """
-    text = _fill(template_text, values, "OrcaSlicer profile", quote=lambda value: json.dumps(value)[1:-1])
+    return _fill_json(template_text, values, "OrcaSlicer profile")
+
+
+def _fill_json(template_text: str, values: Mapping[str, str], what: str) -> bytes:
+    text = _fill(template_text, values, what, quote=lambda value: json.dumps(value)[1:-1])
     try:
         data = json.loads(text)
     except json.JSONDecodeError as error:
-        raise ExportError(f"OrcaSlicer profile template is not valid JSON: {error}") from None
+        raise ExportError(f"{what} template is not valid JSON: {error}") from None
     return (json.dumps(data, indent=4, ensure_ascii=False) + "\n").encode("utf-8")
+
+
+def export_cura_definition(template_text: str, values: Mapping[str, str]) -> bytes:
+    """Fill a CuraEngine machine definition template (``"@key@"`` string values, like Orca's).
+
+    The result is a ``.def.json`` that ``CuraEngine slice -j`` loads, with
+    Cura's ``fdmprinter`` definitions on ``CURA_ENGINE_SEARCH_PATH``; every
+    override is a ``default_value``, the only value CuraEngine reads.
+    """
+    return _fill_json(template_text, values, "Cura definition")
