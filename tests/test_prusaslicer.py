@@ -16,15 +16,13 @@ absorb a wrong density.
 from __future__ import annotations
 
 import json
-import os
 import shutil
-import subprocess
-import time
 
 import numpy as np
 import pytest
 from conftest import SIXTH
 from gcode import config_values, parse_extrusion
+from slicers import prusa_slicer, slice_file
 
 from fabgen.export.slicer_profile import flexure_print_settings
 from fabgen.pipeline import build
@@ -33,30 +31,10 @@ SPARSE = "Internal infill"
 AFFINE_OFFSET_PP = 2.3
 """Offset of PrusaSlicer's sparse-infill extrusion, in percentage points of density (slicer notes)."""
 TOLERANCE = 0.25
-TIMEOUT_S = 600
 
 
 def _slicer() -> str:
-    path = shutil.which("prusa-slicer")
-    if path is None:
-        message = ("prusa-slicer not installed (apt-get install --no-install-recommends prusa-slicer); "
-                   "the 3MF plates were not sliced")
-        if os.environ.get("CI") == "true":
-            pytest.fail(message + " and CI=true requires it")
-        pytest.skip(message)
-    return path
-
-
-def slice_file(model, gcode, *extra: str) -> tuple[str, float]:
-    """Slice ``model`` headless into ``gcode``; return the G-code text and the run time (s)."""
-    command = [_slicer(), "--export-gcode", "--gcode-label-objects=1", "--dont-arrange", "--loglevel", "1",
-               *extra, "--output", str(gcode), str(model)]
-    start = time.perf_counter()
-    run = subprocess.run(command, capture_output=True, text=True, timeout=TIMEOUT_S, check=False)
-    elapsed = time.perf_counter() - start
-    assert run.returncode == 0 and gcode.is_file(), (
-        f"{' '.join(command)} failed ({run.returncode}):\n{run.stdout[-3000:]}\n{run.stderr[-3000:]}")
-    return gcode.read_text(), elapsed
+    return prusa_slicer()
 
 
 @pytest.fixture(scope="module")
