@@ -15,6 +15,8 @@ import re
 from collections import defaultdict
 from dataclasses import dataclass, field
 
+import numpy as np
+
 _OBJECT_START = re.compile(r"^; printing object (.+?)(?: id:\d+ copy \d+)?\s*$")
 _OBJECT_STOP = re.compile(r"^; stop printing object (.+?)(?: id:\d+ copy \d+)?\s*$")
 _WORD = re.compile(r"([A-Z])([-+]?(?:\d+\.?\d*|\.\d+))")
@@ -83,18 +85,16 @@ class Toolpath:
 
     objects: list[str | None]
     features: list[str | None]
-    tool: "np.ndarray"
-    z: "np.ndarray"
-    height: "np.ndarray"
-    start: "np.ndarray"  # (n, 2) XY
-    end: "np.ndarray"  # (n, 2)
-    e: "np.ndarray"  # filament length, mm
+    tool: np.ndarray
+    z: np.ndarray
+    height: np.ndarray
+    start: np.ndarray  # (n, 2) XY
+    end: np.ndarray  # (n, 2)
+    e: np.ndarray  # filament length, mm
     tool_changes: list[tuple[float, int]]  # (z, tool) at each T command, in file order
     errors: list[str] = field(default_factory=list)  # object labels that do not nest
 
-    def mask(self, name: str | None = None, features=None) -> "np.ndarray":
-        import numpy as np
-
+    def mask(self, name: str | None = None, features=None) -> np.ndarray:
         chosen = np.ones(len(self.e), dtype=bool)
         if name is not None:
             chosen &= np.array([o == name for o in self.objects], dtype=bool)
@@ -102,11 +102,9 @@ class Toolpath:
             chosen &= np.array([f in features for f in self.features], dtype=bool)
         return chosen
 
-    def clipped_e(self, chosen: "np.ndarray", x_range: tuple[float, float] | None = None,
-                  origin=(0.0, 0.0), axis=(1.0, 0.0)) -> "np.ndarray":
+    def clipped_e(self, chosen: np.ndarray, x_range: tuple[float, float] | None = None,
+                  origin=(0.0, 0.0), axis=(1.0, 0.0)) -> np.ndarray:
         """Each move's filament inside a band ``lo <= (p - origin) · axis <= hi`` (by length, 0 outside)."""
-        import numpy as np
-
         e = np.where(chosen, self.e, 0.0)
         if x_range is None:
             return e
@@ -126,8 +124,6 @@ class Toolpath:
 
 def parse_toolpath(text: str, flavour: str = "prusaslicer") -> Toolpath:
     """The extruding XY moves of a PrusaSlicer or CuraEngine G-code, with object, feature, layer and tool."""
-    import numpy as np
-
     objects, features, tools, zs, heights, starts, ends, es = [], [], [], [], [], [], [], []
     tool_changes: list[tuple[float, int]] = []
     errors: list[str] = []
