@@ -91,7 +91,7 @@ class Toolpath:
     start: np.ndarray  # (n, 2) XY
     end: np.ndarray  # (n, 2)
     e: np.ndarray  # filament length, mm
-    tool_changes: list[tuple[float, int]]  # (z, tool) at each T command, in file order
+    tool_changes: list[tuple[float, int, int]]  # (z, tool, moves before it) per T command, in order
     errors: list[str] = field(default_factory=list)  # object labels that do not nest
 
     def mask(self, name: str | None = None, features=None) -> np.ndarray:
@@ -125,7 +125,7 @@ class Toolpath:
 def parse_toolpath(text: str, flavour: str = "prusaslicer") -> Toolpath:
     """The extruding XY moves of a PrusaSlicer or CuraEngine G-code, with object, feature, layer and tool."""
     objects, features, tools, zs, heights, starts, ends, es = [], [], [], [], [], [], [], []
-    tool_changes: list[tuple[float, int]] = []
+    tool_changes: list[tuple[float, int, int]] = []
     errors: list[str] = []
     relative, e, x, y = False, 0.0, 0.0, 0.0
     z = height = 0.0
@@ -166,7 +166,7 @@ def parse_toolpath(text: str, flavour: str = "prusaslicer") -> Toolpath:
             relative = True
         elif command.startswith("T") and command[1:].isdigit():
             tool = int(command[1:])
-            tool_changes.append((z, tool))
+            tool_changes.append((z, tool, len(es)))
         elif command == "G92":
             words = dict(_WORD.findall(code[len(command):]))
             if "E" in words:

@@ -225,6 +225,8 @@ MULTI_PLATE_SETTINGS: Mapping[str, Mapping[str, str]] = _frozen({
         "first_layer_bed_temperature": f"{MULTI_BED_TEMPERATURE_C},{MULTI_BED_TEMPERATURE_C}",
         "filament_max_volumetric_speed": "0,2",
         "wipe_tower": "1",
+        "use_relative_e_distances": "1",
+        "layer_gcode": "G92 E0",
         "brim_type": "outer_only",
         "brim_width": f"{ABS_BRIM_MM:g}",
         "gcode_label_objects": "1",
