@@ -79,8 +79,9 @@ class Toolpath:
     """Every extruding XY move of a G-code file, as parallel arrays (one row per move).
 
     ``z`` is the top of the move's layer and ``height`` the layer's height
-    (PrusaSlicer's ``;Z:``/``;HEIGHT:``, Cura's layer Z and its difference
-    to the previous layer). ``tool`` is the active ``T`` number.
+    (PrusaSlicer's ``;Z:``/``;HEIGHT:``; for Cura the nozzle's Z and its
+    difference to the next lower layer that extrudes). ``tool`` is the active
+    ``T`` number. Cura's objects are its ``;MESH:`` names (the STL paths).
     """
 
     objects: list[str | None]
@@ -129,8 +130,6 @@ def parse_toolpath(text: str, flavour: str = "prusaslicer") -> Toolpath:
     errors: list[str] = []
     relative, e, x, y = False, 0.0, 0.0, 0.0
     z = height = 0.0
-    move_z = 0.0
-    layer_z_prev = 0.0
     current_object: str | None = None
     feature: str | None = None
     tool = 0
@@ -154,7 +153,7 @@ def parse_toolpath(text: str, flavour: str = "prusaslicer") -> Toolpath:
             elif flavour == "cura" and (match := _CURA_MESH.match(line)):
                 current_object = None if match[1] == "NONMESH" else match[1]
             elif flavour == "cura" and line.startswith(";LAYER:"):
-                layer_z_prev, feature = z, None
+                feature = None
             continue
         code = line.split(";", 1)[0].strip().upper()
         if not code:
@@ -174,10 +173,8 @@ def parse_toolpath(text: str, flavour: str = "prusaslicer") -> Toolpath:
         elif command in ("G0", "G1", "G2", "G3"):
             words = dict(_WORD.findall(code[len(command):]))
             nx, ny = float(words.get("X", x)), float(words.get("Y", y))
-            if "Z" in words:
-                move_z = float(words["Z"])
-                if flavour == "cura" and move_z > z + 1e-9:
-                    z, height = move_z, move_z - layer_z_prev
+            if "Z" in words and flavour == "cura":  # Cura moves to the next layer before its ;LAYER: line
+                z = float(words["Z"])
             if "E" in words:
                 value = float(words["E"])
                 delta = value if relative else value - e
@@ -194,6 +191,10 @@ def parse_toolpath(text: str, flavour: str = "prusaslicer") -> Toolpath:
             x, y = nx, ny
     if flavour == "prusaslicer" and current_object is not None:
         errors.append(f"{current_object!r} is never stopped")
+    if flavour == "cura":  # a layer is as high as it is above the one below
+        levels = np.unique(zs)
+        below = dict(zip(levels.tolist(), np.concatenate([[0.0], levels[:-1]]).tolist()))
+        heights = [value - below[value] for value in zs]
     return Toolpath(objects=objects, features=features, tool=np.array(tools, dtype=int), z=np.array(zs),
                     height=np.array(heights), start=np.array(starts, dtype=float).reshape(-1, 2),
                     end=np.array(ends, dtype=float).reshape(-1, 2), e=np.array(es), tool_changes=tool_changes,

@@ -134,10 +134,13 @@ class PrintIntent:
 _ANCHORS = {
     "prusaslicer": {"infill_anchor": "600%", "infill_anchor_max": "50", "infill_overlap": "25%"},
     "orcaslicer": {"infill_anchor": "600%", "infill_anchor_max": "50", "infill_wall_overlap": "25%"},
-    "cura": {"infill_overlap": "25"},
+    "cura": {"infill_overlap": "25", "zig_zaggify_infill": "True"},
 }
 """How sparse lines end at the wall, pinned to PrusaSlicer 2.5's defaults: measured on the 35 % flexure,
-``infill_anchor = 0`` alone cut its free-length sparse infill by 8.6 % (``infill_overlap = 40%``: +0.5 %)."""
+``infill_anchor = 0`` alone cut its free-length sparse infill by 8.6 % (``infill_overlap = 40%``: +0.5 %).
+Cura's nearest is connecting the line ends along the wall (``zig_zaggify_infill``): without it CuraEngine
+4.13 deposits exactly in proportion to the density, and its 35 %/100 % ratio fell 9 % below
+PrusaSlicer's (0.350 against 0.384); with it, within 1 %."""
 
 
 def _num(value: float) -> str:

@@ -200,7 +200,8 @@ def plate_print_config(material: str, thickness_mm: float | None = None, *, laye
 def profile_values(slicer: str, material: str, infill_pct: float | None = None,
                    name: str | None = None, thickness_mm: float | None = None, *,
                    layer_height_mm: float | None = None, nozzle_mm: float = DEFAULT_NOZZLE_MM,
-                   layer_step_mm: float = DEFAULT_LAYER_STEP_MM) -> dict[str, str]:
+                   layer_step_mm: float = DEFAULT_LAYER_STEP_MM,
+                   bed_mm: tuple[float, float] = (200.0, 200.0)) -> dict[str, str]:
     """Placeholder values of the ``(slicer, material)`` profile template.
 
     A PrusaSlicer ``.ini`` holds print and filament settings; an OrcaSlicer
@@ -218,6 +219,7 @@ def profile_values(slicer: str, material: str, infill_pct: float | None = None,
         name: Profile name written into the file (default: the template's stem).
         thickness_mm: TPU only: flexure thickness, for the layer height.
         layer_height_mm, nozzle_mm, layer_step_mm: as for :func:`flexure_print_settings`.
+        bed_mm: Cura only: the machine's bed (CuraEngine places a mesh's origin at its middle).
     """
     _check(slicer, material)
     if (slicer, material) not in PROFILE_TEMPLATES:
@@ -241,11 +243,25 @@ def profile_values(slicer: str, material: str, infill_pct: float | None = None,
             values[INFILL_KEY[slicer]] = format_infill(infill_pct, slicer)
         else:
             values.setdefault(INFILL_KEY[slicer], format_infill(PLATE_DEFAULT_INFILL_PCT, slicer))
+    if slicer == "cura":
+        values.update(_cura_machine(nozzle_mm, bed_mm))
     if slicer == "cura":  # derived from the density: the fdmprinter formula CuraEngine does not evaluate
         intent = flexure_intent(float(values["infill_sparse_density"]), 1.0, nozzle_mm=nozzle_mm)
         values["infill_line_distance"] = slicer_settings(intent, "cura")["infill_line_distance"]
     values["profile_name"] = name or Path(PROFILE_TEMPLATES[slicer, material]).stem.removesuffix(".def")
     return values
+
+
+def _cura_machine(nozzle_mm: float, bed_mm: tuple[float, float]) -> dict[str, str]:
+    return {"machine_width": f"{float(bed_mm[0]):g}", "machine_depth": f"{float(bed_mm[1]):g}",
+            "machine_height": "200", "machine_heated_bed": "True", "machine_center_is_zero": "False",
+            "machine_nozzle_size": f"{float(nozzle_mm):g}"}
+
+
+def cura_extruder_settings(nozzle_mm: float = DEFAULT_NOZZLE_MM, filament_mm: float = 1.75) -> dict[str, str]:
+    """Extruder-train settings for CuraEngine (``-e0 -s key=value``): ``fdmextruder`` keeps its own defaults
+    (a 2.85 mm filament) whatever the machine definition overrides."""
+    return {"material_diameter": f"{float(filament_mm):g}", "machine_nozzle_size": f"{float(nozzle_mm):g}"}
 
 
 def profiles_dir():
