@@ -278,7 +278,7 @@ def _cura(intent: PrintIntent, scope: str) -> dict[str, str]:
             out["infill_line_distance"] = _num(cura_line_distance_mm(intent.infill_pct, width, pattern or "lines"))
     if intent.infill_mesh:  # Cura's advice: an infill mesh prints no walls and no skins of its own
         out.update({"infill_mesh": "True", "infill_mesh_order": "1", "wall_line_count": "0", "wall_thickness": "0",
-                    "top_layers": "0", "bottom_layers": "0", "initial_bottom_layers": "0"})
+                    "top_layers": "0", "bottom_layers": "0", "initial_bottom_layers": "0", **_ANCHORS["cura"]})
     if intent.extruder is not None:
         out["extruder_nr"] = str(intent.extruder - 1)
     return out
