@@ -4,6 +4,9 @@ Needs ``prusa-slicer`` on PATH (Debian: ``apt-get install --no-install-recommend
 prusa-slicer``). Without it the tests skip, except under ``CI=true``, where
 they fail.
 
+The sparse infill is measured in each flexure's free length, between its
+tabs (which print solid when the plate gives them modifiers).
+
 How agreement is judged: PrusaSlicer's sparse infill is affine in the
 density, not proportional (the slicer notes measured an offset of about
 2.3 percentage points), so each flexure's predicted extrusion is
@@ -21,10 +24,12 @@ import shutil
 import numpy as np
 import pytest
 from conftest import SIXTH
-from gcode import config_values, parse_extrusion
+from fidelity import built_parts, flexure_figures
+from gcode import PRUSA_FEATURES, config_values, parse_extrusion, parse_toolpath
 from slicers import prusa_slicer, slice_file
 
 from fabgen.export.slicer_profile import flexure_print_settings
+from fabgen.export.threemf_read import read_3mf
 from fabgen.pipeline import build
 
 SPARSE = "Internal infill"
@@ -55,15 +60,24 @@ def tpu_slice(template, tmp_path_factory):
     return text, elapsed
 
 
+def _free_length_sparse(text: str, folder) -> dict[str, float]:
+    """Each flexure's sparse infill between its tabs (the tabs may print solid by modifier)."""
+    path = parse_toolpath(text)
+    parts = {p.name: p for p in built_parts(folder)}
+    items = {obj.name: obj for obj in read_3mf((folder / "sixth-tpu.3mf").read_bytes())}
+    return {name: flexure_figures(path, items[name], parts[name], PRUSA_FEATURES).sparse for name in items}
+
+
 def test_tpu_plate_infill_follows_each_flexures_request(tpu_slice, template):
     text, elapsed = tpu_slice
-    _, _, infill = template
+    folder, _, infill = template
     extrusion = parse_extrusion(text)
     assert not extrusion.errors
     assert extrusion.objects == set(infill)
     names = sorted(infill, key=infill.get)
     requested = np.array([infill[n] for n in names])
-    sparse = np.array([extrusion.of(n, SPARSE) for n in names])
+    free = _free_length_sparse(text, folder)
+    sparse = np.array([free[n] for n in names])
     scale = float(np.median(sparse / (requested + AFFINE_OFFSET_PP)))
     predicted = scale * (requested + AFFINE_OFFSET_PP)
     deviation = sparse / predicted - 1
@@ -106,8 +120,12 @@ def test_per_flexure_profile_gives_the_same_infill_as_the_plate(tpu_slice, templ
     assert config_values(alone)["fill_density"] == f"{infill[name]:g}%"
     extrusion = parse_extrusion(alone)
     (label,) = extrusion.objects  # PrusaSlicer names it after the file, "flexure-03.stl"
-    single = extrusion.of(label, SPARSE)
-    on_plate = parse_extrusion(text).of(name, SPARSE)
+    part = next(p for p in built_parts(folder) if p.name == name)
+    length = part.shape["length_mm"] + 2 * part.shape["tab_mm"]
+    figures = flexure_figures(parse_toolpath(alone), read_3mf((folder / "sixth-tpu.3mf").read_bytes())[0], part,
+                              PRUSA_FEATURES, label=label, origin=(100 - length / 2, 0), axis=(1, 0))
+    single = figures.sparse  # --center puts the STL's middle at (100, 100)
+    on_plate = _free_length_sparse(text, folder)[name]
     print(f"\n{name}: {infill[name]:g} % -> sparse infill {single:.2f} mm alone with the .ini, "
           f"{on_plate:.2f} mm on the plate")
     assert single == pytest.approx(on_plate, rel=0.05)

@@ -9,9 +9,11 @@ import pytest
 from conftest import TEMPLATES
 
 from fabgen.errors import ExportError
+from fabgen.export.print_process import table_provenance
 from fabgen.export.slicer_profile import (
     FLEXURE_PRINT_SETTINGS,
     PROFILE_TEMPLATES,
+    export_cura_definition,
     export_orca_json,
     export_prusa_ini,
     flexure_layer_height_mm,
@@ -152,3 +154,31 @@ def test_layer_height_splits_the_flexure_into_whole_layers():
         flexure_layer_height_mm(0)
     with pytest.raises(ExportError, match=r"2.57 mm is not a whole number.*2.55 mm \(17 x 0.15 mm\)"):
         flexure_print_settings(thickness_mm=2.57)
+
+
+def test_profiles_state_the_tpu_process_and_make_no_claim_about_table_i():
+    tpu = _tpu_ini(35.0).decode()
+    settings = _ini(tpu.encode())
+    assert float(settings["filament_retract_length"]) <= 1.0 and settings["filament_retract_lift"] == "0"
+    assert float(settings["perimeter_speed"]) <= 30 and float(settings["default_acceleration"]) <= 1000
+    assert float(settings["filament_max_volumetric_speed"]) <= 3
+    for words in ("direct-drive", "dry it", "not measured with this profile", "first-layer height"):
+        assert words in tpu, words
+    abs_ = export_prusa_ini(profile_template("prusaslicer", "abs"), profile_values("prusaslicer", "abs")).decode()
+    assert "enclosure" in abs_ and _ini(abs_.encode())["brim_width"] == "3"
+    multi = export_prusa_ini(profile_template("prusaslicer", "multi"), profile_values("prusaslicer", "multi")).decode()
+    beds = {_ini(multi.encode())[k] for k in ("bed_temperature", "first_layer_bed_temperature")}
+    assert beds == {"90,90"} and "not measured with these settings" in multi
+    cura = json.loads(export_cura_definition(profile_template("cura", "tpu"), profile_values("cura", "tpu")))
+    assert "not measured with these settings" in cura["metadata"]["note"]
+    assert cura["overrides"]["layer_height"]["default_value"] == cura["overrides"]["layer_height_0"]["default_value"]
+    for text in (tpu, abs_, multi, json.dumps(cura)):
+        assert "assumes" not in text  # no profile says the table was made with it
+
+
+def test_table_provenance_is_unknown_for_table_i():
+    record = table_provenance("tpu-table1", "not stated in the paper (FDM, NinjaFlex TPU)")
+    assert record["measured_with_print_settings"] == "unknown" and "calibrat" in record["note"].lower()
+    assert record["calibration"]
+    own = table_provenance("my-printer", "PrusaSlicer 2.5, 0.25 mm layers, 1 perimeter")
+    assert own["measured_with_print_settings"] == "PrusaSlicer 2.5, 0.25 mm layers, 1 perimeter"

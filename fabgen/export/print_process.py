@@ -244,17 +244,37 @@ MULTI_PLATE_SETTINGS: Mapping[str, Mapping[str, str]] = _frozen({
 })
 """Print-wide settings of the multi-material plate (lists: extruder 1 = ABS, extruder 2 = TPU)."""
 
+PROVENANCE_NOTE = ("fabgen's profiles and per-object settings are how the flexures are printed, not how the "
+                   "table was measured; where the table's print settings are unknown, the printed stiffness "
+                   "can differ from the table's. Calibrate on your own printer for a table of your own.")
+CALIBRATION = "a k(infill) table measured on flexures printed with your printer and fabgen's settings (planned)"
+
 TABLE_PROVENANCE: Mapping[str, str] = MappingProxyType({
     "table": "tpu-table1",
     "source": "Table I of the paper (Salvietti et al.): TPU flexure stiffness against infill",
     "measured_with_print_settings": "unknown",
-    "note": "The paper does not state the print settings, slicer or printer the table was measured "
-            "with. fabgen's profiles are what the flexures are printed with, not what the table was "
-            "measured with, so the printed stiffness can differ from the table's. Calibrate on your "
-            "own printer to make a table for it (see calibration).",
-    "calibration": "a per-printer k(infill) table measured on printed flexures (planned; see the README)",
+    "printed_with": "joints[].print_settings",
+    "note": "The paper does not state the print settings, slicer or printer Table I was measured with. "
+            + PROVENANCE_NOTE,
+    "calibration": CALIBRATION,
 })
-"""What the manifest says about the k(infill) table's print settings (the profiles make no claim)."""
+"""What the manifest says about Table I's print settings (the profiles make no claim)."""
+
+
+def table_provenance(table: str, stated_print_settings: str | None = None) -> dict[str, str]:
+    """The manifest's record of the print settings a k(infill) table was measured with.
+
+    ``stated_print_settings`` is the table's own ``# print_settings:`` line
+    (:class:`fabgen.materials.table.MaterialTable`); anything that says it is
+    not stated (Table I: ``not stated in the paper ...``) is ``"unknown"``.
+    """
+    text = (stated_print_settings or "").strip()
+    unknown = not text or text.lower().startswith(("not stated", "unknown"))
+    record = dict(TABLE_PROVENANCE) if table == TABLE_PROVENANCE["table"] else {
+        "table": table, "source": "the design's material table", "printed_with": "joints[].print_settings",
+        "note": PROVENANCE_NOTE, "calibration": CALIBRATION}
+    record["measured_with_print_settings"] = "unknown" if unknown else text
+    return record
 
 
 def plate_gap_mm(brim_mm: float) -> float:
