@@ -188,7 +188,7 @@ def test_every_orca_key_fabgen_writes_is_an_orca_option_with_a_valid_value():
 
 def test_thumbnails_are_pngs_of_the_plate(plates):
     entries = _entries(plates["files"]["sixth-multi-orca.3mf"])
-    for name, size in (("Metadata/plate_1.png", 512), ("Metadata/plate_1_small.png", 128)):
+    for name, size in (("Metadata/plate_1.png", 256), ("Metadata/plate_1_small.png", 128)):
         data = entries[name]
         assert data[:8] == b"\x89PNG\r\n\x1a\n"
         width, height = struct.unpack(">II", data[16:24])

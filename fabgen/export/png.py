@@ -14,6 +14,7 @@ from __future__ import annotations
 import struct
 import zlib
 from collections.abc import Sequence
+from functools import lru_cache
 
 import numpy as np
 
@@ -38,27 +39,46 @@ def png_bytes(rgba: np.ndarray) -> bytes:
     return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b"")
 
 
+BATCH_PX = 16
+"""Triangles whose bounding box fits this many pixels are rasterised together, one numpy pass for all."""
+
+
 def _rasterise(depth: np.ndarray, owner: np.ndarray, corners: np.ndarray, index: int) -> None:
     """Write the upward-facing triangles (image column, row and z) into the z-buffer."""
     size = depth.shape[0]
-    for (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) in corners:
-        area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
-        if area >= -1e-12:  # rows grow downwards, so an upward face is clockwise here
+    x, y, z = corners[:, :, 0], corners[:, :, 1], corners[:, :, 2]
+    area = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
+    upward = area < -1e-12  # rows grow downwards, so an upward face is clockwise here
+    lo = np.floor(np.stack([x.min(axis=1), y.min(axis=1)], axis=1)).astype(int)
+    hi = np.ceil(np.stack([x.max(axis=1), y.max(axis=1)], axis=1)).astype(int)
+    small = upward & np.all(hi - lo < BATCH_PX, axis=1)
+    for chosen, extent in ((np.flatnonzero(small), BATCH_PX), *(([i], None) for i in np.flatnonzero(upward & ~small))):
+        if len(chosen) == 0:
             continue
-        lo_x, hi_x = max(int(np.floor(min(x0, x1, x2))), 0), min(int(np.ceil(max(x0, x1, x2))), size - 1)
-        lo_y, hi_y = max(int(np.floor(min(y0, y1, y2))), 0), min(int(np.ceil(max(y0, y1, y2))), size - 1)
-        if lo_x > hi_x or lo_y > hi_y:
-            continue
-        px, py = np.meshgrid(np.arange(lo_x, hi_x + 1) + 0.5, np.arange(lo_y, hi_y + 1) + 0.5)
-        w0 = ((x1 - px) * (y2 - py) - (x2 - px) * (y1 - py)) / area
-        w1 = ((x2 - px) * (y0 - py) - (x0 - px) * (y2 - py)) / area
+        chosen = np.asarray(chosen)
+        span = extent or int(np.max(hi[chosen] - lo[chosen])) + 1
+        offsets = np.arange(span)
+        px = lo[chosen, 0, None, None] + offsets[None, None, :] + 0.5  # (n, 1, span): columns
+        py = lo[chosen, 1, None, None] + offsets[None, :, None] + 0.5  # (n, span, 1): rows
+        cx, cy, cz, a = x[chosen, :, None, None], y[chosen, :, None, None], z[chosen, :, None, None], area[chosen]
+        w0 = ((cx[:, 1] - px) * (cy[:, 2] - py) - (cx[:, 2] - px) * (cy[:, 1] - py)) / a[:, None, None]
+        w1 = ((cx[:, 2] - px) * (cy[:, 0] - py) - (cx[:, 0] - px) * (cy[:, 2] - py)) / a[:, None, None]
         w2 = 1.0 - w0 - w1
-        inside = (w0 >= -1e-9) & (w1 >= -1e-9) & (w2 >= -1e-9)
-        z = w0 * z0 + w1 * z1 + w2 * z2
-        window = depth[lo_y:hi_y + 1, lo_x:hi_x + 1]
-        nearer = inside & (z > window)
-        window[nearer] = z[nearer]
-        owner[lo_y:hi_y + 1, lo_x:hi_x + 1][nearer] = index
+        col = np.broadcast_to(px - 0.5, w0.shape).astype(int)
+        row = np.broadcast_to(py - 0.5, w0.shape).astype(int)
+        inside = (w0 >= -1e-9) & (w1 >= -1e-9) & (w2 >= -1e-9) & (col >= 0) & (col < size) & (row >= 0) & (row < size)
+        inside &= (col <= hi[chosen, 0, None, None]) & (row <= hi[chosen, 1, None, None])
+        height = w0 * cz[:, 0] + w1 * cz[:, 1] + w2 * cz[:, 2]
+        r, c, h = row[inside], col[inside], height[inside]
+        order = np.argsort(h, kind="stable")  # the highest last, so it wins the assignment
+        r, c, h = r[order], c[order], h[order]
+        nearer = h > depth[r, c]
+        depth[r[nearer], c[nearer]] = h[nearer]
+        owner[r[nearer], c[nearer]] = index
+
+
+RENDER_SIZE = 256
+"""Pixels of the one top view each plate is rendered at; smaller thumbnails are averaged down from it."""
 
 
 def plate_thumbnail(items: Sequence[PlateItem], bed_mm: tuple[float, float] = (200.0, 200.0), size: int = 256) -> bytes:
@@ -66,8 +86,20 @@ def plate_thumbnail(items: Sequence[PlateItem], bed_mm: tuple[float, float] = (2
 
     The bed fills the image (y up, as seen from above the printer); a pixel's
     colour is its part's (flexure or link) scaled from 55 % at the bed to
-    100 % at the tallest part.
+    100 % at the tallest part. ``size`` must divide :data:`RENDER_SIZE`: the
+    plate is rendered once (cached for the plate's items) and averaged down.
     """
+    if size <= 0 or RENDER_SIZE % size:
+        raise ValueError(f"thumbnail size {size} must divide {RENDER_SIZE}")
+    image = _render(tuple(items), (float(bed_mm[0]), float(bed_mm[1])))
+    step = RENDER_SIZE // size
+    small = image.reshape(size, step, size, step, 4).astype(np.float64).mean(axis=(1, 3))
+    return png_bytes(np.round(small).astype(np.uint8))
+
+
+@lru_cache(maxsize=4)
+def _render(items: tuple[PlateItem, ...], bed_mm: tuple[float, float]) -> np.ndarray:
+    size = RENDER_SIZE
     bed = np.asarray(bed_mm, dtype=float)
     scale = (size - 1) / float(bed.max())
     depth = np.full((size, size), -np.inf)
@@ -90,4 +122,5 @@ def plate_thumbnail(items: Sequence[PlateItem], bed_mm: tuple[float, float] = (2
         rgb = colours[owner[covered]] * shade[covered][:, None]
         image[covered, :3] = np.clip(np.round(rgb), 0, 255).astype(np.uint8)
         image[covered, 3] = 255
-    return png_bytes(image)
+    image.setflags(write=False)
+    return image

@@ -225,6 +225,6 @@ def components_entries(items: Sequence[PlateItem], plate_name: str, config: Mapp
     if thumbnail:
         from fabgen.export.png import plate_thumbnail
 
-        entries += [(PLATE_THUMBNAIL_PATH, plate_thumbnail(items, bed_mm, 512)),
+        entries += [(PLATE_THUMBNAIL_PATH, plate_thumbnail(items, bed_mm, 256)),
                     (PLATE_THUMBNAIL_SMALL_PATH, plate_thumbnail(items, bed_mm, 128))]
     return entries
