@@ -2,7 +2,8 @@
 
 A build runs, per finger, :func:`fabgen.solution.solve_finger` (stiffness,
 routing, scale, infill, predicted motion), :func:`fabgen.fabrication.finger_files`
-(meshes, plates, profiles, manifest, report) and then
+(meshes, plates, profiles, manifest), :func:`fabgen.drawing.report_files` (the
+report, from the manifest as written) and then
 :func:`fabgen.validation.validate_files` on everything it made. Only when every
 check passes does :func:`build` write, into a temporary folder that is renamed
 into place, so a failed build leaves the previous output as it was.
@@ -10,10 +11,9 @@ into place, so a failed build leaves the previous output as it was.
 
 from __future__ import annotations
 
-import json
 import os
+import secrets
 import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,6 +21,7 @@ from .design import FingertipTrajectory, load_design
 from .drawing import report_files
 from .errors import ChecksFailed, ValidationInputError
 from .fabrication import Progress, no_progress, finger_files
+from .manifest import read_manifest
 from .solution import FingerSolution, solve_finger
 from .validation import ValidationReport, validate_files
 
@@ -43,11 +44,8 @@ def report(folder: str | Path, progress: Progress = no_progress) -> tuple[Path, 
     written = []
     for done, prefix in enumerate(prefixes):
         progress(f"report {prefix or root.name}", done, len(prefixes))
-        try:
-            manifest = json.loads(tree[f"{prefix}manifest.json"])
-            files = report_files(manifest)
-        except (KeyError, TypeError, ValueError) as error:
-            raise ValidationInputError(f"{prefix}manifest.json: cannot draw a report from it ({error})") from None
+        name = f"{prefix}manifest.json"
+        files = report_files(read_manifest(tree[name], name))
         target = root / prefix / "report"
         _write_tree(target, files)
         written += [target / name for name in sorted(files)]
@@ -66,11 +64,17 @@ class BuildResult:
 
 
 def _write_tree(target: Path, files: dict[str, bytes]) -> None:
-    """Write ``files`` into a fresh folder beside ``target``, then swap it into place."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
-    old = None
+    """Write ``files`` into a fresh folder beside ``target``, then swap it into place.
+
+    Folders and files get the permissions the user's umask gives (``os.mkdir`` and
+    ``open`` apply it; ``tempfile.mkdtemp`` would leave 0700). When anything fails,
+    the staging folder goes, the previous output is put back, and the parent
+    folders this call made are removed again: a failed build leaves nothing behind.
+    """
+    made = _make_folders(target.parent)
+    staging = old = None
     try:
+        staging, _ = _fresh(target.parent, f".{target.name}.", os.mkdir)
         for relative, data in sorted(files.items()):
             path = staging / relative
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -80,9 +84,11 @@ def _write_tree(target: Path, files: dict[str, bytes]) -> None:
             os.replace(target, old)
         os.replace(staging, target)
     except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
+        if staging is not None:
+            shutil.rmtree(staging, ignore_errors=True)
         if old is not None and not target.exists():
             os.replace(old, target)
+        _remove_empty(made)
         raise
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
@@ -104,8 +110,12 @@ def build(design_path: str | Path, out_dir: str | Path = "out",
         solution = solve_finger(design, finger)
         solutions.append(solution)
         with_report = report if report is not None else isinstance(finger.target, FingertipTrajectory)
-        for relative, data in finger_files(design, solution, progress, with_report).items():
-            files[f"{finger.name}/{relative}"] = data
+        made = finger_files(design, solution, progress)
+        files.update({f"{finger.name}/{relative}": data for relative, data in made.files.items()})
+        if with_report:
+            progress(f"{finger.name}: report", 0, 1)
+            drawn = report_files(made.manifest)  # as `fabgen report` redraws it
+            files.update({f"{finger.name}/report/{name}": data for name, data in drawn.items()})
     progress("checking parts", 0, 1)
     report = validate_files(files, progress)
     if not report.passed:
@@ -148,16 +158,63 @@ def validate(folder: str | Path, json_path: str | Path | None = None,
 
 
 def _write_file(path: Path, data: bytes) -> None:
-    """Write one file atomically (temporary file in the same folder, then rename)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    """Write one file atomically (a new file in the same folder, then renamed over ``path``).
+
+    The file gets the permissions the umask gives (``tempfile.mkstemp`` would leave
+    0600); parent folders this call made are removed again when it fails.
+    """
+    made = _make_folders(path.parent)
+    temporary = None
     try:
+        flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
+        temporary, handle = _fresh(path.parent, f".{path.name}.", lambda p: os.open(p, flags, 0o666))
         with os.fdopen(handle, "wb") as stream:
             stream.write(data)
         os.replace(temporary, path)
     except BaseException:
-        Path(temporary).unlink(missing_ok=True)
+        if temporary is not None:
+            temporary.unlink(missing_ok=True)
+        _remove_empty(made)
         raise
+
+
+# helpers of _write_tree and _write_file
+
+def _make_folders(folder: Path) -> list[Path]:
+    """Make ``folder`` and its missing parents; the ones made, deepest first."""
+    missing = []
+    while not folder.exists() and folder != folder.parent:
+        missing.append(folder)
+        folder = folder.parent
+    try:
+        for path in reversed(missing):
+            path.mkdir(exist_ok=True)
+    except BaseException:
+        _remove_empty(missing)
+        raise
+    return missing
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    """Remove ``folders`` (deepest first) while they are empty."""
+    for folder in folders:
+        try:
+            folder.rmdir()
+        except FileNotFoundError:
+            continue
+        except OSError:
+            return
+
+
+def _fresh(folder: Path, prefix: str, make):
+    """``make(path)`` on a new name ``folder/<prefix><random>``: ``(path, what make returned)``."""
+    for _ in range(100):
+        path = folder / f"{prefix}{secrets.token_hex(4)}"
+        try:
+            return path, make(path)
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"no free temporary name in {folder}")
 
 
 __all__ = ["BuildResult", "build", "read_tree", "report", "solve", "validate"]
