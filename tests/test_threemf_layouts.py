@@ -81,7 +81,7 @@ def test_read_back_separates_the_part_from_its_modifiers(plates):
     for obj, item in zip(read_3mf(plates["files"]["sixth-tpu-orca.3mf"]), plates["tpu"]):
         assert obj.name == item.name and len(obj.faces) == len(item.faces)
         assert [m.settings["orcaslicer"]["sparse_infill_density"] for m in obj.modifiers] == ["100%", "100%"]
-        assert obj.infill["orcaslicer"] == f"{item.infill_pct:g}%"
+        assert obj.infill == {"orcaslicer": f"{item.infill_pct:g}%", "cura": f"{item.infill_pct:g}"}
 
 
 def test_tab_boxes_sit_inside_the_flexure_and_cover_its_tabs(plates):

@@ -40,7 +40,7 @@ class ThreeMFObject:
     vertices_mm: np.ndarray  # object (local) frame, the model part only
     faces: np.ndarray
     transform: np.ndarray  # 4 × 4 column-vector placement of its build item
-    infill: Mapping[str, str | None]  # slicer -> the value as written, or None
+    infill: Mapping[str, str | None]  # slicer -> the value as written, or None; only slicers the file is for
     settings: Mapping[str, Mapping[str, str]] = field(default_factory=dict)  # slicer -> object settings
     modifiers: tuple[ThreeMFRegion, ...] = ()
 
@@ -150,9 +150,11 @@ def read_3mf(data: bytes) -> tuple[ThreeMFObject, ...]:
                 raise ExportError(f"not a readable 3MF package (object {object_id} has no model part)")
         settings = {"prusaslicer": {k: v for k, v in prusa_object.items() if k != "name"},
                     "orcaslicer": {k: v for k, v in orca_object.items() if k != "name"}, "cura": body_cura}
+        present = {"prusaslicer": PRUSA_MODEL_CONFIG_PATH in texts, "orcaslicer": ORCA_MODEL_CONFIG_PATH in texts,
+                   "cura": True}  # a slicer whose file the package lacks has no say about its infill
         objects.append(ThreeMFObject(
             object_id=object_id, name=element.get("name", ""), vertices_mm=vertices, faces=faces,
             transform=_parse_transform(item.get("transform")),
-            infill={slicer: settings[slicer].get(key) for slicer, key in _INFILL_KEYS.items()},
+            infill={slicer: settings[slicer].get(key) for slicer, key in _INFILL_KEYS.items() if present[slicer]},
             settings=settings, modifiers=tuple(regions)))
     return tuple(objects)
