@@ -25,18 +25,12 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
 from conftest import SIXTH  # noqa: E402
-from fidelity import built_parts, flexure_figures, flexure_plate, table  # noqa: E402
+from fidelity import built_parts, flexure_figures, table, write_ini, write_tpu_plate  # noqa: E402
 from gcode import PRUSA_FEATURES, parse_toolpath  # noqa: E402
 from slicers import slice_file  # noqa: E402
 from test_print_fidelity import HOSTILE  # noqa: E402
 
 from fabgen.export.plate import layout_plate  # noqa: E402
-from fabgen.export.slicer_profile import (  # noqa: E402
-    export_prusa_ini,
-    plate_print_config,
-    profile_template,
-    profile_values,
-)
 from fabgen.export.threemf import export_3mf  # noqa: E402
 from fabgen.pipeline import build  # noqa: E402
 
@@ -48,15 +42,8 @@ def main() -> None:
         parts = {p.name: p for p in built_parts(folder)}
         flexures = [p for p in parts.values() if p.role == "flexure"]
         height = 0.25
-        items = flexure_plate(list(parts.values()), height)
-        plate = work / "sixth-tpu.3mf"
-        plate.write_bytes(export_3mf(items, plate_name="sixth-tpu",
-                                     print_config=plate_print_config("tpu", layer_height_mm=height)))
-        own = work / "prusaslicer-tpu-plate.ini"
-        own.write_bytes(export_prusa_ini(profile_template("prusaslicer", "tpu"),
-                                         profile_values("prusaslicer", "tpu", name=own.stem, layer_height_mm=height)))
-        hostile = work / "hostile.ini"
-        hostile.write_text("".join(f"{k} = {v}\n" for k, v in HOSTILE.items()))
+        items, plate, own = write_tpu_plate(work, list(parts.values()), height)
+        hostile = write_ini(work / "hostile.ini", HOSTILE)
         plain_items = layout_plate([(p.name, p.vertices_mm, p.faces) for p in flexures], "flat-flexure",
                                    infill_pct={p.name: p.infill_pct for p in flexures})
         plain = work / "plain.3mf"

@@ -56,6 +56,27 @@ def built_parts(folder: Path) -> list[Part]:
     return parts
 
 
+def write_tpu_plate(work: Path, parts: list[Part], layer_height_mm: float):
+    """The TPU plate (:func:`flexure_plate`) and fabgen's PrusaSlicer plate profile, written into ``work``."""
+    from fabgen.export.slicer_profile import export_prusa_ini, plate_print_config, profile_template, profile_values
+    from fabgen.export.threemf import export_3mf
+
+    items = flexure_plate(parts, layer_height_mm)
+    plate = work / "sixth-tpu.3mf"
+    plate.write_bytes(export_3mf(items, plate_name="sixth-tpu",
+                                 print_config=plate_print_config("tpu", layer_height_mm=layer_height_mm)))
+    profile = work / "prusaslicer-tpu-plate.ini"
+    profile.write_bytes(export_prusa_ini(profile_template("prusaslicer", "tpu"), profile_values(
+        "prusaslicer", "tpu", name=profile.stem, layer_height_mm=layer_height_mm)))
+    return items, plate, profile
+
+
+def write_ini(path: Path, settings: dict[str, str]) -> Path:
+    """A PrusaSlicer ``.ini`` of ``key = value`` lines."""
+    path.write_text("".join(f"{key} = {value}\n" for key, value in settings.items()))
+    return path
+
+
 def tabs_of(part: Part, extruder: int | None = None):
     shape = part.shape
     return tab_modifiers(shape["length_mm"], shape["tab_mm"], shape["thickness_mm"], shape["width_mm"],

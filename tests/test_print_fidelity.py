@@ -21,12 +21,11 @@ from __future__ import annotations
 import pytest
 from conftest import SIXTH
 from fidelity import (built_parts, flexure_figures, flexure_plate, free_fill_filament_mm, solid_fill_filament_mm,
-                      table)
+                      table, write_ini, write_tpu_plate)
 from gcode import PRUSA_FEATURES, config_values, parse_toolpath
 from slicers import prusa_slicer, slice_file
 
 from fabgen.export.plate import layout_plate
-from fabgen.export.slicer_profile import export_prusa_ini, plate_print_config, profile_template, profile_values
 from fabgen.export.threemf import export_3mf
 from fabgen.materials.process import whole_layer_height_mm
 from fabgen.pipeline import build
@@ -49,11 +48,6 @@ AFFINE_OFFSET_PP = 2.3
 """PrusaSlicer's sparse infill is affine in the density (slicer notes): ``∝ infill + 2.3 pp``."""
 
 
-def _ini(path, settings: dict[str, str]):
-    path.write_text("".join(f"{key} = {value}\n" for key, value in settings.items()))
-    return path
-
-
 @pytest.fixture(scope="module")
 def fidelity(tmp_path_factory):
     prusa_slicer()
@@ -62,14 +56,8 @@ def fidelity(tmp_path_factory):
     parts = {p.name: p for p in built_parts(folder)}
     thickness = next(p.shape["thickness_mm"] for p in parts.values() if p.role == "flexure")
     height = whole_layer_height_mm(thickness).layer_height_mm
-    items = flexure_plate(list(parts.values()), height)
-    plate = work / "sixth-tpu.3mf"
-    plate.write_bytes(export_3mf(items, plate_name="sixth-tpu",
-                                 print_config=plate_print_config("tpu", layer_height_mm=height)))
-    own = work / "prusaslicer-tpu-plate.ini"
-    own.write_bytes(export_prusa_ini(profile_template("prusaslicer", "tpu"),
-                                     profile_values("prusaslicer", "tpu", name=own.stem, layer_height_mm=height)))
-    hostile = _ini(work / "hostile.ini", HOSTILE)
+    items, plate, own = write_tpu_plate(work, list(parts.values()), height)
+    hostile = write_ini(work / "hostile.ini", HOSTILE)
     figures, texts = {}, {}
     for label, profile in (("fabgen", own), ("hostile", hostile)):
         text, _ = slice_file(plate, work / f"{label}.gcode", "--load", str(profile))
@@ -109,7 +97,7 @@ def test_plain_geometry_under_the_same_profile_is_mostly_solid(fidelity, tmp_pat
         "flat-flexure", infill_pct={n: p.infill_pct for n, p in fidelity["parts"].items() if p.role == "flexure"})]
     plate = tmp_path / "plain.3mf"
     plate.write_bytes(export_3mf(items, plate_name="plain"))
-    text, _ = slice_file(plate, tmp_path / "plain.gcode", "--load", str(_ini(tmp_path / "h.ini", HOSTILE)))
+    text, _ = slice_file(plate, tmp_path / "plain.gcode", "--load", str(write_ini(tmp_path / "h.ini", HOSTILE)))
     path = parse_toolpath(text)
     rows = _by_infill({i.name: flexure_figures(path, i, fidelity["parts"][i.name], PRUSA_FEATURES) for i in items})
     print("\n" + table(rows, "PrusaSlicer 2.5, hostile profile, infill alone per object (before issue 9)"))
@@ -175,7 +163,7 @@ def test_without_modifiers_the_tabs_print_at_the_flexures_infill(fidelity, tmp_p
 
 def test_first_layer_height_is_plate_wide_so_profiles_must_keep_it(fidelity, tmp_path):
     """PrusaSlicer takes the first layer from the whole-plate configuration, never from the object."""
-    thin_first = _ini(tmp_path / "thin-first.ini", {**HOSTILE, "first_layer_height": "0.2"})
+    thin_first = write_ini(tmp_path / "thin-first.ini", {**HOSTILE, "first_layer_height": "0.2"})
     text, _ = slice_file(fidelity["plate"], tmp_path / "thin-first.gcode", "--load", str(thin_first))
     path = parse_toolpath(text)
     height = fidelity["height"]
