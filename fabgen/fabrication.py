@@ -296,8 +296,7 @@ def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
     for name, (plan, part) in parts.items():
         transform = _print_transform(part.vertices_mm, ORIENTATION[plan.role])
         transforms[name] = transform
-        placed = part.vertices_mm @ transform[:3, :3].T + transform[:3, 3]
-        files[f"parts/{name}.stl"] = export_stl(placed, part.faces, header=f"fabgen {name}")
+        files[f"parts/{name}.stl"] = export_stl(part, transform)
     plates = []
     for material, roles, orientation in (
             ("tpu", (PartRole.FLEXURE,), "flat-flexure"),

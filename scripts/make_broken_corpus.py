@@ -16,6 +16,7 @@ import json
 import shutil
 import tempfile
 import zipfile
+from types import SimpleNamespace
 from dataclasses import replace
 from pathlib import Path
 
@@ -52,9 +53,8 @@ def _stl(files, name):
 
 
 def _put(files, name, vertices, faces):
-    t = _transform(files, name)
-    placed = vertices @ t[:3, :3].T + t[:3, 3]
-    return {f"{PARTS}/{name}.stl": export_stl(placed, faces, header=f"broken {name}")}
+    mesh = SimpleNamespace(name=name, vertices_mm=vertices, faces=faces)
+    return {f"{PARTS}/{name}.stl": export_stl(mesh, _transform(files, name), header=f"broken {name}")}
 
 
 def hole(files):

@@ -14,6 +14,8 @@ first test shows what that does to metadata that carries the density alone.
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from conftest import SIXTH
@@ -56,7 +58,7 @@ def _region_fill(path, label: str, layers: int) -> tuple[float, float]:
 
 
 def _stl(path, vertices, faces):
-    path.write_bytes(export_stl(vertices, faces, header=f"fabgen {path.stem}"))
+    path.write_bytes(export_stl(SimpleNamespace(name=path.stem, vertices_mm=vertices, faces=faces)))
     return path
 
 

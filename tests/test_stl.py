@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import struct
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -25,7 +26,7 @@ def part():
 
 
 def test_round_trip_through_trimesh(part):
-    data = export_stl(part.vertices_mm, part.faces)
+    data = export_stl(part)
     mesh = trimesh.load(io.BytesIO(data), file_type="stl")
     assert len(mesh.faces) == len(part.faces)
     assert mesh.is_volume
@@ -34,7 +35,7 @@ def test_round_trip_through_trimesh(part):
 
 
 def test_layout(part):
-    data = export_stl(part.vertices_mm, part.faces, header="fabgen link_2")
+    data = export_stl(part)
     m = len(part.faces)
     assert len(data) == 84 + 50 * m
     assert data[:80] == b"fabgen link_2".ljust(80, b" ")
@@ -49,7 +50,7 @@ def test_layout(part):
 
 
 def test_normals_point_outwards(part):
-    data = export_stl(part.vertices_mm, part.faces)
+    data = export_stl(part)
     records = np.frombuffer(data, dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")], offset=84)
     centroid = part.vertices_mm.mean(axis=0)
     # signed volume from the stored triangles, oriented by the stored normals' winding
@@ -59,34 +60,49 @@ def test_normals_point_outwards(part):
 
 
 def test_is_deterministic(part):
-    assert export_stl(part.vertices_mm, part.faces) == export_stl(part.vertices_mm, part.faces)
+    assert export_stl(part) == export_stl(part)
+
+
+def mesh(vertices, faces, name="test"):
+    return SimpleNamespace(name=name, vertices_mm=np.asarray(vertices), faces=np.asarray(faces))
+
+
+def test_a_transform_places_the_part_and_the_name_is_the_header(part):
+    shift = np.eye(4)
+    shift[:3, :3] = [[0, 1, 0], [0, 0, 1], [1, 0, 0]]
+    shift[:3, 3] = (1.0, 2.0, 3.0)
+    data = export_stl(part, shift)
+    assert data[:80] == b"fabgen link_2".ljust(80, b" ")
+    corners = np.frombuffer(data, dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")], offset=84)["v"]
+    expected = part.vertices_mm[part.faces] @ shift[:3, :3].T + shift[:3, 3]
+    assert np.allclose(corners, expected, atol=1e-5)
 
 
 def test_empty_mesh():
-    data = export_stl(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64))
+    data = export_stl(mesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)))
     assert len(data) == 84 and data[80:] == b"\0\0\0\0"
 
 
 @pytest.mark.parametrize("header", ["x" * 81, "solid fabgen", "café"])
 def test_bad_header_raises(header):
     with pytest.raises(ExportError):
-        export_stl(np.eye(3), np.array([[0, 1, 2]]), header=header)
+        export_stl(mesh(np.eye(3), [[0, 1, 2]]), header=header)
 
 
 def test_bad_arrays_raise():
     with pytest.raises(ExportError):
-        export_stl(np.eye(3), np.array([[0, 1, 3]]))
+        export_stl(mesh(np.eye(3), [[0, 1, 3]]))
     with pytest.raises(ExportError):
-        export_stl(np.eye(3)[:, :2], np.array([[0, 1, 2]]))
+        export_stl(mesh(np.eye(3)[:, :2], [[0, 1, 2]]))
     with pytest.raises(ExportError):
-        export_stl(np.eye(3), np.array([[0.0, 1.0, 2.0]]))
+        export_stl(mesh(np.eye(3), np.array([[0.0, 1.0, 2.0]])))
 
 
 def test_read_stl_round_trip_merges_corners():
     from fabgen.export.stl import read_stl
 
     box = trimesh.creation.box(extents=(1.0, 2.0, 3.0))
-    data = export_stl(np.asarray(box.vertices), np.asarray(box.faces))
+    data = export_stl(mesh(np.asarray(box.vertices), np.asarray(box.faces)))
     vertices, faces = read_stl(data)
     assert len(vertices) == 8 and faces.shape == (12, 3)
     assert np.allclose(trimesh.Trimesh(vertices, faces, process=False).volume, 6.0)

@@ -149,7 +149,16 @@ def _num(value: float) -> str:
     return "0" if text in ("-0", "0") else text
 
 
-def _pct(value: float, slicer: str) -> str:
+def format_infill(infill_pct: float, slicer: str) -> str:
+    """A density in a slicer's own form: ``"33.6%"`` for PrusaSlicer and Orca, ``"33.6"`` for Cura.
+
+    The one percent formatter of every file fabgen writes. PrusaSlicer reads a
+    ``fill_density`` without ``%`` as a legacy fraction (``"40"`` would become
+    4000 %), so the sign is never left out there. Raises ExportError outside 0-100 %.
+    """
+    value = float(infill_pct)
+    if not (math.isfinite(value) and 0.0 <= value <= 100.0):
+        raise ExportError(f"infill {infill_pct!r} % is outside 0-100 %")
     text = _num(value)
     return text if slicer == "cura" else text + "%"
 
@@ -215,7 +224,7 @@ def _keyed(intent: PrintIntent, slicer: str, scope: str) -> dict[str, str]:
         out.update({**anywhere, **_ANCHORS[slicer], **(object_level if scope != "volume" else {})})
     if intent.infill_pct is not None:
         out[{"prusaslicer": "fill_density", "orcaslicer": "sparse_infill_density"}[slicer]] = \
-            _pct(intent.infill_pct, slicer)
+            format_infill(intent.infill_pct, slicer)
     if intent.extruder is not None:
         out["extruder"] = str(intent.extruder)
     return out
@@ -273,7 +282,7 @@ def _cura(intent: PrintIntent, scope: str) -> dict[str, str]:
         out.update({"skin_edge_support_layers": "0", "roofing_layer_count": "0", "infill_wall_line_count": "0",
                     "fill_outline_gaps": "False", "infill_support_enabled": "False", **_ANCHORS["cura"]})
     if intent.infill_pct is not None:
-        out["infill_sparse_density"] = _pct(intent.infill_pct, "cura")
+        out["infill_sparse_density"] = format_infill(intent.infill_pct, "cura")
         if width is not None:
             out["infill_line_distance"] = _num(cura_line_distance_mm(intent.infill_pct, width, pattern or "lines"))
     if intent.infill_mesh:  # Cura's advice: an infill mesh prints no walls and no skins of its own

@@ -35,7 +35,7 @@ from pathlib import Path
 from types import MappingProxyType
 
 from fabgen.errors import ExportError, FieldError
-from fabgen.export.print_intent import PrintIntent, flexure_intent, slicer_settings
+from fabgen.export.print_intent import PrintIntent, flexure_intent, format_infill, slicer_settings
 from fabgen.export.print_process import (  # noqa: F401 - re-exported, the settings' former home
     ABS_FILAMENT_SETTINGS,
     ABS_PRINT_SETTINGS,
@@ -102,20 +102,6 @@ def _check(slicer: str, material: str | None = None) -> None:
         raise ExportError(f"unknown slicer {slicer!r}, expected one of {', '.join(SLICERS)}")
     if material is not None and material not in MATERIALS:
         raise ExportError(f"unknown material {material!r}, expected one of {', '.join(MATERIALS)}")
-
-
-def format_infill(infill_pct: float, slicer: str) -> str:
-    """A density in a slicer's own form: ``"33.6%"`` for PrusaSlicer and Orca, ``"33.6"`` for Cura.
-
-    PrusaSlicer reads a ``fill_density`` without ``%`` as a legacy fraction
-    (``"40"`` would become 4000 %), so the sign is never left out there.
-    """
-    _check(slicer)
-    value = float(infill_pct)
-    if not (math.isfinite(value) and 0.0 <= value <= 100.0):
-        raise ExportError(f"infill {infill_pct!r} % is outside 0-100 %")
-    text = f"{value:.6g}"
-    return text if slicer == "cura" else text + "%"
 
 
 def flexure_layer_height_mm(thickness_mm: float, nozzle_mm: float = DEFAULT_NOZZLE_MM,
@@ -240,6 +226,7 @@ def profile_values(slicer: str, material: str, infill_pct: float | None = None,
             values.update(ABS_FILAMENT_SETTINGS[slicer])
     if material != "multi":
         if infill_pct is not None:
+            _check(slicer)
             values[INFILL_KEY[slicer]] = format_infill(infill_pct, slicer)
         else:
             values.setdefault(INFILL_KEY[slicer], format_infill(PLATE_DEFAULT_INFILL_PCT, slicer))

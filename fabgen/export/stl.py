@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 
 from fabgen.errors import ExportError
@@ -25,18 +27,33 @@ def _header(text: str) -> bytes:
     return raw.ljust(HEADER_BYTES, b" ")
 
 
-def export_stl(vertices_mm: np.ndarray, faces: np.ndarray, header: str = "fabgen") -> bytes:
-    """Serialise a triangle mesh as binary STL.
+class Mesh(Protocol):
+    """What the exporters take: a named triangle mesh, e.g. :class:`fabgen.geometry.Part`."""
+
+    name: str
+    vertices_mm: np.ndarray  # (N, 3), mm
+    faces: np.ndarray  # (M, 3) vertex indices, counter-clockwise seen from outside
+
+
+def export_stl(part: Mesh, transform: np.ndarray | None = None, header: str | None = None) -> bytes:
+    """Serialise a part's mesh as binary STL.
 
     Args:
-        vertices_mm: (N, 3) vertex positions in mm.
-        faces: (M, 3) vertex indices, counter-clockwise seen from outside.
-        header: ASCII text for the 80-byte header (padded with spaces).
+        part: The part (its ``vertices_mm`` and ``faces``; ``name`` gives the default header).
+        transform: 4 × 4 placement applied to the vertices first (e.g. the part's print
+            orientation), or None to write the part in its own frame.
+        header: ASCII text for the 80-byte header (padded with spaces); default
+            ``"fabgen <name>"``.
 
     Returns:
         ``84 + 50 * M`` bytes: header, uint32 facet count, then per facet the
         unit normal, three vertices (float32) and a zero uint16.
     """
+    vertices_mm, faces = part.vertices_mm, part.faces
+    header = f"fabgen {part.name}" if header is None else header
+    if transform is not None:
+        m = np.asarray(transform, dtype=np.float64)
+        vertices_mm = np.asarray(vertices_mm, dtype=np.float64) @ m[:3, :3].T + m[:3, 3]
     vertices = np.asarray(vertices_mm, dtype=np.float64)
     tris = np.asarray(faces)
     if vertices.ndim != 2 or vertices.shape[1] != 3:

@@ -84,7 +84,7 @@ import numpy as np
 
 from fabgen.errors import ExportError
 from fabgen.export.plate import PlateItem
-from fabgen.export.print_intent import slicer_settings
+from fabgen.export.print_intent import format_infill, slicer_settings
 
 CORE_NS = "http://schemas.microsoft.com/3dmanufacturing/core/2015/02"
 CURA_NS = "http://software.ultimaker.com/xml/cura/3mf/2015/10"
@@ -129,14 +129,6 @@ def format_number(value: float) -> str:
         return "0"
     text = repr(number)
     return text.removesuffix(".0")
-
-
-def format_percent(infill_pct: float) -> str:
-    """An infill density as text without a sign (``33.6``), checked to be in 0-100."""
-    value = float(infill_pct)
-    if not (math.isfinite(value) and 0.0 <= value <= 100.0):
-        raise ExportError(f"infill {infill_pct!r} % is outside 0-100 %")
-    return f"{value:.6g}"
 
 
 def format_transform(transform: np.ndarray) -> str:
@@ -189,7 +181,7 @@ def _check_items(items: Sequence[PlateItem], plate_name: str) -> None:
         where = f"plate {plate_name!r}, object {item.name!r}"
         _check_mesh(item.vertices_mm, item.faces, where)
         if item.infill_pct is not None:
-            format_percent(item.infill_pct)
+            format_infill(item.infill_pct, "cura")  # in 0-100 %, or ExportError
         item.settings  # noqa: B018 - raises when infill_pct and the intent disagree
         regions = [m.name for m in item.modifiers]
         if len(set(regions)) != len(regions) or not all(regions) or item.name in regions:
