@@ -14,6 +14,22 @@ SECOND = TEMPLATES / "second-synergy.yaml"
 PAPER_FIRST_SYNERGY = (6.6, 7.7, 9.2, 11.5, 15.3, 23.1, 46.1)
 
 
+def plain_flexures(folder: Path) -> Path:
+    """The template with plain flexure plates (no pin holes, no labels) and no fit coupon, in ``folder``.
+
+    For the tests of slicer settings, whose figures assume a flexure is a plain
+    plate; tests/test_assembly_print.py slices the parts with their features.
+    """
+    for csv in TEMPLATES.glob("*.csv"):
+        shutil.copy(csv, folder / csv.name)
+    path = folder / SIXTH.name
+    path.write_text(SIXTH.read_text() + PLAIN_ASSEMBLY)
+    return path
+
+
+PLAIN_ASSEMBLY = "assembly: {pin: {enabled: false}, labels: {enabled: false}, coupon: false}\n"
+
+
 @pytest.fixture
 def design_copy(tmp_path):
     """Copy a template (and its trajectories) into tmp_path, optionally editing its text."""

@@ -18,7 +18,7 @@ ALLOWED = {
     "materials": LEAVES | {"materials"},
     "mechanics": LEAVES | {"mechanics"},
     "geometry": LEAVES | {"geometry"},
-    "export": LEAVES | {"export"},
+    "export": LEAVES | {"export", "materials"},  # the whole-layer rule of materials/process.py
     "manifest": LEAVES | {"manifest", "geometry"},  # the shape records only: see ONLY_SUBMODULES
     "design": LEAVES | {"design", "materials"},
     "solution": LEAVES | {"design", "materials", "mechanics"},

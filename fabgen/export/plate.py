@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fabgen.errors import ExportError
+from fabgen.export.print_intent import PrintIntent
 
 ORIENTATIONS = ("flat-flexure", "link-upright", "link-side")
 
@@ -44,6 +45,20 @@ ROTATION = {
 
 
 @dataclass(frozen=True, eq=False)
+class Modifier:
+    """A settings region of a part: a closed mesh in the part's local frame and what prints inside it.
+
+    Written as a PrusaSlicer modifier volume, an Orca/Bambu ``modifier_part``
+    and a Cura infill mesh (see :mod:`fabgen.export.threemf`).
+    """
+
+    name: str
+    vertices_mm: np.ndarray
+    faces: np.ndarray
+    intent: PrintIntent
+
+
+@dataclass(frozen=True, eq=False)
 class PlateItem:
     """One part placed on a plate.
 
@@ -55,6 +70,10 @@ class PlateItem:
             ``build = transform @ [x, y, z, 1]``.
         infill_pct: The part's own sparse-infill density (0-100), or None to
             use the plate's print configuration.
+        intent: Every per-object setting of the part (see
+            :class:`~fabgen.export.print_intent.PrintIntent`); its
+            ``infill_pct`` must agree with ``infill_pct`` when both are given.
+        modifiers: Settings regions of the part (e.g. its solid tabs).
     """
 
     name: str
@@ -62,6 +81,19 @@ class PlateItem:
     faces: np.ndarray
     transform: np.ndarray
     infill_pct: float | None = None
+    intent: PrintIntent | None = None
+    modifiers: tuple[Modifier, ...] = ()
+
+    @property
+    def settings(self) -> PrintIntent:
+        """The per-object intent, with ``infill_pct`` folded in (empty when nothing is set)."""
+        intent = self.intent or PrintIntent()
+        if self.infill_pct is None or intent.infill_pct == self.infill_pct:
+            return intent
+        if intent.infill_pct is not None:
+            raise ExportError(f"object {self.name!r}: infill_pct {self.infill_pct:g} % disagrees with its "
+                              f"intent's {intent.infill_pct:g} %")
+        return intent.with_(infill_pct=float(self.infill_pct))
 
     def placed_vertices_mm(self) -> np.ndarray:
         """Vertices in build (plate) coordinates."""
@@ -86,6 +118,49 @@ def orient_for_print(vertices_mm: np.ndarray, orientation: str) -> np.ndarray:
     rotated = np.asarray(vertices_mm, dtype=np.float64) @ ROTATION[orientation].T
     rotated[:, 2] -= rotated[:, 2].min()
     return rotated
+
+
+def box_mesh(low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A closed axis-aligned box: 8 vertices and 12 outward (counter-clockwise) triangles."""
+    low, high = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
+    vertices = np.array([[(low, high)[i >> 2 & 1][0], (low, high)[i >> 1 & 1][1], (low, high)[i & 1][2]]
+                         for i in range(8)])
+    faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                      [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]], dtype=np.int64)
+    return vertices, faces
+
+
+TAB_INSET_MM = 0.01
+"""How far a tab modifier stays inside the flexure's outer faces.
+
+Inside, not flush or beyond: a slicer that reads the plate's mesh without its
+PrusaSlicer volume table (Cura, Orca, trimesh) sees the box as a shell nested
+inside the flexure, which unions away, instead of a part that sticks out.
+The 0.01 mm band it leaves lies under the flexure's perimeter, so the infill
+regions are the same.
+"""
+
+
+def tab_modifiers(length_mm: float, tab_mm: float, thickness_mm: float, width_mm: float,
+                  intent: PrintIntent, name: str = "tab") -> tuple[Modifier, Modifier]:
+    """The two tab regions of a flat flexure (``FlexureShape`` frame) as modifier boxes.
+
+    The flexure is x in [0, l + 2 tab], y in [-t/2, t/2], z in [-w/2, w/2];
+    each box covers a first or last ``tab_mm`` along x, the full width and
+    thickness (less :data:`TAB_INSET_MM` at the outer faces), so only the free
+    length ``l`` between them keeps the object's own infill.
+    """
+    values = [float(v) for v in (length_mm, tab_mm, thickness_mm, width_mm)]
+    if not all(np.isfinite(values)) or min(values) <= 2 * TAB_INSET_MM:
+        raise ExportError(f"tab modifiers need positive flexure dimensions, got {values}")
+    length, tab, thickness, width = values
+    inset = TAB_INSET_MM
+    side = np.array([thickness / 2 - inset, width / 2 - inset])
+    boxes = []
+    for suffix, (x0, x1) in (("proximal", (inset, tab)), ("distal", (length + tab, length + 2 * tab - inset))):
+        vertices, faces = box_mesh(np.array([x0, -side[0], -side[1]]), np.array([x1, side[0], side[1]]))
+        boxes.append(Modifier(f"{name}-{suffix}", _read_only(vertices), _read_only(faces), intent))
+    return boxes[0], boxes[1]
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:
@@ -139,7 +214,7 @@ def _pack(size_xy: np.ndarray, usable: np.ndarray, gap_mm: float) -> list[list[l
     return plates
 
 
-def _check_inputs(parts, orientations: Mapping[str, str], infill: Mapping[str, float], bed: np.ndarray,
+def _check_inputs(parts, orientations: Mapping[str, str], named: set[str], bed: np.ndarray,
                   gap_mm: float, plate_name: str) -> None:
     for orientation in orientations.values():
         if orientation not in ROTATION:
@@ -155,15 +230,17 @@ def _check_inputs(parts, orientations: Mapping[str, str], infill: Mapping[str, f
     missing = [name for name in names if name not in orientations]
     if missing:
         raise ExportError(f"plate {plate_name!r}: no orientation for {missing}")
-    unknown = sorted(set(infill) - set(names))
+    unknown = sorted(named - set(names))
     if unknown:
-        raise ExportError(f"plate {plate_name!r}: infill given for parts not on the plate: {unknown}")
+        raise ExportError(f"plate {plate_name!r}: infill or settings given for parts not on the plate: {unknown}")
 
 
 def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientation: str | Mapping[str, str], *,
                   infill_pct: Mapping[str, float] | None = None,
                   bed_mm: tuple[float, float] = (200.0, 200.0), gap_mm: float = 5.0,
-                  plate_name: str = "plate") -> tuple[tuple[PlateItem, ...], ...]:
+                  plate_name: str = "plate", intent: Mapping[str, PrintIntent] | None = None,
+                  modifiers: Mapping[str, Sequence[Modifier]] | None = None
+                  ) -> tuple[tuple[PlateItem, ...], ...]:
     """Orient every part, rest it on z = 0 and pack the parts in rows on as many plates as they need.
 
     Parts are placed in the given order, left to right (+x), rows stacked
@@ -177,6 +254,8 @@ def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientati
         orientation: ``"flat-flexure"``, ``"link-upright"`` or ``"link-side"`` (see the module
             docstring), or one of them per part name (a mixed plate).
         infill_pct: Per-part infill density by name; parts not named get None.
+        intent: Per-part settings by name (:attr:`PlateItem.intent`).
+        modifiers: Per-part settings regions by name, in the part's local frame.
         bed_mm: Bed size ``(x, y)``; the bed is ``[0, x] × [0, y]``.
         gap_mm: Clearance between parts and to the bed edge.
         plate_name: Name used in error messages, e.g. ``"sixth-tpu"``.
@@ -190,9 +269,10 @@ def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientati
     """
     bed = np.array(bed_mm, dtype=np.float64)
     infill = dict(infill_pct or {})
+    intents, regions = dict(intent or {}), {name: tuple(m) for name, m in (modifiers or {}).items()}
     names = [name for name, _, _ in parts]
     orientations = dict(orientation) if isinstance(orientation, Mapping) else dict.fromkeys(names, orientation)
-    _check_inputs(parts, orientations, infill, bed, gap_mm, plate_name)
+    _check_inputs(parts, orientations, set(infill) | set(intents) | set(regions), bed, gap_mm, plate_name)
     meshes, low, size = _footprints(parts, [ROTATION[orientations[n]] for n in names], plate_name)
     usable = bed - 2 * gap_mm
     too_big = [meshes[i][0] for i in range(len(parts)) if np.any(size[i, :2] > usable + 1e-9)]
@@ -216,7 +296,8 @@ def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientati
                 value = infill.get(name)
                 items.append(PlateItem(name=name, vertices_mm=vertices, faces=tris,
                                        transform=_read_only(transform),
-                                       infill_pct=None if value is None else float(value)))
+                                       infill_pct=None if value is None else float(value),
+                                       intent=intents.get(name), modifiers=regions.get(name, ())))
                 x += size[i, 0] + gap_mm
             y += depth + gap_mm
         plates.append(tuple(items))
@@ -225,10 +306,11 @@ def layout_plates(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientati
 
 def layout_plate(parts: Sequence[tuple[str, np.ndarray, np.ndarray]], orientation: str | Mapping[str, str], *,
                  infill_pct: Mapping[str, float] | None = None, bed_mm: tuple[float, float] = (200.0, 200.0),
-                 gap_mm: float = 5.0, plate_name: str = "plate") -> tuple[PlateItem, ...]:
+                 gap_mm: float = 5.0, plate_name: str = "plate", intent: Mapping[str, PrintIntent] | None = None,
+                 modifiers: Mapping[str, Sequence[Modifier]] | None = None) -> tuple[PlateItem, ...]:
     """:func:`layout_plates` for parts that must fit one plate (ExportError when they do not)."""
     plates = layout_plates(parts, orientation, infill_pct=infill_pct, bed_mm=bed_mm, gap_mm=gap_mm,
-                           plate_name=plate_name)
+                           plate_name=plate_name, intent=intent, modifiers=modifiers)
     if len(plates) > 1:
         bed = np.array(bed_mm, dtype=np.float64)
         raise ExportError(f"plate {plate_name!r}: {len(parts)} parts need {len(plates)} plates of "
