@@ -17,11 +17,12 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
-from .design import FingertipTrajectory, load_design
+from .design import Design, FingertipTrajectory, load_design
 from .drawing import report_files
 from .errors import ChecksFailed, ValidationInputError
 from .fabrication import Progress, no_progress, finger_files
 from .manifest import read_manifest
+from .simulation import simulation_files
 from .solution import FingerSolution, solve_finger
 from .validation import ValidationReport, validate_files
 
@@ -103,30 +104,45 @@ def build(design_path: str | Path, out_dir: str | Path = "out",
     point. Nothing is written unless every stage of every finger succeeds.
     """
     design = load_design(design_path)
+    files, solutions = design_files(design, progress, report)
+    target = Path(out_dir) / design.name
+    _write_tree(target, files)
+    return BuildResult(out_dir=target, files=tuple(target / r for r in sorted(files)),
+                       solutions=tuple(solutions))
+
+
+def design_files(design: Design, progress: Progress = no_progress,
+                 report: bool | None = None) -> tuple[dict[str, bytes], tuple[FingerSolution, ...]]:
+    """Every file of a loaded design by relative path, checked, and the fingers' solutions.
+
+    Per finger its parts, plates, profiles, manifest, MuJoCo file
+    ``<finger>/<finger>.xml`` and (see :func:`build`) report; the hand
+    ``<design>.xml`` holds every finger. Raises :class:`ChecksFailed` when a
+    check fails. Writes nothing (:func:`build` does).
+    """
     files: dict[str, bytes] = {}
-    solutions = []
+    solutions, manifests = [], []
     for finger in design.fingers:
         progress(f"{finger.name}: solving", 0, 1)
         solution = solve_finger(design, finger)
         solutions.append(solution)
         with_report = report if report is not None else isinstance(finger.target, FingertipTrajectory)
         made = finger_files(design, solution, progress)
+        manifests.append(made.manifest)
         files.update({f"{finger.name}/{relative}": data for relative, data in made.files.items()})
         if with_report:
             progress(f"{finger.name}: report", 0, 1)
             drawn = report_files(made.manifest)  # as `fabgen report` redraws it
             files.update({f"{finger.name}/report/{name}": data for name, data in drawn.items()})
+    files.update(simulation_files(design, manifests))
     progress("checking parts", 0, 1)
-    report = validate_files(files, progress)
-    if not report.passed:
-        first = report.failures[0]
+    checked = validate_files(files, progress)
+    if not checked.passed:
+        first = checked.failures[0]
         raise ChecksFailed(
-            f"{len(report.failures)} check(s) failed, nothing written; first: {first.finger}/"
+            f"{len(checked.failures)} check(s) failed, nothing written; first: {first.finger}/"
             f"{first.item} {first.check}: {first.measured} (required {first.required})")
-    target = Path(out_dir) / design.name
-    _write_tree(target, files)
-    return BuildResult(out_dir=target, files=tuple(target / r for r in sorted(files)),
-                       solutions=tuple(solutions))
+    return files, tuple(solutions)
 
 
 def read_tree(folder: str | Path) -> dict[str, bytes]:
@@ -217,4 +233,4 @@ def _fresh(folder: Path, prefix: str, make):
     raise FileExistsError(f"no free temporary name in {folder}")
 
 
-__all__ = ["BuildResult", "build", "read_tree", "report", "solve", "validate"]
+__all__ = ["BuildResult", "build", "design_files", "read_tree", "report", "solve", "validate"]

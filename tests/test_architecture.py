@@ -25,8 +25,9 @@ ALLOWED = {
     "drawing": LEAVES | {"mechanics", "export", "manifest"},
     "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
     "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest"},
+    "simulation": LEAVES | {"simulation", "design", "mechanics", "export", "manifest"},  # MuJoCo
     "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
-                          "manifest"},
+                          "manifest", "simulation"},
     "cli": LEAVES | {"pipeline"},
     "__init__": LEAVES | {"design", "pipeline"},
     "__main__": {"cli"},
@@ -35,7 +36,7 @@ ALLOWED = {
 ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"}}
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
                        "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(),
-                       "scipy": {"mechanics"}}
+                       "scipy": {"mechanics"}, "mujoco": {"simulation"}}
 
 
 def layer(path: Path) -> str:

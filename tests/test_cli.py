@@ -67,7 +67,7 @@ def test_build_summary_lines_never_wrap_in_a_pipe(long_names):
     lines = built.stdout.splitlines()
     assert lines[0].startswith(f"{LONG_FINGER}: 7 joints, tendon force ")
     assert lines[0].endswith(" mm after quantisation")
-    assert lines[1] == f"wrote 36 files to {out}"
+    assert lines[1] == f"wrote 38 files to {out}"
     assert len(lines) == 2 and built.stderr == ""  # no progress display in a pipe
 
 
@@ -132,7 +132,7 @@ def test_validate_in_a_terminal_shows_a_table_that_never_folds_names(long_names,
     assert len(rows) == total  # every check's row holds the whole finger name, none is folded
     items = {r[2] for r in rows}
     assert "link-03-straight" in items and all(re.fullmatch(r"(link|flexure|joint)-\d\d(-\w+)?|"
-                                                            r".+\.3mf", item) for item in items)
+                                                            r".+\.(3mf|xml)", item) for item in items)
     quiet = runner.invoke(app, ["validate", str(out), "-q"], env={"COLUMNS": "200"})
     assert {line.split()[0] for line in plain(quiet.stdout).splitlines() if LONG_FINGER in line} == {"FAIL"}
     # too narrow for the table: the plain lines, still whole
@@ -143,7 +143,7 @@ def test_validate_in_a_terminal_shows_a_table_that_never_folds_names(long_names,
 def test_build_through_clirunner(tmp_path):
     result = runner.invoke(app, ["build", str(SECOND), "--out", str(tmp_path), "--quiet"])
     assert result.exit_code == 0, result.output
-    assert "wrote 36 files" in result.output
+    assert "wrote 38 files" in result.output
     assert (tmp_path / "second-synergy" / "sixth" / "parts" / "link-01-crossing.stl").is_file()
 
 

@@ -297,7 +297,8 @@ def test_a_design_with_two_fingers_builds_both(design_copy, tmp_path):
     path = design_copy(SIXTH, {"      joint_trajectory: first-synergy.csv\n":
                                "      joint_trajectory: first-synergy.csv\n" + second})
     result = build(path, tmp_path / "out")
-    assert sorted(p.name for p in result.out_dir.iterdir()) == ["sixth", "thumb"]
+    assert sorted(p.name for p in result.out_dir.iterdir()) == ["sixth", "soft-sixthfinger.xml",
+                                                                "thumb"]
     assert (result.out_dir / "thumb" / "report" / "fingertip-path.png").is_file()
     assert not (result.out_dir / "sixth" / "report").exists()
     sixth, thumb = result.solutions

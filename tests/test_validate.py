@@ -43,8 +43,8 @@ def test_every_part_of_every_template_passes(tmp_path, template):
     assert {"mesh.closed", "mesh.self_intersection", "dimensions.bounds", "wall.channel",
             "wall.pocket", "wall.anchor", "tendon.path", "tendon.side", "fit.pocket",
             "motion.collision", "plate.objects", "plate.infill", "plate.layout"} <= checks
-    # 15 parts, 7 joints and 2 plates
-    assert len({r.item for r in report.results}) == 15 + 7 + 2
+    # 15 parts, 7 joints, 2 plates, the finger's MuJoCo file and the hand's
+    assert len({r.item for r in report.results}) == 15 + 7 + 2 + 2
 
 
 def test_measured_figures_match_the_geometry(good):

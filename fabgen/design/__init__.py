@@ -46,6 +46,8 @@ from ..errors import DesignError
 from ..materials import BUILTIN_TABLES, builtin_table, parse_table
 from .fields import choice, count, mapping, name, number, quoted, record, shown
 from .reading import load_yaml, read_text
+from .simulation import (MountSpec, SimulationSpec, check_nesting, mount_of, parse_mount,
+                         parse_simulation)
 from .records import (FORMAT_VERSION, LIMITS, REST_TIP_TOLERANCE_MM, ActuationSpec, Design,
                       FingerSpec, FingertipTrajectory, FlexureSpec, JointTrajectory, Limits,
                       LinkSpec, MaterialSpec, ModuleSpec, TendonSpec, straight_length_mm)
@@ -173,7 +175,7 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
             min_wall_mm: float) -> FingerSpec:
     where = f"fingers[{index}]"
     raw = mapping(raw, where, ("name", "modules", "module", "routing", "tendon_model",
-                               "actuation", "target", "design_method", "match"))
+                               "actuation", "target", "design_method", "match", "mount"))
     finger_name = name(raw.get("name"), f"{where}.name")
     finger_module = _module(raw.get("module"), defaults, f"{where}.module", min_wall_mm)
     modules = _modules(raw.get("modules"), finger_module, where, min_wall_mm)
@@ -185,7 +187,8 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
         routing=_routing(raw.get("routing", Routing.AUTO.value), f"{where}.routing", len(modules)),
         tendon_model=choice(raw.get("tendon_model", TendonModel.EXACT.value), f"{where}.tendon_model",
                             TendonModel),
-        actuation=_actuation(raw.get("actuation"), f"{where}.actuation"), target=None)
+        actuation=_actuation(raw.get("actuation"), f"{where}.actuation"), target=None,
+        mount=parse_mount(raw.get("mount"), f"{where}.mount"))
     if "joint_trajectory" in target_raw:
         for key in ("design_method", "match"):
             if key in raw:
@@ -209,7 +212,7 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
 def parse_design(text: str, path: Path) -> Design:
     """Validate the text of a design file; relative paths resolve against ``path``'s folder."""
     raw = load_yaml(text, path.name)
-    top = ("fabgen", "name", "checks", "module", "material", "fingers")
+    top = ("fabgen", "name", "checks", "module", "material", "fingers", "simulation")
     if raw is not None and not isinstance(raw, dict):
         raise DesignError("", f"{path.name}: must be a mapping of {', '.join(top)}, got {shown(raw)}")
     raw = mapping(raw, "", top)
@@ -232,8 +235,10 @@ def parse_design(text: str, path: Path) -> Design:
         if finger.name in seen:
             raise DesignError(f"fingers[{i}].name", f"duplicate finger name {finger.name!r}")
         seen.add(finger.name)
-    return Design(name=design_name, path=path, sha256=sha256(text),
-                  material=material, fingers=fingers, min_wall_mm=min_wall)
+    simulation = parse_simulation(raw.get("simulation"))
+    check_nesting(fingers, simulation)
+    return Design(name=design_name, path=path, sha256=sha256(text), material=material,
+                  fingers=fingers, min_wall_mm=min_wall, simulation=simulation)
 
 
 def load_design(path: str | Path) -> Design:
@@ -244,5 +249,6 @@ def load_design(path: str | Path) -> Design:
 
 __all__ = ["ActuationSpec", "Design", "FORMAT_VERSION", "FingerSpec", "FingertipTrajectory",
            "FlexureSpec", "JointTrajectory", "LIMITS", "Limits", "LinkSpec", "MaterialSpec",
-           "ModuleSpec", "REST_TIP_TOLERANCE_MM", "TendonSpec", "load_design", "parse_design",
+           "ModuleSpec", "MountSpec", "REST_TIP_TOLERANCE_MM", "SimulationSpec", "TendonSpec",
+           "mount_of", "load_design", "parse_design",
            "parse_fingertip_trajectory", "parse_joint_trajectory", "straight_length_mm"]

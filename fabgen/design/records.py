@@ -10,6 +10,7 @@ import numpy as np
 
 from ..enums import DesignMethod, InfillMapping, Match, Routing, ScaleMode, TendonModel
 from ..materials import MaterialTable
+from .simulation import MountSpec, SimulationSpec
 
 FORMAT_VERSION = 1
 #: how far the first fingertip sample may be from the straight finger's tip, mm
@@ -143,6 +144,7 @@ class FingerSpec:
     target: JointTrajectory | FingertipTrajectory
     design_method: DesignMethod = DesignMethod.FIT  # fingertip targets: fit or paper
     match: Match = Match.POINTS  # fit: at the target's forces, or the path's shape only
+    mount: MountSpec | None = None  # in the hand file; None: beside the previous finger
 
     @property
     def n_joints(self) -> int:
@@ -171,3 +173,4 @@ class Design:
     material: MaterialSpec
     fingers: tuple[FingerSpec, ...]
     min_wall_mm: float = 0.8  # printability: thinnest wall a part may have
+    simulation: SimulationSpec = SimulationSpec()  # the MuJoCo files

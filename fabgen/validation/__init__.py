@@ -11,7 +11,8 @@ validate`` runs them on a folder.
   manifold3d solid made once);
 - :mod:`.parts`: per part (``mesh.*``, ``dimensions.*``, ``wall.*``, ``tendon.*``);
 - :mod:`.joints`: per joint (``fit.pocket``, ``motion.collision``);
-- :mod:`.plates`: per 3MF plate (``plate.*``).
+- :mod:`.plates`: per 3MF plate (``plate.*``);
+- :mod:`.simulation`: the MuJoCo files (``simulation.*``).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from .joints import fit_check, motion_check
 from .model import CONTACT_VOLUME_MM3, DIMENSION_TOLERANCE_FRAC, FIT_TOLERANCE_MM, load_finger
 from .parts import dimension_checks, mesh_checks, tendon_checks, wall_checks
 from .plates import plate_checks
+from .simulation import finger_simulation_checks, hand_simulation_checks
 
 
 @dataclass(frozen=True)
@@ -129,6 +131,10 @@ def _finger_results(prefix: str, files: Mapping[str, bytes],
         except FabgenError as error:
             rows = [("plate.objects", False, str(error), "a readable 3MF package", {})]
         results += [_result(finger, plate.file, row) for row in rows]
+    results += [_result(finger, f"{finger}.xml", row)
+                for row in finger_simulation_checks(prefix, manifest, files)]
+    results += [_result(finger, f"{manifest.design.name}.xml", row)
+                for row in hand_simulation_checks(prefix, manifest, files)]
     return results
 
 

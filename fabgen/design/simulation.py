@@ -1,0 +1,131 @@
+"""The design's simulation fields: how the MuJoCo files model the finger, and where each finger sits.
+
+::
+
+    simulation:
+      hinges_per_flexure: 8              # N hinges of stiffness N·k model one flexure (default 8)
+      gravity_m_per_s2: [0, -9.81, 0]    # in the hand's frame; default [0, 0, 0]: off, as the
+                                         # paper's statics (and fabgen's prediction) ignore it
+    fingers:
+      - name: sixth
+        mount: {pos_mm: [0, 0, 30], rpy_deg: [0, 0, 90]}   # the finger's base frame in the hand
+
+``mount`` places a finger's base frame (the finger frame of the manifest) in
+the hand file ``<design>.xml``: ``pos_mm`` its origin, ``rpy_deg`` roll, pitch
+and yaw about the hand's fixed x, y and z axes, applied in that order
+(``R = Rz(yaw) Ry(pitch) Rx(roll)``). A finger without a mount stands beside
+the previous one along z (:func:`mount_of`). Gravity is one vector in the
+hand's frame; each finger's own file gets it in that finger's base frame,
+``R^T g``, so both files simulate the same thing.
+
+MuJoCo's XML reader (tinyxml2) refuses elements nested 500 deep (measured
+with mujoco 4.0.1: 495 nested bodies load, 497 do not), and each flexure
+nests ``N + 1`` bodies: :data:`MAX_BODY_DEPTH` bounds
+``1 + modules * (N + 1)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from ..errors import DesignError
+
+# .fields is imported where it is used: it needs .records, which holds these records
+
+#: deepest chain of nested bodies a finger may have (MuJoCo reads at most about 495)
+MAX_BODY_DEPTH = 490
+#: hinges per flexure; far beyond where the error stops mattering (0.0019 rad at 8)
+MAX_HINGES = 64
+#: largest gravity component, m/s²
+MAX_GRAVITY_M_PER_S2 = 1000.0
+#: largest mount offset, mm
+MAX_MOUNT_MM = 10_000.0
+#: gap between fingers placed side by side by default, mm
+MOUNT_GAP_MM = 5.0
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    """How the MJCF files model the fingers."""
+
+    hinges_per_flexure: int = 8
+    gravity_m_per_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)  # in the hand's frame
+
+
+@dataclass(frozen=True)
+class MountSpec:
+    """A finger's base frame in the hand: origin (mm) and roll, pitch, yaw about fixed x, y, z (deg)."""
+
+    pos_mm: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+def _vector(raw: Any, where: str, bound: float, unit: str) -> tuple[float, float, float]:
+    from .fields import number, shown
+
+    if not isinstance(raw, list) or len(raw) != 3:
+        raise DesignError(where, f"must be a list of 3 numbers (x, y, z), got {shown(raw)}")
+    x, y, z = (number(v, f"{where}[{i}]", -bound, bound, unit=unit) for i, v in enumerate(raw))
+    return (x, y, z)
+
+
+def parse_simulation(raw: Any) -> SimulationSpec:
+    """The ``simulation`` mapping (every key optional)."""
+    from .fields import count, mapping
+
+    raw = mapping(raw, "simulation", ("hinges_per_flexure", "gravity_m_per_s2"))
+    defaults = SimulationSpec()
+    hinges = count(raw.get("hinges_per_flexure", defaults.hinges_per_flexure),
+                   "simulation.hinges_per_flexure", 1, MAX_HINGES, "hinges")
+    gravity = defaults.gravity_m_per_s2
+    if "gravity_m_per_s2" in raw:
+        gravity = _vector(raw["gravity_m_per_s2"], "simulation.gravity_m_per_s2",
+                          MAX_GRAVITY_M_PER_S2, " m/s²")
+    return SimulationSpec(hinges_per_flexure=hinges, gravity_m_per_s2=gravity)
+
+
+def parse_mount(raw: Any, where: str) -> MountSpec | None:
+    """A finger's ``mount`` (``None`` when not given: :func:`mount_of` places it)."""
+    from .fields import mapping
+
+    if raw is None:
+        return None
+    raw = mapping(raw, where, ("pos_mm", "rpy_deg"))
+    pos = _vector(raw["pos_mm"], f"{where}.pos_mm", MAX_MOUNT_MM, " mm") if "pos_mm" in raw \
+        else MountSpec().pos_mm
+    rpy = _vector(raw["rpy_deg"], f"{where}.rpy_deg", 360.0, " deg") if "rpy_deg" in raw \
+        else MountSpec().rpy_deg
+    return MountSpec(pos_mm=pos, rpy_deg=rpy)
+
+
+def check_nesting(fingers, simulation: SimulationSpec) -> None:
+    """Refuse a finger whose MJCF body chain MuJoCo could not read (:data:`MAX_BODY_DEPTH`)."""
+    for finger in fingers:
+        depth = 1 + finger.n_joints * (simulation.hinges_per_flexure + 1)
+        if depth > MAX_BODY_DEPTH:
+            raise DesignError("simulation.hinges_per_flexure", (
+                f"{finger.name} has {finger.n_joints} modules: with {simulation.hinges_per_flexure} "
+                f"hinges per flexure its MuJoCo file nests {depth} bodies, more than the "
+                f"{MAX_BODY_DEPTH} MuJoCo's XML reader takes"))
+
+
+def mount_of(fingers, index: int) -> MountSpec:
+    """Finger ``index``'s mount: its own, or beside the previous finger along the hand's +z, unrotated.
+
+    A default-mounted finger's base sits ``MOUNT_GAP_MM`` beyond the previous
+    finger's widest link (half of each width on either side of the gap).
+    """
+    finger = fingers[index]
+    if finger.mount is not None:
+        return finger.mount
+    if index == 0:
+        return MountSpec()
+    previous = mount_of(fingers, index - 1)
+    step = (_width_mm(fingers[index - 1]) + _width_mm(finger)) / 2 + MOUNT_GAP_MM
+    x, y, z = previous.pos_mm
+    return MountSpec(pos_mm=(x, y, z + step))
+
+
+def _width_mm(finger) -> float:
+    return max([finger.base_link.width_mm] + [m.link.width_mm for m in finger.modules])
