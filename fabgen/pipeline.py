@@ -103,7 +103,12 @@ def build(design_path: str | Path, out_dir: str | Path = "out",
     draws it for fingers with a fingertip target, where comparing paths is the
     point. Nothing is written unless every stage of every finger succeeds.
     """
-    design = load_design(design_path)
+    return build_design(load_design(design_path), out_dir, progress, report)
+
+
+def build_design(design: Design, out_dir: str | Path = "out", progress: Progress = no_progress,
+                 report: bool | None = None) -> BuildResult:
+    """:func:`build` of a design already loaded (a sweep's, with its overrides)."""
     files, solutions = design_files(design, progress, report)
     target = Path(out_dir) / design.name
     _write_tree(target, files)
@@ -194,6 +199,35 @@ def _write_file(path: Path, data: bytes) -> None:
         raise
 
 
+def write_file(path: str | Path, data: bytes) -> None:
+    """Write one whole file atomically (a sweep's table, when it starts and ends)."""
+    _write_file(Path(path), data)
+
+
+def append_line(path: str | Path, line: str) -> None:
+    """Append one line (it must end in a newline) to an existing file in a single ``write``.
+
+    The file is opened with ``O_APPEND`` and the line written by one
+    ``os.write`` of all its bytes, then synced: a process killed with SIGKILL
+    either wrote the whole line or none of it (the kernel finishes a write to a
+    regular file before the signal is acted on); only a crash of the machine
+    can leave part of a line, which the reader then drops
+    (:func:`fabgen.sweep.rows.read_table`).
+    """
+    data = line.encode("utf-8")
+    if not data.endswith(b"\n"):
+        raise ValueError("a line must end in a newline")
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | getattr(os, "O_CLOEXEC", 0))
+    try:
+        written = os.write(fd, data)
+        if written != len(data):  # a full disk: take the part back out
+            os.ftruncate(fd, os.fstat(fd).st_size - written)
+            raise OSError(f"{path}: wrote {written} of {len(data)} bytes")
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 # helpers of _write_tree and _write_file
 
 def _make_folders(folder: Path) -> list[Path]:
@@ -233,4 +267,5 @@ def _fresh(folder: Path, prefix: str, make):
     raise FileExistsError(f"no free temporary name in {folder}")
 
 
-__all__ = ["BuildResult", "build", "design_files", "read_tree", "report", "solve", "validate"]
+__all__ = ["BuildResult", "append_line", "build", "build_design", "design_files", "read_tree",
+           "report", "solve", "validate", "write_file"]

@@ -28,7 +28,8 @@ ALLOWED = {
     "simulation": LEAVES | {"simulation", "design", "mechanics", "export", "manifest"},  # MuJoCo
     "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
                           "manifest", "simulation"},
-    "cli": LEAVES | {"pipeline"},
+    "sweep": LEAVES | {"sweep", "pipeline", "design"},  # runs builds on an engine, rows to a table
+    "cli": LEAVES | {"pipeline", "sweep"},
     "__init__": LEAVES | {"design", "pipeline"},
     "__main__": {"cli"},
 }
@@ -36,7 +37,8 @@ ALLOWED = {
 ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"}}
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
                        "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(),
-                       "scipy": {"mechanics"}, "mujoco": {"simulation"}}
+                       "scipy": {"mechanics"}, "mujoco": {"simulation"},
+                       "dask": {"sweep"}, "distributed": {"sweep"}}
 
 
 def layer(path: Path) -> str:

@@ -34,5 +34,5 @@ def test_wheel_ships_the_material_table_and_the_base_profiles(tmp_path):
                  "fabgen/profiles/orcaslicer-abs-link.json", "fabgen/cli.py", "fabgen/export/threemf.py",
                  "fabgen/design/__init__.py", "fabgen/design/reading.py", "fabgen/manifest/codec.py",
                  "fabgen/validation/__init__.py", "fabgen/simulation/model.py",
-                 "fabgen/export/mjcf.py"):
+                 "fabgen/export/mjcf.py", "fabgen/sweep/engines.py"):
         assert name in names, name
