@@ -12,8 +12,8 @@ with the statics is tested in ``tests/test_mjcf.py``.
   all coupled to the first;
 - ``simulation.tendon``: the tendon runs through a site for every point of
   every link's route, and its motor's range ends at the design's force;
-- ``simulation.hand``: ``<design>.xml`` holds the finger, with a mesh of every
-  link, and the mesh files are in the build.
+- ``simulation.hand``: ``<design>.xml`` (when the folder checked holds it)
+  has the finger, with a mesh of every link, and the mesh files are in the build.
 """
 
 from __future__ import annotations
@@ -118,10 +118,11 @@ def finger_simulation_checks(prefix: str, manifest: FingerManifest,
 
 def hand_simulation_checks(prefix: str, manifest: FingerManifest,
                            files: Mapping[str, bytes]) -> list[tuple]:
-    """The row of this finger in the design's hand file (none when one finger's folder is checked)."""
-    if not prefix:
+    """The row of this finger in the design's hand file, when the folder checked has one."""
+    path = f"{manifest.design.name}.xml"
+    if not prefix or path not in files:
         return []
-    root, failed = _read(f"{manifest.design.name}.xml", files, "simulation.hand")
+    root, failed = _read(path, files, "simulation.hand")
     if root is None:
         return [failed]
     _, ok, measured, _, figures = _mesh_rows(root, manifest, "", files, prefix)
