@@ -314,3 +314,47 @@ def test_the_hand_mjcf_of_one_finger_is_the_finger_file_but_for_paths(built):
     finger = finger_mjcf(manifest, spec, mount).decode()
     hand = hand_mjcf("soft-sixthfinger", [manifest], spec, [mount]).decode()
     assert hand.replace('file="sixth/parts/', 'file="parts/').splitlines()[4:] == finger.splitlines()[4:]
+
+
+def test_a_linear_tendon_design_is_simulated_with_the_real_tendon(tmp_path, design_copy):
+    path = design_copy(SIXTH, {"tendon_model: exact": "tendon_model: linear"})
+    folder = build(path, tmp_path / "out", report=False).out_dir / "sixth"
+    manifest = read_manifest((folder / "manifest.json").read_bytes(), "sixth")
+    model, data = ms.load(folder / "sixth.xml")
+    result = ms.agreement(model, data, manifest, levels(manifest))  # against eq. (10)
+    assert result.worst_joint_rad <= JOINT_TOLERANCE_RAD
+    assert result.worst_fingertip_mm <= FINGERTIP_TOLERANCE_MM
+    # eq. (12)'s prediction in the manifest is another finger: T = h, not h cos(q/2) + l g'(q)
+    q_exact = ms.fabgen_statics(manifest, levels(manifest)[-1:])[0][0]
+    assert np.max(np.abs(q_exact - manifest.prediction.joint_angles_rad[-1])) > 0.02
+
+
+def test_a_long_finger_gets_as_many_hinges_as_mujoco_can_nest(tmp_path):
+    from fabgen.design import hinges_for
+    from fabgen.design.simulation import MAX_BODY_DEPTH
+
+    assert [hinges_for(n, SimulationSpec()) for n in (7, 54, 55, 60, 100)] == [8, 8, 7, 7, 3]
+    assert hinges_for(100, SimulationSpec(hinges_per_flexure=2)) == 2
+    n = 60
+    q = np.outer(np.linspace(0, 1, 11), np.full(n, 1.2 / n))
+    (tmp_path / "q.csv").write_text("".join(",".join(f"{v:.9g}" for v in (f, *row)) + "\n"
+                                            for f, row in zip(np.linspace(0, 1, 11), q)))
+    (tmp_path / "long.yaml").write_text(f"fabgen: 1\nname: long\nfingers:\n  - {{name: snake, "
+                                        f"modules: {n}, target: {{joint_trajectory: q.csv}}}}\n")
+    folder = build(tmp_path / "long.yaml", tmp_path / "out", report=False).out_dir
+    model, _ = ms.load(folder / "snake" / "snake.xml")
+    hand, _ = ms.load(folder / "long.xml")
+    assert model.njnt == hand.njnt == n * 7 and 1 + n * 8 <= MAX_BODY_DEPTH
+    assert model.nbody == 1 + 1 + n * 8  # the world, the base, and per module 7 hinges and a link
+
+
+def test_the_example_pulls_a_finger_and_plots_it_over_the_prediction(built, tmp_path):
+    folder, (manifest,) = built["second-synergy"]
+    png = tmp_path / "tip.png"
+    done = subprocess.run([sys.executable, str(ROOT / "examples" / "pull_tendon.py"),
+                           str(folder / "sixth" / "sixth.xml"), str(png), "--ramp", "0.5"],
+                          capture_output=True, text=True, env={"PYTHONPATH": str(ROOT), "PATH": ""})
+    assert done.returncode == 0, done.stderr
+    gap = float(done.stdout.split("within ")[1].split(" mm")[0])
+    assert gap <= FINGERTIP_TOLERANCE_MM
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

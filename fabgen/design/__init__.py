@@ -46,8 +46,8 @@ from ..errors import DesignError
 from ..materials import BUILTIN_TABLES, builtin_table, parse_table
 from .fields import choice, count, mapping, name, number, quoted, record, shown
 from .reading import load_yaml, read_text
-from .simulation import (MountSpec, SimulationSpec, check_nesting, mount_of, parse_mount,
-                         parse_simulation)
+from .simulation import (MountSpec, SimulationSpec, check_nesting, hinges_for, mount_of,
+                         parse_mount, parse_simulation)
 from .records import (FORMAT_VERSION, LIMITS, REST_TIP_TOLERANCE_MM, ActuationSpec, Design,
                       FingerSpec, FingertipTrajectory, FlexureSpec, JointTrajectory, Limits,
                       LinkSpec, MaterialSpec, ModuleSpec, TendonSpec, straight_length_mm)
@@ -250,5 +250,5 @@ def load_design(path: str | Path) -> Design:
 __all__ = ["ActuationSpec", "Design", "FORMAT_VERSION", "FingerSpec", "FingertipTrajectory",
            "FlexureSpec", "JointTrajectory", "LIMITS", "Limits", "LinkSpec", "MaterialSpec",
            "ModuleSpec", "MountSpec", "REST_TIP_TOLERANCE_MM", "SimulationSpec", "TendonSpec",
-           "mount_of", "load_design", "parse_design",
+           "hinges_for", "mount_of", "load_design", "parse_design",
            "parse_fingertip_trajectory", "parse_joint_trajectory", "straight_length_mm"]

@@ -3,7 +3,8 @@
 ::
 
     simulation:
-      hinges_per_flexure: 8              # N hinges of stiffness N·k model one flexure (default 8)
+      hinges_per_flexure: 8              # N hinges of stiffness N·k model one flexure (default:
+                                         # 8, fewer where a long finger would nest too deep)
       gravity_m_per_s2: [0, -9.81, 0]    # in the hand's frame; default [0, 0, 0]: off, as the
                                          # paper's statics (and fabgen's prediction) ignore it
     fingers:
@@ -21,7 +22,9 @@ hand's frame; each finger's own file gets it in that finger's base frame,
 MuJoCo's XML reader (tinyxml2) refuses elements nested 500 deep (measured
 with mujoco 4.0.1: 495 nested bodies load, 497 do not), and each flexure
 nests ``N + 1`` bodies: :data:`MAX_BODY_DEPTH` bounds
-``1 + modules * (N + 1)``.
+``1 + modules * (N + 1)``. A finger given no ``hinges_per_flexure`` gets
+:data:`DEFAULT_HINGES` or as many as fit (:func:`hinges_for`: 3 for 100
+modules); one given too many is refused.
 """
 
 from __future__ import annotations
@@ -41,6 +44,8 @@ MAX_HINGES = 64
 MAX_GRAVITY_M_PER_S2 = 1000.0
 #: largest mount offset, mm
 MAX_MOUNT_MM = 10_000.0
+#: hinges per flexure when the design does not say
+DEFAULT_HINGES = 8
 #: gap between fingers placed side by side by default, mm
 MOUNT_GAP_MM = 5.0
 
@@ -49,7 +54,7 @@ MOUNT_GAP_MM = 5.0
 class SimulationSpec:
     """How the MJCF files model the fingers."""
 
-    hinges_per_flexure: int = 8
+    hinges_per_flexure: int | None = None  # None: DEFAULT_HINGES, fewer where too deep (hinges_for)
     gravity_m_per_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)  # in the hand's frame
 
 
@@ -76,8 +81,9 @@ def parse_simulation(raw: Any) -> SimulationSpec:
 
     raw = mapping(raw, "simulation", ("hinges_per_flexure", "gravity_m_per_s2"))
     defaults = SimulationSpec()
-    hinges = count(raw.get("hinges_per_flexure", defaults.hinges_per_flexure),
-                   "simulation.hinges_per_flexure", 1, MAX_HINGES, "hinges")
+    hinges = raw.get("hinges_per_flexure")
+    if hinges is not None:
+        hinges = count(hinges, "simulation.hinges_per_flexure", 1, MAX_HINGES, "hinges")
     gravity = defaults.gravity_m_per_s2
     if "gravity_m_per_s2" in raw:
         gravity = _vector(raw["gravity_m_per_s2"], "simulation.gravity_m_per_s2",
@@ -99,8 +105,17 @@ def parse_mount(raw: Any, where: str) -> MountSpec | None:
     return MountSpec(pos_mm=pos, rpy_deg=rpy)
 
 
+def hinges_for(modules: int, simulation: SimulationSpec) -> int:
+    """Hinges per flexure of a finger of ``modules``: the design's, or 8 or as many as nest."""
+    if simulation.hinges_per_flexure is not None:
+        return simulation.hinges_per_flexure
+    return max(1, min(DEFAULT_HINGES, (MAX_BODY_DEPTH - 1) // modules - 1))
+
+
 def check_nesting(fingers, simulation: SimulationSpec) -> None:
-    """Refuse a finger whose MJCF body chain MuJoCo could not read (:data:`MAX_BODY_DEPTH`)."""
+    """Refuse hinges a finger's MJCF body chain could not nest (:data:`MAX_BODY_DEPTH`)."""
+    if simulation.hinges_per_flexure is None:
+        return
     for finger in fingers:
         depth = 1 + finger.n_joints * (simulation.hinges_per_flexure + 1)
         if depth > MAX_BODY_DEPTH:

@@ -139,6 +139,14 @@ def nums(values) -> str:
     return " ".join(num(v) for v in values)
 
 
+_SPECIAL = frozenset('&<>"\n\r\t')
+
+
+def _quoted(value: str) -> str:
+    """An attribute value in double quotes; escaped only when it holds a character XML reserves."""
+    return quoteattr(value) if _SPECIAL.intersection(value) else f'"{value}"'
+
+
 class _Writer:
     """Lines of indented XML, opened and closed by the caller in order."""
 
@@ -147,7 +155,7 @@ class _Writer:
         self.depth = 0
 
     def _tag(self, tag: str, attrs) -> str:
-        text = "".join(f" {k}={quoteattr(v)}" for k, v in attrs if v is not None)
+        text = "".join(f" {k}={_quoted(v)}" for k, v in attrs if v is not None)
         return f"{'  ' * self.depth}<{tag}{text}"
 
     def leaf(self, tag: str, *attrs) -> None:

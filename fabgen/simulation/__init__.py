@@ -11,20 +11,23 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..design import hinges_for
 from ..export.mjcf import MjcfModel, export_mjcf
 from ..manifest import FRAME, FingerManifest
 from .model import (COUPLING_SOLIMP, COUPLING_SOLREF, DENSITY_KG_M3, GEOM_CLASSES, SITE_SIZE_M,
                     TIMESTEP_S, finger_model, rotation_quat, rpy_rotation)
 
 
-def _comments(title: str, manifests, hinges: int) -> tuple[str, ...]:
+def _comments(title: str, manifests, simulation) -> tuple[str, ...]:
     first = manifests[0].design
+    hinges = ", ".join(f"{m.finger} {hinges_for(m.modules, simulation)}" for m in manifests)
     return (
         title,
         f"design {first.name} ({first.file}, sha256 {first.sha256})",
         "Units: m, kg, s, N, N·m/rad. Each finger's base frame: " + FRAME + "; z across the width.",
-        f"Each flexure: {hinges} hinges of stiffness {hinges} k, springref 0, at the midpoints of "
-        "equal arc segments (k: the manifest's stiffness_quantised_nmm_per_rad / 1000).",
+        f"Each flexure: N hinges of stiffness N k (N: {hinges}), springref 0, coupled to turn "
+        "together, at the midpoints of N equal arc segments (k: the manifest's "
+        "stiffness_quantised_nmm_per_rad / 1000).",
         "Pull a finger: set the ctrl of <finger>/pull to the tendon force in N (motor, gear -1).",
         f"Density ABS {DENSITY_KG_M3['abs']:g}, TPU {DENSITY_KG_M3['tpu']:g} kg/m³ (solid). Damping "
         "per hinge 2 N sqrt(k I), armature N k dt²: see fabgen.simulation.model.",
@@ -50,20 +53,19 @@ def finger_mjcf(manifest: FingerManifest, simulation, mount) -> bytes:
     """
     rotation = rpy_rotation(mount.rpy_deg)
     gravity = rotation.T @ np.asarray(simulation.gravity_m_per_s2, dtype=float)
-    parts = finger_model(manifest, simulation.hinges_per_flexure, "")
+    parts = finger_model(manifest, hinges_for(manifest.modules, simulation), "")
     title = f"fabgen: finger {manifest.finger} for MuJoCo"
-    return export_mjcf(_model(manifest.finger, _comments(title, [manifest],
-                                                         simulation.hinges_per_flexure),
-                              gravity, [parts]))
+    return export_mjcf(_model(manifest.finger, _comments(title, [manifest], simulation), gravity,
+                              [parts]))
 
 
 def hand_mjcf(name: str, manifests, simulation, mounts) -> bytes:
     """``<design>.xml``: every finger, each base fixed at its ``mount`` (meshes in ``<finger>/parts/``)."""
-    parts = [finger_model(m, simulation.hinges_per_flexure, f"{m.finger}/", mount.pos_mm,
+    parts = [finger_model(m, hinges_for(m.modules, simulation), f"{m.finger}/", mount.pos_mm,
                           rotation_quat(rpy_rotation(mount.rpy_deg)))
              for m, mount in zip(manifests, mounts)]
     title = f"fabgen: hand {name} for MuJoCo ({len(manifests)} finger(s))"
-    return export_mjcf(_model(name, _comments(title, manifests, simulation.hinges_per_flexure),
+    return export_mjcf(_model(name, _comments(title, manifests, simulation),
                               simulation.gravity_m_per_s2, parts))
 
 

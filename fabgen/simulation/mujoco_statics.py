@@ -156,13 +156,20 @@ class Agreement:
 
 
 def fabgen_statics(manifest, force_n):
-    """fabgen's joint angles (F, n), fingertip (F, 2, mm) and tendon shortening (F,, mm) at ``force_n``."""
+    """fabgen's joint angles (F, n), fingertip (F, 2, mm) and tendon shortening (F,, mm) at ``force_n``.
+
+    With the exact tendon model, eq. (10), whatever the design's: the MJCF's
+    tendon is the real one, straight between the link faces. (A design with
+    ``tendon_model: linear`` was predicted with eq. (12); MuJoCo then shows
+    what that model leaves out.)
+    """
+    from ..enums import TendonModel
     from ..mechanics.chain import Chain
     from ..mechanics.statics import solve_joint_angles_rad
 
     chain = Chain.of([p.shape.length_mm for p in manifest.flexure_parts],
                      [p.shape.tendon_offset_mm for p in manifest.link_parts[1:]],
-                     [p.shape.length_mm for p in manifest.link_parts[1:]], manifest.tendon_model)
+                     [p.shape.length_mm for p in manifest.link_parts[1:]], TendonModel.EXACT)
     sides = np.array([int(s) for s in manifest.sides], dtype=float)
     k = np.array([j.stiffness_quantised_nmm_per_rad for j in manifest.joints])
     q = solve_joint_angles_rad(chain, k, sides, np.asarray(force_n, dtype=float))

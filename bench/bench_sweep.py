@@ -1,0 +1,79 @@
+"""Throughput of ``fabgen sweep`` on its engines, and what an engine costs per design.
+
+    python bench/bench_sweep.py [--designs 100]
+
+A grid of ``--designs`` (a multiple of 10) variants of the first-synergy template (flexure length
+by tendon offset, every one of them builds) runs
+
+- in a plain loop in this process (``fabgen.sweep.task.evaluate`` one design
+  after another: no engine, no table), the floor;
+- through ``run_sweep`` on the process pool with 1 and with 2 workers;
+- through ``run_sweep`` on a Dask LocalCluster of 2 single-threaded workers.
+
+Printed: wall time, designs per second, and the overhead per design against
+the plain loop: ``(wall × workers - loop) / designs`` (the time a worker spends
+per design beyond the build itself, the engine's start included). The machine
+has 2 cores shared with other work: compare the figures of one run, not across
+runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from fabgen.sweep import load_sweep, run_sweep  # noqa: E402
+from fabgen.sweep.task import Task, evaluate  # noqa: E402
+
+
+def grid(folder: Path, designs: int) -> Path:
+    """A sweep file of 10 flexure lengths by ``designs / 10`` tendon offsets, beside the template."""
+    for path in list((ROOT / "templates").glob("*.csv")) + [ROOT / "templates" / "soft-sixthfinger.yaml"]:
+        shutil.copy(path, folder / path.name)
+    lengths = [11 + 0.25 * i for i in range(10)]
+    offsets = [5 + 1.5 * i / max(1, designs // 10 - 1) for i in range(max(1, designs // 10))]  # walls >= 0.8
+    path = folder / "bench.yaml"
+    path.write_text("fabgen_sweep: 1\nname: bench\nbase: soft-sixthfinger.yaml\ngrid:\n"
+                    f"  module.tendon.offset_mm: {[round(h, 4) for h in offsets]}\n"
+                    f"  module.flexure.length_mm: {lengths}\n")
+    return path
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--designs", type=int, default=100)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        sweep_file = grid(folder, args.designs)
+        sweep = load_sweep(sweep_file)
+        n = len(sweep.designs)
+        start = time.perf_counter()
+        rows = [evaluate(Task(str(sweep.base), d.key, d.overrides)) for d in sweep.designs]
+        loop = time.perf_counter() - start
+        outcomes = {r.outcome for r in rows}
+        print(f"{n} designs ({', '.join(sorted(outcomes))}); median build in the loop "
+              f"{sorted(r.build_s for r in rows)[n // 2]:.3f} s\n")
+        print("| engine | workers | wall (s) | designs/s | overhead per design (ms) |")
+        print("|---|---|---|---|---|")
+        print(f"| plain loop | 1 | {loop:.1f} | {n / loop:.2f} | — |")
+        for label, workers, dask in (("process pool", 1, None), ("process pool", 2, None),
+                                     ("Dask LocalCluster", 2, "local")):
+            out = folder / f"out-{label.split()[0]}-{workers}"
+            start = time.perf_counter()
+            result = run_sweep(sweep_file, out, workers=workers, dask=dask)
+            wall = time.perf_counter() - start
+            assert result.ran == n and sum(result.outcomes.values()) == n
+            overhead = (wall * workers - loop) / n
+            print(f"| {label} | {workers} | {wall:.1f} | {n / wall:.2f} | {1000 * overhead:.0f} |")
+
+
+if __name__ == "__main__":
+    main()
