@@ -11,8 +11,9 @@ by tendon offset, every one of them builds) runs
 - through ``run_sweep`` on a Dask LocalCluster of 2 single-threaded workers.
 
 Printed: wall time, designs per second, and the overhead per design against
-the plain loop: ``(wall × workers - loop) / designs`` (the time a worker spends
-per design beyond the build itself, the engine's start included). The machine
+the plain loop (warmed, run before and after the engines, the mean):
+``(wall × workers - loop) / designs``, the time a worker spends per design
+beyond the build itself, the engine's start included. The machine
 has 2 cores shared with other work: compare the figures of one run, not across
 runs.
 """
@@ -20,6 +21,7 @@ runs.
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import sys
 import tempfile
@@ -38,7 +40,8 @@ def grid(folder: Path, designs: int) -> Path:
     for path in list((ROOT / "templates").glob("*.csv")) + [ROOT / "templates" / "soft-sixthfinger.yaml"]:
         shutil.copy(path, folder / path.name)
     lengths = [11 + 0.25 * i for i in range(10)]
-    offsets = [5 + 1.5 * i / max(1, designs // 10 - 1) for i in range(max(1, designs // 10))]  # walls >= 0.8
+    # 5 to 6 mm: every wall at least checks.min_wall_mm (the anchor's is the first to go, above 6)
+    offsets = [5 + 1.0 * i / max(1, designs // 10 - 1) for i in range(max(1, designs // 10))]
     path = folder / "bench.yaml"
     path.write_text("fabgen_sweep: 1\nname: bench\nbase: soft-sixthfinger.yaml\ngrid:\n"
                     f"  module.tendon.offset_mm: {[round(h, 4) for h in offsets]}\n"
@@ -55,15 +58,16 @@ def main() -> None:
         sweep_file = grid(folder, args.designs)
         sweep = load_sweep(sweep_file)
         n = len(sweep.designs)
+        print(f"load average at the start: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
+        tasks = [Task(str(sweep.base), d.key, d.overrides) for d in sweep.designs]
+        evaluate(tasks[0])  # warm: the lazy imports (scipy, manifold3d) are the loop's, once
         start = time.perf_counter()
-        rows = [evaluate(Task(str(sweep.base), d.key, d.overrides)) for d in sweep.designs]
+        rows = [evaluate(task) for task in tasks]
         loop = time.perf_counter() - start
         outcomes = {r.outcome for r in rows}
         print(f"{n} designs ({', '.join(sorted(outcomes))}); median build in the loop "
               f"{sorted(r.build_s for r in rows)[n // 2]:.3f} s\n")
-        print("| engine | workers | wall (s) | designs/s | overhead per design (ms) |")
-        print("|---|---|---|---|---|")
-        print(f"| plain loop | 1 | {loop:.1f} | {n / loop:.2f} | — |")
+        engines = []
         for label, workers, dask in (("process pool", 1, None), ("process pool", 2, None),
                                      ("Dask LocalCluster", 2, "local")):
             out = folder / f"out-{label.split()[0]}-{workers}"
@@ -71,8 +75,19 @@ def main() -> None:
             result = run_sweep(sweep_file, out, workers=workers, dask=dask)
             wall = time.perf_counter() - start
             assert result.ran == n and sum(result.outcomes.values()) == n
+            engines.append((label, workers, wall))
+        start = time.perf_counter()
+        for task in tasks:
+            evaluate(task)
+        loop = (loop + time.perf_counter() - start) / 2  # the plain loop before and after
+        print("| engine | workers | wall (s) | designs/s | overhead per design (ms) |")
+        print("|---|---|---|---|---|")
+        print(f"| plain loop | 1 | {loop:.1f} | {n / loop:.2f} | — |")
+        for label, workers, wall in engines:
             overhead = (wall * workers - loop) / n
             print(f"| {label} | {workers} | {wall:.1f} | {n / wall:.2f} | {1000 * overhead:.0f} |")
+        print(f"\n(the plain loop: the mean of its runs before and after the engines) "
+              f"load average at the end: {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

@@ -33,6 +33,8 @@ The file (lengths in mm, forces in N, angles in rad)::
           # or fingertip_trajectory: tip.csv    # rows f_n, x_mm, y_mm[, phi_rad], or an inline list
         design_method: fit         # fingertip targets: fit (default) | paper
         match: points              # fit: points (default) | path
+        mount: {pos_mm: [0, 0, 0], rpy_deg: [0, 0, 0]}   # in the hand's MuJoCo file (.simulation)
+    simulation: {hinges_per_flexure: 8, gravity_m_per_s2: [0, 0, 0]}   # the MuJoCo files
 """
 
 from __future__ import annotations
