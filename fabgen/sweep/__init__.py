@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import os
+from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -104,12 +105,14 @@ def run_sweep(sweep_path: str | Path, out_dir: str | Path = "out", workers: int 
 
 
 def _collect(rows, table: Path, sweep: Sweep, done: dict, progress, append_line) -> None:
+    """Append each row as it arrives; the engine is shut down however this ends."""
     total = len(sweep.designs)
-    for row in rows:
-        line = row_line(row, sweep.paths)
-        append_line(table, line)
-        done[row.key] = line
-        progress(len(done), total, row)
+    with closing(rows):
+        for row in rows:
+            line = row_line(row, sweep.paths)
+            append_line(table, line)
+            done[row.key] = line
+            progress(len(done), total, row)
 
 
 __all__ = ["Row", "Sweep", "SweepResult", "load_sweep", "run_sweep"]
