@@ -22,7 +22,9 @@ from fabgen.errors import DesignError
 from fabgen.manifest import read_manifest
 from fabgen.pipeline import build, validate
 
-mujoco = pytest.importorskip("mujoco", reason="mujoco is in the test extra: pip install -e '.[test]'")
+from optional import need  # noqa: E402
+
+mujoco = need("mujoco")
 from fabgen.simulation import finger_mjcf, hand_mjcf  # noqa: E402
 from fabgen.simulation import mujoco_statics as ms  # noqa: E402
 from fabgen.simulation.model import DENSITY_KG_M3, site_inset_mm  # noqa: E402

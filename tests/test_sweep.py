@@ -14,6 +14,7 @@ import time
 import pytest
 
 from conftest import ROOT, TEMPLATES
+from optional import need
 from fabgen.errors import DesignError
 from fabgen.sweep import load_sweep, run_sweep
 from fabgen.sweep.rows import TIMING_COLUMNS, read_table
@@ -75,7 +76,7 @@ def test_a_grid_gives_one_row_per_design_and_failures_get_theirs(sweep_dir):
 
 
 def test_the_process_pool_and_a_dask_local_cluster_give_the_same_rows(sweep_dir):
-    pytest.importorskip("distributed", reason="Dask is in the test extra: pip install -e '.[test]'")
+    need("distributed")
     pool = run_sweep(sweep_dir / "grid.yaml", sweep_dir / "pool", workers=2)
     dask = run_sweep(sweep_dir / "grid.yaml", sweep_dir / "dask", workers=2, dask="local")
     by_key = [sorted(rows_of(r.table), key=lambda row: row["key"]) for r in (pool, dask)]
