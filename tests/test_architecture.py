@@ -29,9 +29,11 @@ ALLOWED = {
     "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest",
                              "assembly", "instructions"},
     "sheet": LEAVES | {"geometry", "export", "manifest", "mechanics"},
+    "simulation": LEAVES | {"simulation", "design", "mechanics", "export", "manifest"},  # MuJoCo
     "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
-                          "manifest", "sheet"},
-    "cli": LEAVES | {"pipeline"},
+                          "manifest", "simulation", "sheet"},
+    "sweep": LEAVES | {"sweep", "pipeline", "design"},  # runs builds on an engine, rows to a table
+    "cli": LEAVES | {"pipeline", "sweep"},
     "__init__": LEAVES | {"design", "pipeline"},
     "__main__": {"cli"},
 }
@@ -39,7 +41,8 @@ ALLOWED = {
 ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"}}
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
                        "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": {"export"},
-                       "scipy": {"mechanics"}}
+                       "scipy": {"mechanics"}, "mujoco": {"simulation"},
+                       "dask": {"sweep"}, "distributed": {"sweep"}}
 
 
 def layer(path: Path) -> str:

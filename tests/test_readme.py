@@ -67,8 +67,7 @@ def test_the_limits_section_states_the_limits_the_code_enforces():
     low, high = LIMITS.length_mm
     assert row("every length (`*_mm`, `checks.min_wall_mm`)") == f"{low:g} to {high:g} mm"
     low, high = LIMITS.clearance_mm
-    assert row("`link.pocket_clearance_mm`, `tendon.clearance_mm`, `tendon.chamfer_mm`") == \
-        f"{low:g} to {high:g} mm"
+    assert row("`tendon.clearance_mm`, `tendon.chamfer_mm`") == f"{low:g} to {high:g} mm"
     low, high = LIMITS.force_n
     assert row("`actuation.max_force_n`") == f"{low:g} to {high:g} N"
     low, high = LIMITS.sample_force

@@ -51,8 +51,9 @@ def test_every_part_of_every_template_passes(tmp_path, template):
             "motion.collision", "plate.objects", "plate.infill", "plate.layout", "fit.pin", "wall.pin",
             "label.text", "label.deboss", "mount.screws", "mount.nuts", "wall.mount",
             "tip.termination"} <= checks
-    # 15 parts, 7 joints and 2 plates, and the fit coupon's two parts and their fit
-    assert len({r.item for r in report.results}) == 15 + 7 + 2 + 3
+    # 15 parts, 7 joints, 2 plates, the finger's MuJoCo file and the hand's, and the fit coupon's
+    # two parts and their fit
+    assert len({r.item for r in report.results}) == 15 + 7 + 2 + 2 + 3
 
 
 def test_measured_figures_match_the_geometry(good):

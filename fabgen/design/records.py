@@ -11,6 +11,7 @@ import numpy as np
 from ..enums import DesignMethod, InfillMapping, Match, Routing, ScaleMode, TendonModel
 from ..materials import MaterialTable
 from .assembly import AssemblySpec
+from .simulation import MountSpec, SimulationSpec
 
 FORMAT_VERSION = 1
 #: how far the first fingertip sample may be from the straight finger's tip, mm
@@ -141,6 +142,7 @@ class FingerSpec:
     target: JointTrajectory | FingertipTrajectory
     design_method: DesignMethod = DesignMethod.FIT  # fingertip targets: fit or paper
     match: Match = Match.POINTS  # fit: at the target's forces, or the path's shape only
+    mount: MountSpec | None = None  # in the hand file; None: beside the previous finger
 
     @property
     def n_joints(self) -> int:
@@ -170,3 +172,4 @@ class Design:
     fingers: tuple[FingerSpec, ...]
     min_wall_mm: float = 0.8  # printability: thinnest wall a part may have
     assembly: AssemblySpec = AssemblySpec()  # how the parts go together (design/assembly.py)
+    simulation: SimulationSpec = SimulationSpec()  # the MuJoCo files
