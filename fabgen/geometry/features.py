@@ -136,6 +136,8 @@ class Mount:
 def slot_rocking_rad(clearance_per_side_mm: float, thickness_mm: float, insertion_mm: float) -> float:
     """Largest tilt of a rigid plate (``thickness`` × ``insertion``) in a slot ``2 c`` wider.
 
+    (A plate pinned nowhere: it may shift across the slot as it tilts.)
+
     The tilted plate spans ``a sin θ + t cos θ`` across the slot; it jams when
     that equals ``t + 2c``. Solved exactly: with ``ρ = sqrt(a² + t²)`` and
     ``φ = atan2(t, a)``, ``ρ sin(θ + φ) = t + 2c``. 0 for ``c <= 0`` (a zero or
@@ -152,13 +154,16 @@ def slot_rocking_rad(clearance_per_side_mm: float, thickness_mm: float, insertio
 def pin_tilt_rad(pins: PinHoles, tab_thickness_mm: float, wall_span_mm: float) -> float:
     """How far a pin lets the tab tilt about z: the tab on the pin, and the pin in the link's two walls.
 
-    A pin of diameter ``d`` in a hole ``D`` long ``L`` tilts by ``atan((D - d) / L)``:
-    the tab's hole is ``tab_thickness`` long (line to line: no tilt), the
-    link's holes span ``wall_span`` (the link's height).
+    A pin of diameter ``d`` in a hole of diameter ``D`` and length ``L`` is, in
+    the plane of the tilt, a ``d × L`` rectangle in a slot ``D`` wide: it tilts
+    by :func:`slot_rocking_rad` of ``(D - d) / 2`` (about ``(D - d) / L``). The
+    tab's hole is ``tab_thickness`` long (line to line: no tilt), the link's
+    holes span ``wall_span`` (the link's height).
     """
-    in_tab = max(0.0, pins.tab_diameter_mm - pins.pin_diameter_mm)
-    in_link = max(0.0, pins.diameter_mm - pins.pin_diameter_mm)
-    return float(math.atan(in_tab / tab_thickness_mm) + math.atan(in_link / wall_span_mm))
+    d = pins.pin_diameter_mm
+    in_tab = slot_rocking_rad((pins.tab_diameter_mm - d) / 2, d, tab_thickness_mm)
+    in_link = slot_rocking_rad((pins.diameter_mm - d) / 2, d, wall_span_mm)
+    return float(in_tab + in_link)
 
 
 def pocket_play_rad(clearance_per_side_mm: float, thickness_mm: float, insertion_mm: float,

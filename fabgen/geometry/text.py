@@ -91,9 +91,11 @@ def label_layout(text: str, em_mm: float, min_stroke_mm: float = MIN_STROKE_MM) 
         raise ValueError(f"label {text!r}: the shipped font has no {unknown_characters(text) or 'text'!r}")
     glyphs = font()
     x, lows, highs, pens, grow = 0.0, [], [], [], []
-    for character in text:
+    for i, character in enumerate(text):
         low, high = _ink_box_em(character)
         delta = bolden_mm(character, em_mm, min_stroke_mm)
+        if i:  # tracking: what this glyph and the last grow by, so their outlines keep the font's gap
+            x += delta + grow[-1]
         pens.append(x)
         lows.append(np.array([x, 0.0]) + low * em_mm - delta)
         highs.append(np.array([x, 0.0]) + high * em_mm + delta)
