@@ -23,7 +23,7 @@ from .design.assembly import AssemblySpec
 from .enums import Termination
 from .errors import DesignError
 from .geometry import layout
-from .geometry.channel import channel_fits, channel_path_mm
+from .geometry.channel import channel_fits, channel_path_mm, channel_reach_z_mm
 from .geometry.features import PinHoles, pocket_play_rad
 from .geometry.shapes import FlexureShape, LinkShape
 from .mechanics.chain import Chain
@@ -37,8 +37,7 @@ def _pins(a: AssemblySpec, finger: FingerSpec, min_wall_mm: float) -> PinHoles |
     if not a.pin.enabled:
         return None
     f, t = finger.modules[0].flexure, finger.modules[0].tendon
-    r = t.channel_diameter_mm / 2
-    reach = (r + t.chamfer_mm) * math.sqrt(2) + ABS_LAYER_MM / 2  # a level channel's teardrop mouth
+    reach = channel_reach_z_mm(t.channel_diameter_mm / 2, t.chamfer_mm, ABS_LAYER_MM)  # a level mouth
     return layout.pin_holes(a.pin.diameter_mm, a.pin.clearance_mm, f.tab_mm, f.width_mm, reach, min_wall_mm)
 
 

@@ -69,9 +69,13 @@ def bill_of_materials(parts: tuple[PartRecord, ...], plates: tuple[PlateRecord, 
     return tuple(items)
 
 
-def _joined(numbers) -> str:
+def _joined(numbers, word: str = "") -> str:
+    """``joint 1``, ``joints 2, 3`` (or ``none``)."""
     numbers = list(numbers)
-    return ", ".join(str(n) for n in numbers) if numbers else "none"
+    if not numbers:
+        return f"no {word}s" if word else "none"
+    listed = ", ".join(str(n) for n in numbers)
+    return f"{word}{'s' if len(numbers) > 1 else ''} {listed}" if word else listed
 
 
 def assembly_steps(parts: tuple[PartRecord, ...], sides: tuple[Side, ...], tendon: TendonRecord,
@@ -112,19 +116,19 @@ def assembly_steps(parts: tuple[PartRecord, ...], sides: tuple[Side, ...], tendo
     straight = [i + 1 for i, s in enumerate(sides) if s is Side.STRAIGHT]
     switched = [i + 1 for i, s in enumerate(sides) if s is Side.SWITCHED]
     step("Check the tendon's side at each joint",
-         f"The tendon runs on the straight side (+y, the side the finger curls to) at joints {_joined(straight)} "
-         f"and on the switched side (-y) at joints {_joined(switched)}. Crossing links: {_joined(crossing)} "
-         "(their channel changes side). Hold the finger straight and look through each channel into the next.",
+         f"The tendon runs on the straight side (+y, the side the finger curls to) at {_joined(straight, 'joint')} "
+         f"and on the switched side (-y) at {_joined(switched, 'joint')}. Crossing links (their channel changes "
+         f"side): {_joined(crossing)}. Hold the finger straight and look through each channel into the next.",
          links, "routing")
     mount: Mount | None = links[0].shape.mount
     if mount is not None:
-        face = "bottom" if mount.slot_side < 0 else "top"
+        face = "-y" if mount.slot_side < 0 else "+y"
         guide = links[0].shape.exit_guide
         exit_text = (f" The tendon leaves through the rounded exit: lead it to your actuator within "
                      f"{math.degrees(guide.angle_rad):.0f}° of the finger's axis." if guide else "")
         step("Mount the base",
-             f"Slide a {mount.screw} nut into each trap from the base's {face} face (-y is the bottom, the side "
-             f"away from the tendon). Screw the base to your mount with {len(mount.positions_z_mm)} × "
+             f"Slide a {mount.screw} nut into each trap through its slot in the base's {face} face (the side away "
+             f"from the tendon). Screw the base to your mount with {len(mount.positions_z_mm)} × "
              f"{mount.screw} × {mount.screw_length_mm:g} screws through a {assembly.mount.plate_mm:g} mm plate."
              + exit_text, links[:1], "mount")
     if tendon.termination is Termination.KNOT:
@@ -141,8 +145,8 @@ def assembly_steps(parts: tuple[PartRecord, ...], sides: tuple[Side, ...], tendo
     masses = "; ".join(f"{p.mass_g:.0f} g ({p.force_n:.3g} N): x = {p.fingertip_mm[0]:.1f}, "
                        f"y = {p.fingertip_mm[1]:.1f} mm, within {p.tolerance_mm:.1f} mm of its band"
                        for p in ruler.points)
-    step("Check it with a ruler", f"{ruler.setup} Expected: {masses}. Print the drawing at 100 % to lay the "
-         "finger on it.", links, "ruler")
+    step("Check it with a ruler", f"{ruler.setup} Expected: {masses}. Print the drawing at 100 % (landscape) to "
+         "lay the finger on it.", links, "ruler")
     return tuple(steps)
 
 

@@ -102,7 +102,7 @@ def _route(part: PartRecord, pose) -> np.ndarray:
     return _moved([np.array(part.tendon_route_mm)[:, :2]], *pose)[0]
 
 
-def _arrow(x0: float, y0: float, x1: float, y1: float, size: float = 2.0) -> Shape2D:
+def _arrow(x0: float, y0: float, x1: float, y1: float, size: float = 2.5) -> Shape2D:
     d = np.array([x1 - x0, y1 - y0])
     d /= np.linalg.norm(d)
     n = np.array([-d[1], d[0]])
@@ -179,27 +179,37 @@ def _circle(x: float, y: float, r: float, n: int = 24) -> np.ndarray:
     return np.stack([x + r * np.cos(a), y + r * np.sin(a)], axis=1)
 
 
+#: an exploded view starts a new row past this width (mm), so its labels stay large enough to read
+ROW_MM = 120.0
+
+
 def flexures_drawing(manifest, views: _Views) -> Drawing:
-    """Exploded from above: link, flexure (its labels cut), link, ... with what goes where."""
-    shapes, notes, x = [], [], 0.0
+    """Exploded from above: link, flexure (its labels cut), link, ... in rows, with what goes where."""
+    shapes, notes, x, y = [], [], 0.0, 0.0
     links, flexures = manifest.link_parts, manifest.flexure_parts
     half = max(p.shape.width_mm for p in links) / 2
     for k, link in enumerate(links):
-        shapes.append(Shape2D(_moved(views.top(link.stem), x, 0.0), _css(link)))
-        notes.append(Note(x + link.shape.length_mm / 2, -half - 4.0, f"link {link.module}", "big"))
+        if x > ROW_MM and k < len(links) - 1:  # a new row, which begins with the link this one ends on
+            shapes.append(Shape2D(_moved(views.top(link.stem), x, y), _css(link)))
+            notes.append(Note(x + link.shape.length_mm / 2, y - half - 4.0, f"link {link.module}", "big"))
+            x, y = 0.0, y - 2 * half - 18.0
+        shapes.append(Shape2D(_moved(views.top(link.stem), x, y), _css(link)))
+        notes.append(Note(x + link.shape.length_mm / 2, y - half - 4.0, f"link {link.module}", "big"))
         x += link.shape.length_mm + GAP_MM
         if k < len(flexures):
-            f = flexures[k]
-            shapes.append(Shape2D(_moved(views.face(f.stem), x, 0.0), "tpu"))
-            shapes += [_arrow(x - 1.0, half + 3.0, x - GAP_MM + 1.0, half + 3.0),
-                       _arrow(x + f.shape.total_length_mm + 1.0, half + 3.0,
-                              x + f.shape.total_length_mm + GAP_MM - 1.0, half + 3.0)]
-            text = f"joint {f.module}: {f.infill_pct:g} %"
-            notes.append(Note(x + f.shape.total_length_mm / 2, -half - 4.0, text, "blue"))
-            x += f.shape.total_length_mm + GAP_MM
-    return Drawing("flexures", "Exploded from above, base at the left: each flexure (orange, its labels cut "
-                   "into its tabs) between the two links it joins; arrows show which way its tabs go.",
-                   tuple(shapes), tuple(notes))
+            x = _flexure_in_row(shapes, notes, views, flexures[k], x, y, half)
+    return Drawing("flexures", "Exploded from above, base first: each flexure (orange, its labels cut into its "
+                   "tabs) between the two links it joins, its numbered tab toward the base; arrows show which "
+                   "way its tabs go.", tuple(shapes), tuple(notes))
+
+
+def _flexure_in_row(shapes, notes, views, f, x: float, y: float, half: float) -> float:
+    shapes.append(Shape2D(_moved(views.face(f.stem), x, y), "tpu"))
+    length = f.shape.total_length_mm
+    shapes += [_arrow(x - 1.0, y + half + 3.0, x - GAP_MM + 1.0, y + half + 3.0),
+               _arrow(x + length + 1.0, y + half + 3.0, x + length + GAP_MM - 1.0, y + half + 3.0)]
+    notes.append(Note(x + length / 2, y - half - 4.0, f"joint {f.module}: {f.infill_pct:g} %", "blue"))
+    return x + length + GAP_MM
 
 
 def pins_drawing(manifest, views: _Views) -> Drawing:
@@ -268,7 +278,7 @@ def mount_drawing(manifest, views: _Views) -> Drawing:
     shapes.append(_arrow(x0 + m.nut_height_mm / 2, y_slot, x0 + m.nut_height_mm / 2, m.slot_side * flats))
     notes += [Note(offset + s.length_mm / 2, -s.height_mm / 2 - 4.0, f"cut through a screw: {m.screw} × {screw:g}",
                    "small"),
-              Note(offset - plate / 2, s.height_mm / 2 + 2.0, "your plate", "small"),
+              Note(offset - plate / 2, -s.height_mm / 2 - 8.0, "your plate", "small"),
               Note(x0 + 6.0, y_slot, "nut in", "blue small", "start")]
     return Drawing("mount", "The base: its mounting face (left) and cut through a screw (right), with the "
                    "screw, the nut in its trap and your mount plate (grey).", tuple(shapes), tuple(notes))
@@ -337,7 +347,7 @@ def ruler_drawing(manifest, views: _Views) -> Drawing:
     shapes.append(Shape2D((np.array([[-length, 0.0], [far + 10.0, 0.0]]), np.array([[0.0, -5.0], [0.0, 5.0]])),
                           "axis", closed=False))
     notes.append(Note(0.0, -12.0, "origin: the middle of the base's distal face", "small"))
-    return Drawing("ruler", "Full size (print at 100 %): the finger at rest (filled) and under each mass "
+    return Drawing("ruler", "Full size (print at 100 %, landscape): the finger at rest (filled) and under each mass "
                    "(outlines); its tip must land in the green band of that mass (the blue dot: exactly as "
                    "designed).", tuple(shapes), tuple(notes), full_size=True)
 
@@ -363,12 +373,14 @@ def assembly_sheet(manifest: FingerManifest, meshes: dict) -> bytes:
     steps = tuple(Step(s.number, s.title, s.text, s.drawing) for s in manifest.assembly)
     drawings = {name: DRAWINGS[name](manifest, views) for name in dict.fromkeys(s.drawing for s in steps)}
     play = manifest.play
+    fit = (f"Joint play from the fit: at most {max(play.per_joint_rad):.4f} rad per joint; it can move the "
+           f"fingertip {play.tip_at_rest_mm:.2f} mm at rest and {play.tip_at_full_force_mm:.2f} mm at full force."
+           if max(play.per_joint_rad) > 0 else
+           "Joint play from the fit: none (the tabs fit their slots' thickness with no clearance).")
     summary = (f"{manifest.modules} joints, tendon force {manifest.actuation.force_needed_at_last_sample_n:.3g} N "
                f"at full curl; tendon: {manifest.tendon.material}, {manifest.tendon.diameter_mm:g} mm, cut "
                f"{manifest.tendon.cut_length_mm:.0f} mm.",
-               f"Joint play from the fit: at most {max(play.per_joint_rad):.4f} rad per joint; it can move "
-               f"the fingertip {play.tip_at_rest_mm:.2f} mm at rest and {play.tip_at_full_force_mm:.2f} mm at "
-               "full force." + ("" if play.pin_limit_per_joint_rad is None else
+               fit + ("" if play.pin_limit_per_joint_rad is None else
                                 f" However loose the slots print, the pins keep each joint within "
                                 f"{max(play.pin_limit_per_joint_rad):.4f} rad ({play.pin_limit_tip_at_rest_mm:.1f} mm "
                                 "at the tip at rest)."))

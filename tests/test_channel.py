@@ -75,35 +75,43 @@ def test_the_jog_to_a_counterbore_is_the_least_turning_s_that_fits():
     assert path.run_mm == pytest.approx(0.5)
 
 
-@pytest.mark.parametrize("stretch, teardrop", [(0.0, False), (0.2, False), (0.0, True), (0.25, True)])
-def test_section_area_is_the_shape_the_polygon_draws(stretch, teardrop):
-    fine = section_polygon(1.0, stretch, teardrop, segments=4096)
+@pytest.mark.parametrize("stretch, flank", [(0.0, 0.0), (0.2, 0.0), (0.0, 45.0), (0.25, 45.0), (0.2, 60.0)])
+def test_section_area_is_the_shape_the_polygon_draws(stretch, flank):
+    fine = section_polygon(1.0, stretch, flank, segments=4096)
     x, y = fine[:, 0], fine[:, 1]
     shoelace = 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)
-    assert shoelace == pytest.approx(section_area_mm2(1.0, stretch, teardrop), rel=1e-5)
+    assert shoelace == pytest.approx(section_area_mm2(1.0, stretch, flank), rel=1e-5)
 
 
-def test_teardrop_flanks_are_45_degrees_and_its_apex_where_they_meet():
+@pytest.mark.parametrize("flank", [45.0, 60.0])
+def test_teardrop_flanks_meet_at_their_apex_tangent_to_the_bore(flank):
     r, s = 0.65, 0.2
-    p = section_polygon(r, s, True)
-    apex = p[np.argmax(p[:, 1])]
-    assert apex == pytest.approx((0.0, s / 2 + r * math.sqrt(2)))
+    p = section_polygon(r, s, flank)
     i = int(np.argmax(p[:, 1]))
+    apex = p[i]
+    assert apex == pytest.approx((0.0, s / 2 + r / math.cos(math.radians(flank))))
     for neighbour in (p[i - 1], p[(i + 1) % len(p)]):
         slope = abs((apex[1] - neighbour[1]) / (apex[0] - neighbour[0]))
-        assert slope == pytest.approx(1.0)  # 45°: a printer bridges nothing
+        assert slope == pytest.approx(math.tan(math.radians(flank)))  # steep enough to print bare
+        # the flank meets the circle at a tangent: its foot is on the circle, at right angles to the radius
+        foot = neighbour - np.array([0.0, s / 2])
+        assert np.linalg.norm(foot) == pytest.approx(r)
+        assert abs(np.dot(foot, apex - neighbour)) < 1e-9
+    # the last gap a closing layer of 0.2 mm spans over a 60° flank is under one 0.45 mm bead
+    if flank == 60.0:
+        assert 2 * 0.2 / math.tan(math.radians(flank)) < 0.45
 
 
 def test_chamfer_volume_is_the_hull_of_its_two_sections():
     """The prismatoid of a section r + k at the face and r at depth k, less the bore, by manifold3d."""
     r, k, s = 0.65, 0.4, 0.2
-    for teardrop in (False, True):
-        wide, narrow = section_polygon(r + k, s, teardrop, 512), section_polygon(r, s, teardrop, 512)
+    for flank in (0.0, 45.0, 60.0):
+        wide, narrow = section_polygon(r + k, s, flank, 512), section_polygon(r, s, flank, 512)
         points = np.vstack([np.column_stack([np.zeros(len(wide)), wide]),
                             np.column_stack([np.full(len(narrow), k), narrow])])
         hull = Manifold.hull_points(points).volume()
-        assert hull - section_area_mm2(r, s, teardrop) * k == pytest.approx(
-            chamfer_extra_mm3(r, k, s, teardrop), rel=2e-3)
+        assert hull - section_area_mm2(r, s, flank) * k == pytest.approx(
+            chamfer_extra_mm3(r, k, s, flank), rel=2e-3)
 
 
 def test_rounded_exit_volume_is_its_revolved_profile():

@@ -112,23 +112,35 @@ def polyline_length_mm(points: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(np.asarray(points, dtype=float), axis=0), axis=1)))
 
 
-def section_polygon(radius_mm: float, stretch_mm: float = 0.0, teardrop: bool = False,
+#: flank of a level channel's teardrop, from the horizontal. At 60° each layer leans in by 0.58 of its
+#: height, and the slit the last layer closes is at most 2 h / tan 60° = 0.23 mm at 0.2 mm layers: under
+#: one bead's width, so the closing bead rests on both edges (at 45° it would span up to 0.4 mm bare)
+CHANNEL_FLANK_DEG = 60.0
+
+
+def section_polygon(radius_mm: float, stretch_mm: float = 0.0, flank_deg: float = 0.0,
                     segments: int = SEGMENTS) -> np.ndarray:
     """A channel's or hole's section (u across, v up in print), counter-clockwise.
 
     The convex hull of two circles of ``radius_mm`` at ``v = ±stretch/2`` and,
-    for a ``teardrop``, the point ``v = stretch/2 + r √2``, whose 45° flanks print
-    without support. Stretched by one layer height, the section's contour at
-    any layer's middle covers the whole circle over that layer, so quantising
-    to layers leaves the round bore clear. Polygon vertices lie on the circles.
+    for a teardrop (``flank_deg`` > 0), the point where lines at ``flank_deg``
+    from the horizontal, tangent to the upper circle, meet: ``v = stretch/2 +
+    r / cos(flank)``. Flanks of 45° or steeper print without support.
+    Stretched by one layer height, the section's contour at any layer's middle
+    covers the whole circle over that layer, so quantising to layers leaves
+    the round bore clear. Every vertex lies on the circles (the tangent points
+    exactly).
     """
     r, s = radius_mm, stretch_mm / 2
     angles = 2 * np.pi * np.arange(segments) / segments
     low = [(r * math.cos(a), -s + r * math.sin(a)) for a in angles if a >= math.pi - 1e-12]
     high = [(r * math.cos(a), s + r * math.sin(a)) for a in angles if a <= math.pi + 1e-12]
-    if teardrop:
-        high = [(u, v) for u, v in high if abs(u) >= r * math.cos(math.pi / 4) - 1e-12]
-        high.insert(next(i for i, (u, _) in enumerate(high) if u < 0), (0.0, s + r * math.sqrt(2)))
+    if flank_deg > 0:
+        tangent = math.pi / 2 - math.radians(flank_deg)  # the tangent points' polar angle (and 180° - it)
+        cap = [(u, v) for u, v in high if abs(u) >= r * math.cos(tangent) - 1e-12]
+        right = [(u, v) for u, v in cap if u > 0] + [(r * math.cos(tangent), s + r * math.sin(tangent))]
+        left = [(-r * math.cos(tangent), s + r * math.sin(tangent))] + [(u, v) for u, v in cap if u < 0]
+        high = right + [(0.0, s + r / math.cos(math.radians(flank_deg)))] + left
     points = np.array(low + [(r, s)] + high[1:] if s > 0 else low + high, dtype=float)
     keep = np.concatenate([[True], np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-12])
     points = points[keep]
@@ -137,14 +149,20 @@ def section_polygon(radius_mm: float, stretch_mm: float = 0.0, teardrop: bool = 
     return points
 
 
-def section_area_mm2(radius_mm: float, stretch_mm: float = 0.0, teardrop: bool = False) -> float:
-    """Area of :func:`section_polygon`'s exact shape: ``π r² + 2 r s`` (+ ``r² (1 - π/4)`` for the drop)."""
+def _cap(flank_deg: float) -> float:
+    """A teardrop's area beyond its circle, per r²: ``tan θ - θ`` (the kite less the sector between)."""
+    theta = math.radians(flank_deg)
+    return math.tan(theta) - theta if flank_deg > 0 else 0.0
+
+
+def section_area_mm2(radius_mm: float, stretch_mm: float = 0.0, flank_deg: float = 0.0) -> float:
+    """Area of :func:`section_polygon`'s exact shape: ``π r² + 2 r s`` (+ ``r² (tan θ - θ)`` for a teardrop)."""
     r = radius_mm
-    return math.pi * r * r + 2 * r * stretch_mm + (r * r * (1 - math.pi / 4) if teardrop else 0.0)
+    return math.pi * r * r + 2 * r * stretch_mm + r * r * _cap(flank_deg)
 
 
 def chamfer_extra_mm3(radius_mm: float, chamfer_mm: float, stretch_mm: float = 0.0,
-                      teardrop: bool = False) -> float:
+                      flank_deg: float = 0.0) -> float:
     """Volume a 45° chamfer of depth ``k`` adds to a channel of this section at a face.
 
     The chamfer's section at depth x is the channel's at radius ``r + k - x``;
@@ -152,9 +170,9 @@ def chamfer_extra_mm3(radius_mm: float, chamfer_mm: float, stretch_mm: float = 0
     ``∫_r^{r+k} A(ρ) dρ - A(r) k``.
     """
     r, k, s = radius_mm, chamfer_mm, stretch_mm
-    c = math.pi + ((1 - math.pi / 4) if teardrop else 0.0)
+    c = math.pi + _cap(flank_deg)
     integral = c * ((r + k) ** 3 - r ** 3) / 3 + s * ((r + k) ** 2 - r ** 2)
-    return integral - section_area_mm2(r, s, teardrop) * k
+    return integral - section_area_mm2(r, s, flank_deg) * k
 
 
 def trumpet_profile_mm(channel_radius_mm: float, guide_radius_mm: float, growth_mm: float,
@@ -229,10 +247,19 @@ def channel_path_mm(s) -> np.ndarray:
     return points
 
 
-def channel_section(s) -> tuple[float, float, bool]:
-    """(radius, stretch, teardrop) of a link's channel section as printed (:func:`section_polygon`)."""
+def channel_section(s) -> tuple[float, float, float]:
+    """(radius, stretch, flank) of a link's channel section as printed (:func:`section_polygon`).
+
+    A channel that runs level in print (a crossing link on its side) is a
+    teardrop of :data:`CHANNEL_FLANK_DEG` stretched by one layer; any other is round.
+    """
     level = s.printed_on_side and s.entry_side != s.exit_side
-    return s.channel_diameter_mm / 2, (s.layer_mm if level else 0.0), level
+    return s.channel_diameter_mm / 2, (s.layer_mm if level else 0.0), (CHANNEL_FLANK_DEG if level else 0.0)
+
+
+def channel_reach_z_mm(radius_mm: float, chamfer_mm: float, layer_mm: float) -> float:
+    """How far above its axis a level channel's mouth reaches (its chamfered teardrop's apex)."""
+    return (radius_mm + chamfer_mm) / math.cos(math.radians(CHANNEL_FLANK_DEG)) + layer_mm / 2
 
 
 def channel_fits(s) -> bool:

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .channel import (SEGMENTS, channel_path_mm, channel_section, exit_angle_rad, section_area_mm2,
-                      trumpet_extra_mm3)
+from .channel import (SEGMENTS, channel_path_mm, channel_reach_z_mm, channel_section, exit_angle_rad,
+                      section_area_mm2, trumpet_extra_mm3)
 
 Vec3 = tuple[float, float, float]
 
@@ -199,6 +199,10 @@ def hexagon_mm(flats_mm: float) -> np.ndarray:
 
 # ---------------------------------------------------------------- a link's features (duck-typed LinkShape)
 
+#: a pin hole's teardrop flank (its apex must stay clear of a pocket's face: 45° keeps it r √2 away)
+PIN_FLANK_DEG = 45.0
+
+
 def pin_positions_mm(s) -> tuple[float, ...]:
     """x of each pocket's pin axis in a link (proximal pocket first)."""
     if s.pins is None:
@@ -220,9 +224,9 @@ def _pin_problems(s) -> list[str]:
     p, r = s.pins, s.pins.diameter_mm / 2
     reach_x, reach_z = pin_apex_mm(s)
     half_y, half_z = s.pocket_half_mm
-    _, _, teardrop = channel_section(s)
-    channel_z = s.channel_diameter_mm / 2 + s.chamfer_mm + (
-        s.layer_mm / 2 + s.channel_diameter_mm / 2 * (math.sqrt(2) - 1) if teardrop else 0.0)
+    _, _, flank = channel_section(s)
+    channel_z = channel_reach_z_mm(s.channel_diameter_mm / 2, s.chamfer_mm, s.layer_mm) if flank else \
+        s.channel_diameter_mm / 2 + s.chamfer_mm
     checks = [
         (not 0 < p.pin_diameter_mm < p.diameter_mm + 1e-12,
          f"pins: the hole ({p.diameter_mm:g} mm) must be at least the pin's {p.pin_diameter_mm:g} mm"),
@@ -318,7 +322,7 @@ def link_feature_volume_mm3(s) -> float:
     volume = 0.0
     if s.pins is not None:
         r = s.pins.diameter_mm / 2
-        volume += len(pin_positions_mm(s)) * section_area_mm2(r, 0.0, True) * (
+        volume += len(pin_positions_mm(s)) * section_area_mm2(r, 0.0, PIN_FLANK_DEG) * (
             s.height_mm - 2 * s.pocket_half_mm[0])
     m = s.mount
     if m is not None:

@@ -12,7 +12,7 @@ from manifold3d import CrossSection, Error, FillRule, Manifold, OpType
 
 from fabgen.errors import GeometryError
 from fabgen.geometry.channel import channel_path_mm, channel_section, section_polygon, trumpet_profile_mm
-from fabgen.geometry.features import Label, pin_positions_mm
+from fabgen.geometry.features import PIN_FLANK_DEG, Label, pin_positions_mm
 from fabgen.geometry.mesh import Part, canonical_order, check_part, make_part
 from fabgen.geometry.shapes import (FlexureShape, LinkShape, flexure_expected_volume_mm3,
                                     link_expected_volume_mm3)
@@ -120,13 +120,13 @@ def _channel(s: LinkShape) -> Manifold:
     A kinked channel (``bend_radius_mm`` 0) keeps its ball tube, whose capsules
     fill the corners a swept section would leave open.
     """
-    r, stretch, teardrop = channel_section(s)
+    r, stretch, flank = channel_section(s)
     path = _extended_path(s)
     if len(path) == 2:
         return _x_cylinder(float(path[0, 0]), float(path[1, 0]), float(path[0, 1]), r)
     if s.bend_radius_mm <= 0:
         return tube(path, r)
-    return swept(path, section_polygon(r, stretch, teardrop))
+    return swept(path, section_polygon(r, stretch, flank))
 
 
 #: a level channel's mouth chamfer is turned this much about the channel's axis, so that its facets
@@ -134,9 +134,10 @@ def _channel(s: LinkShape) -> Manifold:
 CHAMFER_TWIST_DEG = 1.0
 
 
-def _frustum(x_wide: float, x_narrow: float, y: float, wide: float, narrow: float, stretch: float) -> Manifold:
+def _frustum(x_wide: float, x_narrow: float, y: float, wide: float, narrow: float, stretch: float,
+             flank: float) -> Manifold:
     """The hull of two teardrop sections across x (apex +z): a level channel's 45 degree mouth chamfer."""
-    a, b = section_polygon(wide, stretch, True), section_polygon(narrow, stretch, True)
+    a, b = section_polygon(wide, stretch, flank), section_polygon(narrow, stretch, flank)
     points = [np.column_stack([np.full(len(p), x), p[:, 0], p[:, 1]]) for x, p in ((x_wide, a), (x_narrow, b))]
     return Manifold.hull_points(np.vstack(points)).rotate((CHAMFER_TWIST_DEG, 0.0, 0.0)).translate((0.0, y, 0.0))
 
@@ -151,15 +152,15 @@ def _mouth_chamfers(s: LinkShape) -> list[Manifold]:
     """
     if s.chamfer_mm == 0:
         return []
-    r, stretch, teardrop = channel_section(s)
+    r, stretch, flank = channel_section(s)
     k, e = s.chamfer_mm, OVERSHOOT_MM
     dip = r / 4
     wide, narrow = r + k + e, r - dip
     mouths = [(-e, k + dip, s.entry_side * s.tendon_offset_mm)] * (s.exit_guide is None)
     if not s.has_anchor:
         mouths.append((s.length_mm + e, s.length_mm - k - dip, s.exit_y_mm))
-    if teardrop:
-        return [_frustum(x_face, x_in, y, wide, narrow, stretch) for x_face, x_in, y in mouths]
+    if flank:
+        return [_frustum(x_face, x_in, y, wide, narrow, stretch, flank) for x_face, x_in, y in mouths]
     return [_x_cylinder(min(x_face, x_in), max(x_face, x_in), y, *((wide, narrow) if x_face < x_in else (narrow, wide)))
             for x_face, x_in, y in mouths]
 
@@ -187,7 +188,7 @@ def _pins(s: LinkShape) -> list[Manifold]:
     """A cross-pin hole along y through both walls of each pocket, a teardrop pointing up in print."""
     if s.pins is None:
         return []
-    u, v = section_polygon(s.pins.diameter_mm / 2, 0.0, True).T  # apex toward +v
+    u, v = section_polygon(s.pins.diameter_mm / 2, 0.0, PIN_FLANK_DEG).T  # apex toward +v
     x, z = (u, v) if s.printed_on_side else (v, u)  # up in print: +z on its side, +x upright
     H, e = s.height_mm, OVERSHOOT_MM
     # the plane (x, -z) extruded along w -> y = w - H/2 - e: a proper rotation

@@ -324,12 +324,12 @@ def link_expected_volume_mm3(s: LinkShape) -> float:
     crossing channel needs no bend correction. Labels are the builder's to
     subtract (their area comes from the font's outlines).
     """
-    r, stretch, teardrop = channel_section(s)
+    r, stretch, flank = channel_section(s)
     pocket = s.pocket_depth_mm * 4 * s.pocket_half_mm[0] * s.pocket_half_mm[1]
-    chamfer = chamfer_extra_mm3(r, s.chamfer_mm, stretch, teardrop)
+    chamfer = chamfer_extra_mm3(r, s.chamfer_mm, stretch, flank)
     mouths = (0 if s.has_anchor else 1) + (0 if s.exit_guide is not None else 1)
     anchor = math.pi * (s.anchor_diameter_mm / 2) ** 2 * s.anchor_depth_mm if s.has_anchor else 0.0
     body = s.length_mm * s.height_mm * s.width_mm
-    channel = section_area_mm2(r, stretch, teardrop) * link_channel_length_mm(s)
+    channel = section_area_mm2(r, stretch, flank) * link_channel_length_mm(s)
     return (body - s.pocket_count * pocket - channel - mouths * chamfer - anchor
             - link_feature_volume_mm3(s))

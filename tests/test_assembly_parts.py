@@ -1,0 +1,178 @@
+"""The parts' assembly features as built: the bore as printed, the crossing link on its side, pins, mount, tip."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from manifold3d import Manifold
+
+from fabgen.geometry.bore import clear_bore_mm, layer_sections, resample
+from fabgen.geometry.measure import free_distances_mm, inside
+from fabgen.pipeline import build
+
+from conftest import SECOND
+
+
+def _block_with_hole(radius: float, z_centre: float, section=None) -> Manifold:
+    """A 10 mm block (print frame: z up) with a level hole along x at height z_centre."""
+    block = Manifold.cube((10.0, 10.0, 10.0))
+    if section is None:
+        hole = Manifold.cylinder(12.0, radius, circular_segments=256).rotate((0.0, 90.0, 0.0))
+    else:
+        from manifold3d import CrossSection, FillRule
+
+        hole = Manifold.extrude(CrossSection([section], FillRule.Positive), 12.0)
+        hole = hole.transform(np.array([[0, 0, 1.0, 0], [1.0, 0, 0, 0], [0, 1.0, 0, 0]]))  # (u, v, w) -> (w, u, v)
+    return block - hole.translate((-1.0, 5.0, z_centre))
+
+
+def _exact_layered_bore(radius: float, z_centre: float, layer: float) -> float:
+    """Closed form: each layer prints its middle's width; the largest circle on the axis inside them."""
+    best = np.inf
+    for k in range(int(10 / layer)):
+        z0, z1 = k * layer, (k + 1) * layer
+        mid = (z0 + z1) / 2
+        half = math.sqrt(max(radius**2 - (mid - z_centre) ** 2, 0.0))
+        dz = max(z0 - z_centre, z_centre - z1, 0.0)
+        best = min(best, math.hypot(half, dz))  # the circle must not reach that layer's material
+    return 2 * best
+
+
+@pytest.mark.parametrize("z_centre", [5.0, 5.05, 5.1, 5.133])
+def test_a_level_round_hole_loses_what_the_layers_cut_off(z_centre):
+    r, layer = 0.65, 0.2
+    solid = _block_with_hole(r, z_centre)
+    layers = layer_sections(solid, np.eye(4), layer, (np.array([-1.0, 3.0, 3.0]), np.array([11.0, 7.0, 7.0])))
+    route = np.array([[-1.0, 5.0, z_centre], [11.0, 5.0, z_centre]])
+    measured = clear_bore_mm(layers, route, 2.0)
+    exact = _exact_layered_bore(r, z_centre, layer)
+    print(f"\nlevel 1.3 mm hole at z = {z_centre}: {measured:.3f} mm clear (exact {exact:.3f})")
+    assert exact < 2 * r - 0.05  # the layers narrow it
+    assert measured == pytest.approx(exact, abs=0.02 + 0.003)  # the sample bound, the 256-gon
+
+
+def test_a_teardrop_stretched_by_one_layer_keeps_the_whole_bore_at_any_layer_phase():
+    from fabgen.geometry.channel import CHANNEL_FLANK_DEG, section_polygon
+
+    r, layer = 0.65, 0.2
+    for z_centre in np.linspace(5.0, 5.2, 6):
+        solid = _block_with_hole(r, z_centre, section_polygon(r, layer, CHANNEL_FLANK_DEG, 256))
+        layers = layer_sections(solid, np.eye(4), layer, (np.array([-1.0, 3.0, 3.0]), np.array([11.0, 7.0, 7.0])))
+        measured = clear_bore_mm(layers, np.array([[-1.0, 5.0, z_centre], [11.0, 5.0, z_centre]]), 2.0)
+        assert measured >= 2 * r - 0.02 - 1e-3, z_centre
+
+
+def test_resample_keeps_vertices_and_spacing():
+    route = np.array([[0.0, 0, 0], [1.0, 0, 0], [1.0, 2.0, 0]])
+    points = resample(route, 0.3)
+    assert np.allclose(points[0], route[0]) and np.allclose(points[-1], route[-1])
+    assert np.max(np.linalg.norm(np.diff(points, axis=0), axis=1)) <= 0.3 + 1e-12
+
+
+@pytest.fixture(scope="module")
+def second(tmp_path_factory):
+    folder = build(SECOND, tmp_path_factory.mktemp("second"), report=False).out_dir / "sixth"
+    manifest = json.loads((folder / "manifest.json").read_text())
+    from fabgen.validation.model import load_finger
+    from fabgen.pipeline import read_tree
+
+    _, parts = load_finger("", read_tree(folder))
+    return folder, manifest, parts
+
+
+def _record(manifest, stem):
+    return next(p for p in manifest["parts"] if p["file"] == f"parts/{stem}.stl")
+
+
+def test_the_crossing_link_lies_on_its_side_and_its_channel_follows_the_s(second):
+    _, manifest, parts = second
+    record = _record(manifest, "link-01-crossing")
+    assert record["print_orientation"] == "link-side" and record["shape"]["printed_on_side"]
+    transform = np.array(record["print_transform"])
+    assert np.allclose(transform[:3, :3], np.eye(3)) and transform[2, 3] == pytest.approx(12.5)
+    assert record["channel_turning_rad"] == pytest.approx(2 * math.atan2(12, 14 - 2 * 4.3))
+    part = parts["link-01-crossing"]
+    route = np.array(record["tendon_route_mm"])
+    samples = resample(route, 0.5)[1:-1]
+    assert not np.any(inside(part.vertices, part.faces, samples))  # the axis is open all along
+    # the section: a 60° teardrop up (+z: up in print) of 2 r + layer/2, round below (r + layer/2)
+    middle = samples[len(samples) // 2]
+    up, down = free_distances_mm(part.vertices, part.faces, np.array([middle, middle]),
+                                 np.array([[0, 0, 1.0], [0, 0, -1.0]]))
+    assert up == pytest.approx(0.65 * 2 + 0.1, abs=0.02)
+    assert down == pytest.approx(0.65 + 0.1, abs=0.02)
+    # the ABS plate lays it on its side beside the upright links
+    plate = next(p for p in manifest["plates"] if p["file"] == "sixth-abs.3mf")
+    assert plate["orientation"] == "mixed"
+    on_plate = next(o for o in plate["objects"] if o["name"] == "link-01-crossing")
+    assert np.allclose(np.array(on_plate["transform"])[:3, :3], np.eye(3))
+
+
+def test_straight_links_stand_upright_with_teardrop_pin_holes_pointing_up(second):
+    _, manifest, parts = second
+    record = _record(manifest, "link-02-straight")
+    assert record["print_orientation"] == "link-upright"
+    part, shape = parts["link-02-straight"], record["shape"]
+    pins = shape["pins"]
+    centre = np.array([pins["inset_mm"], 4.5, pins["offset_mm"]])
+    r = pins["diameter_mm"] / 2
+    plus_x, minus_x, plus_z = free_distances_mm(part.vertices, part.faces, np.array([centre] * 3),
+                                                np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 0, 1.0]]))
+    assert plus_x == pytest.approx(r * math.sqrt(2), abs=0.01)  # local +x is up in print: the apex
+    assert minus_x == pytest.approx(r, abs=0.01) and plus_z == pytest.approx(r, abs=0.01)
+    transform = np.array(record["print_transform"])
+    assert np.allclose(transform[:3, :3] @ [1, 0, 0], [0, 0, 1])
+
+
+def test_the_base_takes_two_m3_screws_and_nuts_and_leads_the_tendon_out_round(second):
+    _, manifest, parts = second
+    shape = _record(manifest, "link-00-base")["shape"]
+    mount = shape["mount"]
+    assert mount["screw"] == "M3" and len(mount["positions_z_mm"]) == 2 and mount["screw_length_mm"] == 10
+    assert mount["slot_side"] == -shape["entry_side"]  # the nuts go in away from the tendon
+    spacing = mount["positions_z_mm"][1] - mount["positions_z_mm"][0]
+    assert 2 * (5.7 / 2 + 0.8) < spacing < 25 - 5.7  # the traps stay apart and inside the base
+    guide = shape["exit_guide"]
+    assert guide["growth_mm"] == pytest.approx(8 - 6 - 0.65 - 0.8)  # opens as far as the wall allows
+    part = parts["link-00-base"]
+    y = shape["entry_side"] * 6.0
+    at_face = free_distances_mm(part.vertices, part.faces, np.array([[0.01, y, 0.0]]), np.array([[0, 0, 1.0]]))
+    assert at_face[0] == pytest.approx(0.65 + guide["growth_mm"], abs=0.02)  # the rounded mouth
+    bom = {item["item"]: item for item in manifest["bom"]}
+    assert bom["screw"]["quantity"] == bom["nut"]["quantity"] == 2
+    assert "M3 × 10" in bom["screw"]["description"]
+
+
+def test_the_tip_seats_its_knot_in_a_counterbore_where_the_walls_hold(second):
+    _, manifest, parts = second
+    shape = _record(manifest, "link-07-tip")["shape"]
+    assert shape["anchor_diameter_mm"] == pytest.approx(3.5) and shape["anchor_depth_mm"] == pytest.approx(3.0)
+    assert shape["exit_offset_mm"] == pytest.approx(8 - 0.8 - 0.1 - 1.75)  # jogged toward the mid-plane
+    route = np.array(_record(manifest, "link-07-tip")["tendon_route_mm"])
+    assert route[-1][0] == pytest.approx(14 - 3.0) and abs(route[-1][1]) == pytest.approx(shape["exit_offset_mm"])
+
+
+def test_the_coupon_is_the_fingers_pocket_and_tab(second):
+    _, manifest, parts = second
+    block, tab = _record(manifest, "fit-coupon-pocket"), _record(manifest, "fit-coupon-tab")
+    link = _record(manifest, "link-02-straight")["shape"]
+    for key in ("height_mm", "width_mm", "flexure_thickness_mm", "flexure_width_mm", "tab_mm",
+                "pocket_clearance_mm", "thickness_clearance_mm", "depth_clearance_mm", "pins"):
+        assert block["shape"][key] == link[key], key
+    flexure = _record(manifest, "flexure-02")["shape"]
+    for key in ("tab_mm", "thickness_mm", "width_mm", "pins"):
+        assert tab["shape"][key] == flexure[key], key
+    assert block["print_orientation"] == "link-upright" and tab["print_orientation"] == "flat-flexure"
+    assert block["material"] == "ABS" and tab["material"] == "TPU"
+
+
+def test_an_interference_fit_is_built_and_measured_as_one(design_copy, tmp_path):
+    path = design_copy(SECOND)
+    path.write_text(path.read_text() + "assembly: {fit: {thickness_clearance_mm: -0.05}}\n")
+    from fabgen.pipeline import validate
+
+    report = validate(build(path, tmp_path, report=False).out_dir)
+    assert report.passed
+    fit = next(r for r in report.results if r.item == "joint-02" and r.check == "fit.pocket")
+    assert "-0.050/0.150/0.300" in fit.measured
