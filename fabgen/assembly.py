@@ -70,10 +70,12 @@ def link_features(design: Design, finger: FingerSpec, index: int, entry: int, ex
     if index == n:
         knot = a.tip.termination is Termination.KNOT
         size = a.knot_diameter_mm(tendon.diameter_mm) if knot else a.tip.crimp_diameter_mm
-        diameter, depth, offset = layout.termination(
+        diameter, depth, offset, radius = layout.termination(
             knot, size, a.tip.crimp_length_mm, link.length_mm, link.height_mm, link.width_mm, tendon.offset_mm,
-            pocket_depth, a.channel.min_bend_radius_mm, tendon.chamfer_mm, wall)
-        values.update(anchor_diameter_mm=diameter, anchor_depth_mm=depth, exit_offset_mm=offset)
+            pocket_depth, a.channel.min_bend_radius_mm, tendon.channel_diameter_mm, tendon.diameter_mm,
+            ABS_LAYER_MM, wall)
+        values.update(anchor_diameter_mm=diameter, anchor_depth_mm=depth, exit_offset_mm=offset,
+                      bend_radius_mm=radius)
     return values
 
 

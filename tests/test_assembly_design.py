@@ -74,7 +74,7 @@ def test_fields_that_moved_say_where(design_copy, old, new, field, home):
     ("{mount: {plate_mm: 14}}", "assembly.mount.screw", "past its flexure pocket"),
     ("{tip: {knot_diameter_mm: 9}}", "assembly.tip.knot_diameter_mm", "no room past its pocket"),
     ("{tip: {knot_diameter_mm: 14}}", "assembly.tip.knot_diameter_mm", "does not fit the tip"),
-    ("{tip: {knot_diameter_mm: 6}}", "assembly.channel.min_bend_radius_mm", "cannot jog to its counterbore"),
+    ("{tip: {knot_diameter_mm: 6}}", "assembly.channel.min_bend_radius_mm", "to its counterbore in 3.7 mm at a radius"),
 ])
 def test_no_room_for_a_feature_is_refused_before_any_mesh_exit_2(design_copy, tmp_path, block, field, fragment):
     path = with_assembly(design_copy, block)

@@ -34,7 +34,7 @@ from conftest import SECOND
 
 FILAMENT_MM2 = math.pi * (1.75 / 2) ** 2
 CENTRE = np.array([100.0, 100.0])
-REQUIRED_BORE_MM = 1.0 + 0.15  # the tendon and validate's margin (validation/assembly.BORE_MARGIN_MM)
+REQUIRED_BORE_MM = 1.0 + 0.15  # the tendon and validate's margin (geometry/bore.BORE_MARGIN_MM)
 
 
 class Sliced:

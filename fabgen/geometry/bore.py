@@ -29,6 +29,15 @@ from manifold3d import Manifold
 
 from .measure import transform_points
 
+#: how much wider than the tendon the printed bore must stay clear. A braided 1 mm line varies by
+#: about ±5 % (0.05 mm), and on a tuned FDM printer a perimeter's outer edge lands within about
+#: 0.05 mm of its sliced contour on each side (0.1 mm on a diameter): 0.15 mm in all. The kinked
+#: channel printed upright (1.11 mm clear for a 1 mm line, field facts) fails it; the smooth,
+#: layer-stretched teardrop passes with its design clearance to spare.
+BORE_MARGIN_MM = 0.15
+#: spacing of the route's samples in :func:`clear_bore_mm` (its figure is this much on the safe side)
+BORE_SPACING_MM = 0.02
+
 
 @dataclass(frozen=True, eq=False)
 class Layer:
@@ -85,7 +94,7 @@ def resample(route_mm: np.ndarray, spacing_mm: float) -> np.ndarray:
 
 
 def clear_bore_mm(layers: tuple[Layer, ...], route_print_mm: np.ndarray, largest_mm: float,
-                  spacing_mm: float = 0.02) -> float:
+                  spacing_mm: float = BORE_SPACING_MM) -> float:
     """Diameter of the largest round tendon along the route (print coordinates) that touches no layer.
 
     At most ``largest_mm`` (layers farther than that are not looked at).
@@ -111,3 +120,16 @@ def route_in_print(route_mm: np.ndarray, to_print: np.ndarray) -> np.ndarray:
 def route_region(route_print_mm: np.ndarray, margin_mm: float):
     """The box (print coordinates) around a route, ``margin_mm`` beyond it on every side."""
     return route_print_mm.min(axis=0) - margin_mm, route_print_mm.max(axis=0) + margin_mm
+
+
+def tilted_bore_mm(channel_diameter_mm: float, tilt_rad: float, layer_mm: float, segments: int = 32) -> float:
+    """The bore a round channel keeps when printed ``tilt_rad`` off the vertical in ``layer_mm`` layers.
+
+    Each layer prints its middle's section, an ellipse of semi-axes ``r`` and
+    ``r / cos φ``; over the layer the axis moves ``(h / 2) tan φ`` along the
+    long one, so a tendon of radius ``ρ`` clears it while ``ρ / cos φ + (h / 2)
+    tan φ <= r / cos φ``: ``ρ = r - (h / 2) sin φ``. Less the faceting of a
+    ``segments``-gon and what :func:`clear_bore_mm` keeps on the safe side.
+    """
+    r = channel_diameter_mm / 2 * math.cos(math.pi / segments)
+    return 2 * (r - layer_mm / 2 * math.sin(abs(tilt_rad))) - BORE_SPACING_MM

@@ -322,6 +322,7 @@ def link_feature_volume_mm3(s) -> float:
     volume = 0.0
     if s.pins is not None:
         r = s.pins.diameter_mm / 2
+        r /= math.cos(math.pi / SEGMENTS)  # the holes circumscribe their circle (the builder's)
         volume += len(pin_positions_mm(s)) * section_area_mm2(r, 0.0, PIN_FLANK_DEG) * (
             s.height_mm - 2 * s.pocket_half_mm[0])
     m = s.mount

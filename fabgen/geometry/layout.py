@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..errors import DesignError
-from .channel import s_curve
+from .channel import SEGMENTS, s_curve
 from .features import SCREWS, ExitGuide, Label, Mount, PinHoles, screw_length_mm
 from .text import fit_em_mm
 
@@ -30,6 +32,9 @@ KNOT_ROOM_MM, CRIMP_ROOM_MM = 0.5, 0.2
 CRIMP_DEPTH_ROOM_MM = 0.5
 #: what a counterbore keeps beyond checks.min_wall_mm, so the wall survives the STL's float32 round-off
 WALL_MARGIN_MM = 0.1
+#: what a pin hole's and a nut trap's walls keep beyond it (a tab leaves a pin little room: 4 mm holds
+#: a 1.9 mm hole between walls of 0.8 mm with 0.13 mm to spare)
+PIN_WALL_MARGIN_MM = 0.02
 
 
 def pin_holes(pin_diameter_mm: float, clearance_mm: float, tab_mm: float, flexure_width_mm: float,
@@ -38,20 +43,24 @@ def pin_holes(pin_diameter_mm: float, clearance_mm: float, tab_mm: float, flexur
 
     Along x the pin sits in the middle of where both walls hold: ``r √2 + wall``
     from the face (a link printed upright points its teardrop there) and
-    ``r + wall`` from the tab's end. Across, it sits one hole diameter (or the
-    wall, if thicker) in from the tab's edge, clear of the tendon channel
-    (``channel_reach_mm`` from the mid-plane, in z) and leaving the middle of
-    the tab for its label.
+    ``r + wall`` from the tab's end (the tab's own, line-to-line hole). Across,
+    it sits one hole diameter (or the wall, if thicker) in from the tab's edge,
+    clear of the tendon channel (``channel_reach_mm`` from the mid-plane, in z)
+    and leaving the middle of the tab for its label. Every wall keeps
+    PIN_WALL_MARGIN_MM beyond ``min_wall_mm``; radii are the holes' facets'
+    (they circumscribe their circles).
     """
     diameter = pin_diameter_mm + clearance_mm
-    r = diameter / 2
-    low, high = r * math.sqrt(2) + min_wall_mm, tab_mm - r - min_wall_mm
+    facets = math.cos(math.pi / SEGMENTS)
+    r, r_tab = diameter / 2 / facets, pin_diameter_mm / 2 / facets
+    wall = min_wall_mm + PIN_WALL_MARGIN_MM
+    low, high = r * math.sqrt(2) + wall, tab_mm - r_tab - wall
     if low > high:
         raise DesignError("assembly.pin.diameter_mm", (
-            f"a {diameter:g} mm pin hole needs a flexure tab of at least {low + r + min_wall_mm:.3g} mm "
+            f"a {diameter:g} mm pin hole needs a flexure tab of at least {low + r_tab + wall:.3g} mm "
             f"(module.flexure.tab_mm) to keep checks.min_wall_mm = {min_wall_mm:g} around it, got {tab_mm:g}"))
-    offset = flexure_width_mm / 2 - r - max(min_wall_mm, diameter)
-    if offset - r - channel_reach_mm < min_wall_mm:
+    offset = flexure_width_mm / 2 - r - max(wall, diameter)
+    if offset - r - channel_reach_mm < wall:
         raise DesignError("assembly.pin.diameter_mm", (
             f"a {diameter:g} mm pin hole does not fit beside the tendon channel in a "
             f"{flexure_width_mm:g} mm wide flexure (module.flexure.width_mm)"))
@@ -112,7 +121,7 @@ def base_mount(screw: str, count: int, spacing_mm: float | None, plate_mm: float
     """
     size = SCREWS[screw]
     flats = size.nut_flats_mm + 0.2
-    z_max = width_mm / 2 - side_room_mm - min_wall_mm - flats / 2
+    z_max = width_mm / 2 - side_room_mm - min_wall_mm - PIN_WALL_MARGIN_MM - flats / 2
     if spacing_mm is None:
         spacing_mm = math.floor(2 * z_max / 0.5) * 0.5 if count > 1 else 0.0
     positions = (-spacing_mm / 2, spacing_mm / 2) if count > 1 else (0.0,)
@@ -124,10 +133,11 @@ def base_mount(screw: str, count: int, spacing_mm: float | None, plate_mm: float
          f"puts the nut traps through the base's sides: at most {2 * z_max:.3g} mm, got {spacing_mm:g}"),
         (count > 1 and spacing_mm < flats + min_wall_mm, "assembly.mount.spacing_mm",
          f"puts the nut traps into each other: at least {flats + min_wall_mm:.3g} mm, got {spacing_mm:g}"),
-        (depth + min_wall_mm > min(length_mm - pocket_depth_mm, length_mm - pin_reach_x_mm), "assembly.mount.screw",
+        (depth + min_wall_mm + PIN_WALL_MARGIN_MM > min(length_mm - pocket_depth_mm, length_mm - pin_reach_x_mm),
+         "assembly.mount.screw",
          f"an {screw} × {length:g} screw through a {plate_mm:g} mm plate reaches {depth:.3g} mm into the "
          f"base, past its flexure pocket or pin (module.link.length_mm = {length_mm:g})"),
-        (tendon_offset_mm - corner - channel_radius_mm < min_wall_mm, "assembly.mount.screw",
+        (tendon_offset_mm - corner - channel_radius_mm < min_wall_mm + PIN_WALL_MARGIN_MM, "assembly.mount.screw",
          f"an {screw} nut trap leaves less than {min_wall_mm:g} mm to the tendon channel"),
         (size.clearance_hole_mm / 2 + min_wall_mm > height_mm / 2, "assembly.mount.screw",
          f"an {screw} screw hole does not fit a {height_mm:g} mm tall base"),
@@ -153,15 +163,20 @@ def exit_guide(radius_mm: float, height_mm: float, tendon_offset_mm: float, chan
 
 def termination(knot: bool, size_mm: float, length_mm: float, link_length_mm: float, height_mm: float,
                 width_mm: float, tendon_offset_mm: float, pocket_depth_mm: float, bend_radius_mm: float,
-                chamfer_mm: float, min_wall_mm: float) -> tuple[float, float, float]:
-    """The tip's counterbore (diameter, depth) and the offset its channel leaves at.
+                channel_diameter_mm: float, tendon_diameter_mm: float, layer_mm: float,
+                min_wall_mm: float) -> tuple[float, float, float, float]:
+    """The tip's counterbore (diameter, depth), the offset its channel leaves at and the jog's radius.
 
     A knot's counterbore is the knot plus KNOT_ROOM_MM across and the knot deep;
     a crimp's is the sleeve plus CRIMP_ROOM_MM, CRIMP_DEPTH_ROOM_MM deeper than
     it. When it does not fit at the tendon's offset with ``min_wall_mm``
-    outside it, the tip's channel jogs toward the mid-plane (an S of
-    ``bend_radius_mm``) to where it does.
+    outside it, the tip's channel jogs toward the mid-plane to where it does:
+    an S as gentle as the tip allows (its radius at least ``bend_radius_mm``),
+    since the tip prints upright and a channel tilted by φ loses ``h sin φ`` of
+    its bore to the layers (:func:`fabgen.geometry.bore.tilted_bore_mm`).
     """
+    from .bore import BORE_MARGIN_MM, tilted_bore_mm
+
     field = "assembly.tip.knot_diameter_mm" if knot else "assembly.tip.crimp_diameter_mm"
     diameter = size_mm + (KNOT_ROOM_MM if knot else CRIMP_ROOM_MM)
     depth = size_mm if knot else length_mm + CRIMP_DEPTH_ROOM_MM
@@ -170,13 +185,39 @@ def termination(knot: bool, size_mm: float, length_mm: float, link_length_mm: fl
     if offset < 0 or r + min_wall_mm > width_mm / 2:
         raise DesignError(field, f"a {diameter:g} mm counterbore does not fit the tip "
                                  f"({height_mm:g} × {width_mm:g} mm) with {min_wall_mm:g} mm walls")
+    if diameter <= channel_diameter_mm:
+        raise DesignError(field, f"a {diameter:g} mm counterbore is no wider than the {channel_diameter_mm:g} mm "
+                                 "channel: the termination would pull into it")
     if depth >= link_length_mm - pocket_depth_mm - min_wall_mm:
         where = "assembly.tip.knot_diameter_mm" if knot else "assembly.tip.crimp_length_mm"
         raise DesignError(where, f"a {depth:g} mm deep counterbore leaves the tip no room past its pocket")
-    if offset != tendon_offset_mm:
+    if offset == tendon_offset_mm:
+        return diameter, depth, offset, bend_radius_mm
+    jog = (pocket_depth_mm, link_length_mm - depth, tendon_offset_mm, offset)
+
+    def fits(radius: float) -> bool:
         try:
-            s_curve(pocket_depth_mm, link_length_mm - depth, tendon_offset_mm, offset, bend_radius_mm, None, 0.5)
-        except ValueError as error:
-            raise DesignError("assembly.channel.min_bend_radius_mm",
-                              f"the tip's channel cannot jog to its counterbore: {error}") from None
-    return diameter, depth, offset
+            s_curve(*jog, radius, None, 0.5)
+        except ValueError:
+            return False
+        return True
+
+    if not fits(bend_radius_mm):
+        raise DesignError("assembly.channel.min_bend_radius_mm",
+                          f"the tip's channel cannot jog {tendon_offset_mm - offset:.3g} mm to its counterbore "
+                          f"in {jog[1] - jog[0]:.3g} mm at a radius of {bend_radius_mm:g} mm")
+    low, high = bend_radius_mm, 1000.0  # the gentlest: the largest radius that still fits
+    for _ in range(40):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if fits(middle) else (low, middle)
+    # 2 % inside that limit, to 0.01 mm: the manifest's rounded figure must still fit
+    low = max(bend_radius_mm, math.floor(0.98 * low * 100) / 100)
+    steps = np.diff(s_curve(*jog, low, None, 0.5).points_mm, axis=0)
+    tilt = float(np.max(np.abs(np.arctan2(steps[:, 1], steps[:, 0]))))
+    bore = tilted_bore_mm(channel_diameter_mm, tilt, layer_mm)
+    if bore < tendon_diameter_mm + BORE_MARGIN_MM:
+        raise DesignError(field, (
+            f"a {diameter:g} mm counterbore sits so near the mid-plane that the tip's channel jogs "
+            f"{math.degrees(tilt):.0f}° off the print's vertical to reach it; its layers would leave a "
+            f"{bore:.3f} mm bore, under the {tendon_diameter_mm:g} mm tendon and its {BORE_MARGIN_MM:g} mm"))
+    return diameter, depth, offset, low

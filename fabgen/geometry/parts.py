@@ -188,7 +188,8 @@ def _pins(s: LinkShape) -> list[Manifold]:
     """A cross-pin hole along y through both walls of each pocket, a teardrop pointing up in print."""
     if s.pins is None:
         return []
-    u, v = section_polygon(s.pins.diameter_mm / 2, 0.0, PIN_FLANK_DEG).T  # apex toward +v
+    # circumscribed like the flexure's holes: a pin of the hole's own diameter passes
+    u, v = section_polygon(s.pins.diameter_mm / 2 / np.cos(np.pi / CIRCULAR_SEGMENTS), 0.0, PIN_FLANK_DEG).T
     x, z = (u, v) if s.printed_on_side else (v, u)  # up in print: +z on its side, +x upright
     H, e = s.height_mm, OVERSHOOT_MM
     # the plane (x, -z) extruded along w -> y = w - H/2 - e: a proper rotation
@@ -268,6 +269,22 @@ def _flexure_pins(s: FlexureShape) -> list[Manifold]:
 # ---------------------------------------------------------------- builders
 
 
+#: edges a boolean left shorter than this are collapsed (see :func:`_to_part`), mm
+SLIVER_TOLERANCE_MM = 1e-5
+
+
+def _arrays(solid: Manifold) -> tuple[np.ndarray, np.ndarray]:
+    mesh = solid.to_mesh64()
+    return np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3], np.asarray(mesh.tri_verts, dtype=np.int64)
+
+
+def _has_slivers(vertices: np.ndarray, faces: np.ndarray) -> bool:
+    from fabgen.geometry.mesh import DEGENERATE_AREA_FRAC, face_areas
+
+    diagonal_sq = float(np.sum(np.ptp(vertices, axis=0) ** 2))
+    return bool(np.any(face_areas(vertices, faces) <= DEGENERATE_AREA_FRAC * diagonal_sq))
+
+
 def _to_part(solid: Manifold, name: str, expected_volume_mm3: float) -> Part:
     """Check manifold3d's status, extract a canonical float64 mesh and validate it."""
     status = solid.status()
@@ -275,9 +292,11 @@ def _to_part(solid: Manifold, name: str, expected_volume_mm3: float) -> Part:
         raise GeometryError(f"part {name!r}: manifold3d reported {status.name}")
     if solid.is_empty():
         raise GeometryError(f"part {name!r}: the boolean result is empty")
-    mesh = solid.to_mesh64()
-    vertices = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
-    faces = np.asarray(mesh.tri_verts, dtype=np.int64)
+    vertices, faces = _arrays(solid)
+    if _has_slivers(vertices, faces):
+        # a boolean's surfaces met almost along an edge and left a zero-area triangle: collapsing
+        # edges shorter than 10 nm removes it (no surface moves by more than that)
+        vertices, faces = _arrays(solid.simplify(SLIVER_TOLERANCE_MM))
     part = make_part(name, *canonical_order(vertices, faces), expected_volume_mm3)
     check_part(part)
     return part

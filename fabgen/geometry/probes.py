@@ -14,7 +14,9 @@ from manifold3d import CrossSection, FillRule, Manifold
 from .features import Label, hexagon_mm
 from .text import label_section
 
-SEGMENTS = 24
+#: facets of a round probe: 64, so that one 0.01 mm narrower than a line-to-line hole of 32 facets fits
+#: it (up to an 8 mm hole)
+SEGMENTS = 64
 
 
 def _circumscribed(diameter_mm: float) -> float:

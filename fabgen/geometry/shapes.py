@@ -260,7 +260,8 @@ def _link_problems(s: LinkShape) -> list[str]:
              f" < height_mm/2 = {H / 2:g}"),
             (anchor_r >= W / 2,
              f"anchor_diameter_mm = {s.anchor_diameter_mm:g} must be < width_mm = {W:g}"),
-            (s.has_proximal_pocket and abs(s.exit_y_mm) - anchor_r <= pocket_y / 2,
+            (s.has_proximal_pocket and s.length_mm - s.anchor_depth_mm <= a  # beside the pocket
+             and abs(s.exit_y_mm) - anchor_r <= pocket_y / 2,
              f"exit offset - anchor_diameter_mm/2 = {abs(s.exit_y_mm) - anchor_r:g} must exceed the pocket"
              f" half-height {pocket_y / 2:g}"),
             (crossing and s.anchor_depth_mm + r >= a,

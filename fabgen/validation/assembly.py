@@ -6,8 +6,8 @@ where a feature was meant to be.
 
 - ``tendon.path`` (link): the clear bore along the tendon's route **as
   printed**: the part is rebuilt from its print's layers (in its print
-  orientation, :func:`fabgen.geometry.bore.layered`) and a round tendon of
-  the tendon's diameter plus :data:`BORE_MARGIN_MM` must pass without cutting it.
+  orientation, :func:`fabgen.geometry.bore.layer_sections`) and a round tendon of
+  the tendon's diameter plus :data:`fabgen.geometry.bore.BORE_MARGIN_MM` must pass.
 - ``fit.pin`` (joint, coupon): with the flexure's tab where the assembly puts
   it, a pin of the stated diameter passes the link's holes and the tab's; the
   tab's hole is where the link's is (the offset of their centres is reported).
@@ -26,12 +26,6 @@ import numpy as np
 
 from .model import CONTACT_VOLUME_MM3, FIT_TOLERANCE_MM, FingerPart, mm_text
 
-#: how much wider than the tendon the printed bore must stay clear. A braided 1 mm line varies by
-#: about ±5 % (0.05 mm), and on a tuned FDM printer a perimeter's outer edge lands within about
-#: 0.05 mm of its sliced contour on each side (0.1 mm on a diameter): 0.15 mm in all. The kinked
-#: channel printed upright (1.11 mm clear for a 1 mm line, field facts) fails it; the smooth,
-#: layer-stretched teardrop passes with its design clearance to spare.
-BORE_MARGIN_MM = 0.15
 #: the labels' deboss may differ from the label's outline by this share of its area
 LABEL_TOLERANCE_FRAC = 0.05
 #: the tendon's route is extended this far past the faces it opens on, mm
@@ -52,7 +46,7 @@ def _extended_route(part: FingerPart) -> np.ndarray:
 
 def bore_check(part: FingerPart, tendon_diameter_mm: float) -> tuple:
     """``tendon.path``: the clear bore along the route of the part rebuilt from its print's layers."""
-    from ..geometry.bore import clear_bore_mm, layer_sections, route_in_print, route_region
+    from ..geometry.bore import BORE_MARGIN_MM, clear_bore_mm, layer_sections, route_in_print, route_region
 
     s = part.shape
     layer = s.layer_mm or DEFAULT_LAYER_MM
@@ -110,11 +104,10 @@ def pin_fit_check(flexure: FingerPart, links: tuple[FingerPart, ...], pockets: t
         # the tab's end of the free length sits at the pocket's face
         shift = s.length_mm - f.tab_mm if pocket == "distal" else -(f.tab_mm + f.length_mm)
         x = s.length_mm - pins.inset_mm if pocket == "distal" else pins.inset_mm
-        pin = probes.pin(pins.pin_diameter_mm, x, pins.offset_mm, s.height_mm)
+        # a pin of the stated diameter, to the meshes' tolerance (the tab's hole is line to line with it)
+        pin = probes.pin(pins.pin_diameter_mm - 2 * FIT_TOLERANCE_MM, x, pins.offset_mm, s.height_mm)
         cut_link = overlap_volume_mm3(link.solid, pin)
-        # the tab's hole is line to line with the pin: judged to the meshes' tolerance
-        snug = probes.pin(pins.pin_diameter_mm - 2 * FIT_TOLERANCE_MM, x, pins.offset_mm, s.height_mm)
-        cut_tab = overlap_volume_mm3(_placed(flexure, shift), snug)
+        cut_tab = overlap_volume_mm3(_placed(flexure, shift), pin)
         wall_y = (s.pocket_half_mm[0] + s.height_mm / 2) / 2
         dx_l, dz_l, clear_l = _hole_centre(link, x, wall_y, pins.offset_mm, "z" if s.printed_on_side else "x")
         dx_t, dz_t, clear_t = _hole_centre(flexure, x - shift, 0.0, pins.offset_mm)
