@@ -1,6 +1,7 @@
 """The design's ``assembly`` block: defaults, one-line refusals naming the field, and designs that build."""
 
 import json
+import re
 
 import pytest
 from typer.testing import CliRunner
@@ -75,6 +76,9 @@ def test_fields_that_moved_say_where(design_copy, old, new, field, home):
     ("{tip: {knot_diameter_mm: 9}}", "assembly.tip.knot_diameter_mm", "no room past its pocket"),
     ("{tip: {knot_diameter_mm: 14}}", "assembly.tip.knot_diameter_mm", "does not fit the tip"),
     ("{tip: {knot_diameter_mm: 6}}", "assembly.channel.min_bend_radius_mm", "to its counterbore in 3.7 mm at a radius"),
+    # a jog steep enough to print a bore under the tendon and its margin (the tip prints upright)
+    ("{tip: {knot_diameter_mm: 5.5}, channel: {min_bend_radius_mm: 0.5}}", "assembly.tip.knot_diameter_mm",
+     "jogs 54° off the print's vertical to reach it; its layers would leave a 1.113 mm bore"),
 ])
 def test_no_room_for_a_feature_is_refused_before_any_mesh_exit_2(design_copy, tmp_path, block, field, fragment):
     path = with_assembly(design_copy, block)
@@ -119,3 +123,21 @@ def test_other_choices_build_and_validate(design_copy, tmp_path, block):
         base = next(p["shape"] for p in manifest["parts"] if p["role"] == "base")
         assert base["mount"]["positions_z_mm"] == [0.0] and base["mount"]["screw"] == "M2.5"
         assert manifest["joints"][0]["play_rad"] == 0.0  # an interference fit cannot rock
+
+
+def test_a_tip_channel_that_jogs_to_its_counterbore_prints_its_bore(design_copy, tmp_path):
+    """A 4.5 mm knot sits nearer the mid-plane than the tendon: the tip's channel jogs as gently as the
+    tip allows, and its bore as printed (validate's ``tendon.path``) clears the tendon and its margin."""
+    from fabgen.geometry.bore import BORE_MARGIN_MM
+
+    path = with_assembly(design_copy, "{tip: {knot_diameter_mm: 4.5}, channel: {min_bend_radius_mm: 1}}")
+    result = build(path, tmp_path, report=False)
+    manifest = json.loads((result.out_dir / "sixth" / "manifest.json").read_text())
+    tip = next(p for p in manifest["parts"] if p["role"] == "tip")
+    assert tip["shape"]["exit_offset_mm"] < 6.0 - 1.0  # it jogged toward the mid-plane
+    assert tip["shape"]["bend_radius_mm"] > 1.0  # gentler than the least radius allowed
+    bore = next(r for r in validate(result.out_dir).results if r.item.endswith("link-07-tip") and r.check == "tendon.path")
+    print(f"\ntip jog: exit at {tip['shape']['exit_offset_mm']:.2f} mm, radius {tip['shape']['bend_radius_mm']} mm, "
+          f"bore {bore.measured}")
+    clear = float(re.search(r"is ([0-9.]+) mm clear", bore.measured).group(1))
+    assert bore.passed and clear >= 1.0 + BORE_MARGIN_MM

@@ -176,3 +176,28 @@ def test_an_interference_fit_is_built_and_measured_as_one(design_copy, tmp_path)
     assert report.passed
     fit = next(r for r in report.results if r.item == "joint-02" and r.check == "fit.pocket")
     assert "-0.050/0.150/0.300" in fit.measured
+
+
+@pytest.mark.parametrize("tilt_deg", [0.0, 10.0, 25.0, 45.0, 60.0])
+def test_a_tilted_round_channel_keeps_the_bore_the_tip_jog_is_judged_by(tilt_deg):
+    """``tilted_bore_mm`` (the tip's jog is refused by it) against the layers of a real tilted 32-gon channel.
+
+    The tube of radius ρ along the axis meets each height's plane in an ellipse that
+    must stay inside the layer's middle section: the formula's ρ = r - (h/2) sin φ is
+    exact for a circle, so the layered measurement may exceed it only by the 32-gon's
+    facets and the samples' spacing it already gives up.
+    """
+    from fabgen.geometry.bore import BORE_SPACING_MM, tilted_bore_mm
+
+    r, layer, tilt = 0.65, 0.2, math.radians(tilt_deg)
+    hole = Manifold.cylinder(30.0, r / math.cos(math.pi / 32), circular_segments=32, center=True)
+    hole = hole.rotate((tilt_deg, 0.0, 0.0)).translate((5.0, 5.0, 5.05))
+    solid = Manifold.cube((10.0, 10.0, 10.0)) - hole
+    axis = np.array([0.0, -math.sin(tilt), math.cos(tilt)])
+    route = np.array([5.0, 5.0, 5.05]) + np.outer([-3.0, 3.0], axis)
+    layers = layer_sections(solid, np.eye(4), layer, (route.min(axis=0) - 2, route.max(axis=0) + 2))
+    measured = clear_bore_mm(layers, route, 3.0)
+    predicted = tilted_bore_mm(2 * r / math.cos(math.pi / 32), tilt, layer)
+    print(f"\n{tilt_deg:g}° off vertical: layers leave {measured:.3f} mm, the formula {predicted:.3f} mm")
+    assert measured >= predicted - 1e-3  # never overstated
+    assert measured <= predicted + 2 * r * (1 - math.cos(math.pi / 32)) + BORE_SPACING_MM + 0.01

@@ -219,5 +219,5 @@ def termination(knot: bool, size_mm: float, length_mm: float, link_length_mm: fl
         raise DesignError(field, (
             f"a {diameter:g} mm counterbore sits so near the mid-plane that the tip's channel jogs "
             f"{math.degrees(tilt):.0f}° off the print's vertical to reach it; its layers would leave a "
-            f"{bore:.3f} mm bore, under the {tendon_diameter_mm:g} mm tendon and its {BORE_MARGIN_MM:g} mm"))
+            f"{bore:.3f} mm bore, under the {tendon_diameter_mm:g} mm tendon and its {BORE_MARGIN_MM:g} mm margin"))
     return diameter, depth, offset, low
