@@ -47,7 +47,7 @@ def relative_pose(link_length_mm: float, flexure_length_mm: float, angle_rad) ->
 
     One 4 × 4 transform for a scalar angle, a stack of them for an array.
     """
-    from ..mechanics.statics import arc_chord_mm
+    from ..mechanics.chain import arc_chord_mm
 
     q = np.asarray(angle_rad, dtype=float)
     dx, dy = arc_chord_mm(q, flexure_length_mm)
