@@ -17,10 +17,14 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from .design import FingertipTrajectory, load_design
+from .design.consistency import check_routed
 from .drawing import report_files
-from .errors import ChecksFailed, ValidationInputError
-from .fabrication import Progress, no_progress, finger_files
+from .enums import PartRole
+from .errors import ChecksFailed, DesignError, ExportError, ValidationInputError
+from .fabrication import Progress, finger_files, no_progress, plan_parts, print_files
 from .manifest import read_manifest
 from .solution import FingerSolution, solve_finger
 from .validation import ValidationReport, validate_files
@@ -29,7 +33,61 @@ from .validation import ValidationReport, validate_files
 def solve(design_path: str | Path):
     """Load a design and solve every finger, without meshes (``fabgen solve``)."""
     design = load_design(design_path)
-    return design, tuple(solve_finger(design, f) for f in design.fingers)
+    return design, tuple(_solved(design, f) for f in design.fingers)
+
+
+def _solved(design, finger) -> FingerSolution:
+    """Stage 1 of a finger, then what its parts would be refused for once routing is known.
+
+    ``routing: auto`` picks each joint's side here; a link whose channel then
+    crosses the mid-plane is checked (:func:`fabgen.design.consistency.check_routed`)
+    before any mesh is made, so ``solve`` and ``build`` refuse the same designs.
+    """
+    solution = solve_finger(design, finger)
+    check_routed(finger, solution.stiffness.sides, design.min_wall_mm)
+    _check_layout(solution)
+    return solution
+
+
+@dataclass(frozen=True, eq=False)
+class _Box:
+    """A planned part's bounding box as 12 triangles: all the print layout needs of it."""
+
+    vertices_mm: np.ndarray
+    faces: np.ndarray
+
+    @classmethod
+    def of(cls, shape) -> "_Box":
+        length = getattr(shape, "total_length_mm", getattr(shape, "length_mm", 0.0))
+        across = getattr(shape, "height_mm", getattr(shape, "thickness_mm", 0.0))
+        lo, hi = np.array([0.0, -across / 2, -shape.width_mm / 2]), \
+            np.array([length, across / 2, shape.width_mm / 2])
+        corners = np.array([[(hi if (i >> axis) & 1 else lo)[axis] for axis in range(3)]
+                            for i in range(8)])
+        return cls(corners, _BOX_FACES)
+
+
+#: the 12 outward triangles of a box whose corner i has bit k set where it is at the high end of axis k
+_BOX_FACES = np.array([[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
+                       [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]])
+
+
+def _check_layout(solution: FingerSolution) -> None:
+    """Lay the finger's parts out for printing as their bounding boxes, before any mesh is made.
+
+    The plates, STLs and profiles depend on the parts' sizes only, so
+    :func:`fabgen.fabrication.print_files` runs here on boxes: a part larger
+    than the bed, or more parts than the plates take, is refused now (exit 2)
+    instead of after every mesh is built.
+    """
+    finger = solution.finger
+    parts = {plan.name: (plan, _Box.of(plan.shape)) for plan in plan_parts(solution)}
+    infill = {plan.name: float(solution.infill.infill_pct[plan.index - 1])
+              for plan, _ in parts.values() if plan.role is PartRole.FLEXURE}
+    try:
+        print_files(finger.name, parts, infill, finger.modules[0].flexure.thickness_mm)
+    except ExportError as error:
+        raise DesignError(finger.field, f"its parts cannot be laid out for printing: {error}") from None
 
 
 def report(folder: str | Path, progress: Progress = no_progress) -> tuple[Path, ...]:
@@ -107,7 +165,7 @@ def build(design_path: str | Path, out_dir: str | Path = "out",
     solutions = []
     for finger in design.fingers:
         progress(f"{finger.name}: solving", 0, 1)
-        solution = solve_finger(design, finger)
+        solution = _solved(design, finger)
         solutions.append(solution)
         with_report = report if report is not None else isinstance(finger.target, FingertipTrajectory)
         made = finger_files(design, solution, progress)

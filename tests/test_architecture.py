@@ -20,7 +20,7 @@ ALLOWED = {
     "geometry": LEAVES | {"geometry"},
     "export": LEAVES | {"export"},
     "manifest": LEAVES | {"manifest", "geometry"},  # the shape records only: see ONLY_SUBMODULES
-    "design": LEAVES | {"design", "materials"},
+    "design": LEAVES | {"design", "materials", "geometry"},  # shapes only: see ONLY_SUBMODULES
     "solution": LEAVES | {"design", "materials", "mechanics"},
     "drawing": LEAVES | {"mechanics", "export", "manifest"},
     "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
@@ -32,7 +32,8 @@ ALLOWED = {
     "__main__": {"cli"},
 }
 # where a layer may reach into a package only for some of its modules
-ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"}}
+ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"},
+                   ("design", "geometry"): {"fabgen.geometry.shapes"}}  # what a link can be, at load
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
                        "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(),
                        "scipy": {"mechanics"}}

@@ -44,6 +44,7 @@ from typing import Any
 from ..enums import DesignMethod, InfillMapping, Match, Routing, ScaleMode, TendonModel
 from ..errors import DesignError
 from ..materials import BUILTIN_TABLES, builtin_table, parse_table
+from .consistency import check_finger, check_infill_step, check_module
 from .fields import choice, count, mapping, name, number, quoted, record, shown
 from .reading import load_yaml, read_text
 from .records import (FORMAT_VERSION, LIMITS, REST_TIP_TOLERANCE_MM, ActuationSpec, Design,
@@ -52,62 +53,15 @@ from .records import (FORMAT_VERSION, LIMITS, REST_TIP_TOLERANCE_MM, ActuationSp
 from .trajectory import parse_fingertip_trajectory, parse_joint_trajectory, sha256
 
 
-def _module(raw: Any, base: ModuleSpec, where: str, min_wall_mm: float) -> ModuleSpec:
+def _module(raw: Any, base: ModuleSpec, where: str, min_wall_mm: float, tip: bool = True) -> ModuleSpec:
     raw = mapping(raw, where, ("flexure", "link", "tendon"))
     module = ModuleSpec(
         flexure=record(FlexureSpec, base.flexure, raw.get("flexure"), f"{where}.flexure"),
         link=record(LinkSpec, base.link, raw.get("link"), f"{where}.link"),
         tendon=record(TendonSpec, base.tendon, raw.get("tendon"), f"{where}.tendon"),
     )
-    _check_module(module, where, min_wall_mm)
+    check_module(module, where, min_wall_mm, tip)
     return module
-
-
-def _check_module(m: ModuleSpec, where: str, min_wall_mm: float) -> None:
-    """Relations between fields that the geometry needs, walls of at least ``min_wall_mm``."""
-    f, k, t = m.flexure, m.link, m.tendon
-    if f.width_mm + 2 * k.pocket_clearance_mm >= k.width_mm:
-        raise DesignError(f"{where}.link.width_mm", (
-            f"must exceed the flexure pocket ({f.width_mm:g} + 2 × {k.pocket_clearance_mm:g} mm), "
-            f"got {k.width_mm:g}"))
-    if f.thickness_mm / 2 + k.pocket_clearance_mm >= t.offset_mm - t.channel_diameter_mm / 2:
-        raise DesignError(f"{where}.tendon.offset_mm", (
-            f"the tendon channel must clear the flexure pocket: need > "
-            f"{f.thickness_mm / 2 + k.pocket_clearance_mm + t.channel_diameter_mm / 2:g}, "
-            f"got {t.offset_mm:g}"))
-    if t.offset_mm + t.channel_diameter_mm / 2 + t.chamfer_mm >= k.height_mm / 2:
-        raise DesignError(f"{where}.link.height_mm", (
-            f"must leave a wall outside the tendon channel: need > "
-            f"{2 * (t.offset_mm + t.channel_diameter_mm / 2 + t.chamfer_mm):g}, got {k.height_mm:g}"))
-    if t.anchor_diameter_mm <= t.channel_diameter_mm:
-        raise DesignError(f"{where}.tendon.anchor_diameter_mm", (
-            f"must exceed the channel diameter {t.channel_diameter_mm:g}, got {t.anchor_diameter_mm:g}"))
-    if t.offset_mm + t.anchor_diameter_mm / 2 >= k.height_mm / 2:
-        raise DesignError(f"{where}.tendon.anchor_diameter_mm", (
-            f"the anchor pocket breaks through the link: need < "
-            f"{k.height_mm - 2 * t.offset_mm:g}, got {t.anchor_diameter_mm:g}"))
-    if t.anchor_depth_mm >= k.length_mm:
-        raise DesignError(f"{where}.tendon.anchor_depth_mm", (
-            f"must be shorter than the link ({k.length_mm:g}), got {t.anchor_depth_mm:g}"))
-    if k.length_mm <= 2 * (f.tab_mm + k.pocket_clearance_mm):
-        raise DesignError(f"{where}.link.length_mm", (
-            f"must be longer than two flexure pockets (2 × {f.tab_mm + k.pocket_clearance_mm:g} mm),"
-            f" got {k.length_mm:g}"))
-    walls = (
-        ("link.width_mm", (k.width_mm - f.width_mm) / 2 - k.pocket_clearance_mm,
-         "the wall beside the flexure pocket"),
-        ("link.height_mm", k.height_mm / 2 - t.offset_mm - t.channel_diameter_mm / 2,
-         "the wall outside the tendon channel"),
-        ("tendon.offset_mm", t.offset_mm - t.channel_diameter_mm / 2 - t.chamfer_mm
-         - f.thickness_mm / 2 - k.pocket_clearance_mm,
-         "the wall between the tendon channel's mouth and the flexure pocket"),
-        ("tendon.anchor_diameter_mm", k.height_mm / 2 - t.offset_mm - t.anchor_diameter_mm / 2,
-         "the wall outside the tip's anchor pocket"),
-    )
-    for field, wall, what in walls:
-        if wall < min_wall_mm:
-            raise DesignError(f"{where}.{field}", (
-                f"{what} is {wall:.3g} mm, thinner than checks.min_wall_mm = {min_wall_mm:g}"))
 
 
 def _material(raw: Any, base_dir: Path) -> MaterialSpec:
@@ -126,6 +80,7 @@ def _material(raw: Any, base_dir: Path) -> MaterialSpec:
         table = parse_table(text, path.name, max_rows=LIMITS.table_rows)
     mapping_ = choice(raw.get("mapping", "pchip"), "material.mapping", InfillMapping)
     step = number(raw.get("infill_step_pct", 1), "material.infill_step_pct", 0, 50, low_open=True)
+    check_infill_step(step)
     return MaterialSpec(table=table, mapping=mapping_, infill_step_pct=step)
 
 
@@ -138,8 +93,8 @@ def _modules(raw: Any, finger_module: ModuleSpec, where: str, min_wall_mm: float
         overrides = [None] * count(raw, f"{where}.modules", 1, LIMITS.modules, "modules")
     else:
         raise DesignError(f"{where}.modules", f"must be a count or a list of modules, got {shown(raw)}")
-    modules = tuple(_module(o, finger_module, f"{where}.modules[{i}]", min_wall_mm)
-                    for i, o in enumerate(overrides))
+    modules = tuple(_module(o, finger_module, f"{where}.modules[{i}]", min_wall_mm,
+                            tip=i == len(overrides) - 1) for i, o in enumerate(overrides))
     for i, m in enumerate(modules[1:], start=1):
         for key in ("thickness_mm", "width_mm", "tab_mm"):
             if getattr(m.flexure, key) != getattr(modules[0].flexure, key):
@@ -180,8 +135,11 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
     target_raw = mapping(raw.get("target"), f"{where}.target", ("joint_trajectory", "fingertip_trajectory"))
     if len(target_raw) != 1:
         raise DesignError(f"{where}.target", "must give exactly one of joint_trajectory or fingertip_trajectory")
+    listed = isinstance(raw.get("modules"), list)
     spec = FingerSpec(
         name=finger_name, field=where, modules=modules, base_link=finger_module.link,
+        module_fields=tuple(f"{where}.modules[{i}]" if listed else f"{where}.module"
+                            for i in range(len(modules))),
         routing=_routing(raw.get("routing", Routing.AUTO.value), f"{where}.routing", len(modules)),
         tendon_model=choice(raw.get("tendon_model", TendonModel.EXACT.value), f"{where}.tendon_model",
                             TendonModel),
@@ -227,6 +185,8 @@ def parse_design(text: str, path: Path) -> Design:
         raise DesignError("fingers", f"must be a list of fingers, got {shown(fingers_raw)}")
     count(len(fingers_raw), "fingers", 1, LIMITS.fingers, "fingers")
     fingers = tuple(_finger(f, i, defaults, path.parent, min_wall) for i, f in enumerate(fingers_raw))
+    for finger in fingers:
+        check_finger(finger, min_wall)
     seen: set[str] = set()
     for i, finger in enumerate(fingers):
         if finger.name in seen:

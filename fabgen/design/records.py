@@ -143,6 +143,7 @@ class FingerSpec:
     target: JointTrajectory | FingertipTrajectory
     design_method: DesignMethod = DesignMethod.FIT  # fingertip targets: fit or paper
     match: Match = Match.POINTS  # fit: at the target's forces, or the path's shape only
+    module_fields: tuple[str, ...] = ()  # per module, where it is set: "fingers[0].modules[2]" or ".module"
 
     @property
     def n_joints(self) -> int:

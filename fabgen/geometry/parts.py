@@ -13,10 +13,7 @@ from manifold3d import Error, Manifold, OpType
 from fabgen.enums import ChannelKind
 from fabgen.errors import GeometryError
 from fabgen.geometry.mesh import Part, canonical_order, check_part, make_part
-from fabgen.geometry.shapes import FlexureShape, LinkShape, link_expected_volume_mm3
-
-CIRCULAR_SEGMENTS = 32
-"""Facets per circle; fixed so that output is deterministic."""
+from fabgen.geometry.shapes import CIRCULAR_SEGMENTS, FlexureShape, LinkShape, link_expected_volume_mm3
 
 OVERSHOOT_MM = 0.5
 """How far every cutter reaches past the face it opens on, so no cut is coplanar with a face."""

@@ -11,13 +11,36 @@ the width. The flexure mid-plane is y = 0, centred on z = 0.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Sequence
 
 import numpy as np
 
 from fabgen.enums import ChannelKind
 from fabgen.errors import GeometryError
+
+
+#: facets per circle of every round cutter (:mod:`fabgen.geometry.parts` builds with it); fixed so
+#: that output is deterministic
+CIRCULAR_SEGMENTS = 32
+#: the largest ball inside manifold3d's geodesic sphere of :data:`CIRCULAR_SEGMENTS` facets, per unit
+#: of its radius (its vertices lie on the sphere); tests/test_geometry.py measures it
+GEODESIC_INRADIUS = 0.98686
+
+
+def channel_bore_radius_mm(channel_diameter_mm: float, kind: ChannelKind) -> float:
+    """Radius of the largest round tendon that passes a channel's faceted bore without touching it.
+
+    A straight channel is a cylinder of :data:`CIRCULAR_SEGMENTS` flat sides on
+    the circle of ``channel_diameter_mm``: its flats lie ``r cos(pi/N)`` from the
+    axis. A crossing channel is a tube of geodesic spheres (hulled in pairs),
+    whose facets come to ``r`` x :data:`GEODESIC_INRADIUS`. The ``tendon.path``
+    check of ``fabgen validate`` passes a tendon's tube through exactly this bore.
+    """
+    r = channel_diameter_mm / 2
+    if ChannelKind(kind) is ChannelKind.STRAIGHT:
+        return r * math.cos(math.pi / CIRCULAR_SEGMENTS)
+    return r * GEODESIC_INRADIUS
 
 
 @dataclass(frozen=True)
@@ -93,9 +116,17 @@ class LinkShape:
     anchor_depth_mm: float = 3.0
 
     def __post_init__(self) -> None:
-        problems = _link_problems(self)
+        problems = link_problems(self)
         if problems:
-            raise GeometryError("invalid LinkShape: " + "; ".join(problems))
+            raise GeometryError("invalid LinkShape: " + "; ".join(p.message for p in problems))
+
+    @classmethod
+    def problems_of(cls, **values) -> tuple[LinkProblem, ...]:
+        """Every problem of the link these fields would make, without raising (for a design stage)."""
+        shape = object.__new__(cls)
+        for f in fields(cls):
+            object.__setattr__(shape, f.name, values.get(f.name, f.default))
+        return tuple(link_problems(shape))
 
     @property
     def channel_kind(self) -> ChannelKind:
@@ -121,15 +152,39 @@ class LinkShape:
 # ---------------------------------------------------------------- validation
 
 
-def _require_positive(shape: object, names: tuple[str, ...], allow_zero: tuple[str, ...] = ()) -> None:
-    """Raise GeometryError unless every named field is finite and > 0 (>= 0 for allow_zero)."""
+@dataclass(frozen=True)
+class LinkProblem:
+    """One reason a link cannot be built: the message, and the parameters that can fix it.
+
+    ``parameters`` are :class:`LinkShape` field names, the one to change first
+    first (a design stage maps them to its own fields and searches the value
+    that works); empty for a combination no design can ask for.
+    """
+
+    message: str
+    parameters: tuple[str, ...] = ()
+
+
+def _positive_problems(shape: object, names: tuple[str, ...],
+                       allow_zero: tuple[str, ...] = ()) -> list[LinkProblem]:
+    """A problem for every named field that is not finite and > 0 (>= 0 for allow_zero)."""
+    problems = []
     for name in names + allow_zero:
         value = getattr(shape, name)
         ok = (isinstance(value, (int, float)) and math.isfinite(value)
               and (value >= 0 if name in allow_zero else value > 0))
         if not ok:
             bound = ">= 0" if name in allow_zero else "> 0"
-            raise GeometryError(f"{type(shape).__name__}.{name} must be a finite number {bound}, got {value!r}")
+            problems.append(LinkProblem(
+                f"{type(shape).__name__}.{name} must be a finite number {bound}, got {value!r}", (name,)))
+    return problems
+
+
+def _require_positive(shape: object, names: tuple[str, ...], allow_zero: tuple[str, ...] = ()) -> None:
+    """Raise GeometryError unless every named field is finite and > 0 (>= 0 for allow_zero)."""
+    problems = _positive_problems(shape, names, allow_zero)
+    if problems:
+        raise GeometryError(problems[0].message)
 
 
 def _point_segment_distance(p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
@@ -148,15 +203,17 @@ def _diagonal_pocket_clearance(s: LinkShape) -> float:
     return min((_point_segment_distance(c, start, end) for c in corners), default=math.inf)
 
 
-def _link_problems(s: LinkShape) -> list[str]:
+def link_problems(s: LinkShape) -> list[LinkProblem]:
     """Every reason why the link cannot be built, as messages naming the parameters."""
     sizes = ("length_mm", "height_mm", "width_mm", "flexure_thickness_mm", "flexure_width_mm", "tab_mm",
              "tendon_offset_mm", "channel_diameter_mm")
-    _require_positive(s, sizes + ("anchor_diameter_mm", "anchor_depth_mm") * s.has_anchor,
-                      allow_zero=("pocket_clearance_mm", "chamfer_mm"))
+    bad = _positive_problems(s, sizes + ("anchor_diameter_mm", "anchor_depth_mm") * s.has_anchor,
+                             allow_zero=("pocket_clearance_mm", "chamfer_mm"))
+    if bad:
+        return bad[:1]
     for name in ("entry_side", "exit_side"):
         if getattr(s, name) not in (1, -1):
-            return [f"{name} must be +1 or -1, got {getattr(s, name)!r}"]
+            return [LinkProblem(f"{name} must be +1 or -1, got {getattr(s, name)!r}")]
 
     L, H, W, h, a = s.length_mm, s.height_mm, s.width_mm, s.tendon_offset_mm, s.pocket_depth_mm
     r = s.channel_diameter_mm / 2
@@ -166,50 +223,50 @@ def _link_problems(s: LinkShape) -> list[str]:
     anchor_r = s.anchor_diameter_mm / 2
     crossing = s.channel_kind is ChannelKind.CROSSING
     checks = [
-        (s.has_anchor and s.has_distal_pocket,
+        (s.has_anchor and s.has_distal_pocket, (),
          "has_anchor and has_distal_pocket exclude each other (the tip has no distal pocket)"),
-        (s.pocket_count and pocket_y >= H,
+        (s.pocket_count and pocket_y >= H, ("height_mm", "pocket_clearance_mm", "flexure_thickness_mm"),
          f"pocket height flexure_thickness_mm + 2*pocket_clearance_mm = {pocket_y:g} must be < height_mm = {H:g}"),
-        (s.pocket_count and pocket_z >= W,
+        (s.pocket_count and pocket_z >= W, ("width_mm", "pocket_clearance_mm", "flexure_width_mm"),
          f"pocket width flexure_width_mm + 2*pocket_clearance_mm = {pocket_z:g} must be < width_mm = {W:g}"),
-        (s.pocket_count * a >= L,
+        (s.pocket_count * a >= L, ("length_mm", "tab_mm", "pocket_clearance_mm"),
          f"length_mm = {L:g} must exceed {s.pocket_count} x pocket depth (tab_mm + pocket_clearance_mm = {a:g})"),
-        (h + r >= H / 2,
+        (h + r >= H / 2, ("height_mm", "tendon_offset_mm", "channel_diameter_mm"),
          f"tendon_offset_mm + channel_diameter_mm/2 = {h + r:g} must be < height_mm/2 = {H / 2:g}"
          " (channel would break through the outer wall)"),
-        (h + mouth >= H / 2,
+        (h + mouth >= H / 2, ("height_mm", "tendon_offset_mm", "chamfer_mm"),
          f"tendon_offset_mm + channel_diameter_mm/2 + chamfer_mm = {h + mouth:g} must be < height_mm/2 = {H / 2:g}"
          " (chamfer would break through the outer wall)"),
-        (mouth >= W / 2,
+        (mouth >= W / 2, ("width_mm", "chamfer_mm", "channel_diameter_mm"),
          f"channel_diameter_mm/2 + chamfer_mm = {mouth:g} must be < width_mm/2 = {W / 2:g}"),
-        (s.pocket_count and h - mouth <= pocket_y / 2,
+        (s.pocket_count and h - mouth <= pocket_y / 2, ("tendon_offset_mm", "chamfer_mm", "pocket_clearance_mm"),
          f"tendon_offset_mm - channel_diameter_mm/2 - chamfer_mm = {h - mouth:g} must exceed the pocket"
          f" half-height {pocket_y / 2:g} (channel would cut the flexure pocket)"),
-        (crossing and L <= 2 * a,
+        (crossing and L <= 2 * a, ("length_mm", "tab_mm"),
          f"length_mm = {L:g} must exceed 2*(tab_mm + pocket_clearance_mm) = {2 * a:g} for a crossing channel"),
-        (crossing and s.chamfer_mm >= a,
+        (crossing and s.chamfer_mm >= a, ("chamfer_mm", "tab_mm"),
          f"chamfer_mm = {s.chamfer_mm:g} must be < tab_mm + pocket_clearance_mm = {a:g} for a crossing channel"),
-        (crossing and L > 2 * a and _diagonal_pocket_clearance(s) <= r,
+        (crossing and L > 2 * a and _diagonal_pocket_clearance(s) <= r, ("length_mm", "tendon_offset_mm"),
          "the crossing channel would cut a flexure pocket (increase length_mm or tendon_offset_mm)"),
     ]
     if s.has_anchor:
         checks += [
-            (anchor_r <= r,
+            (anchor_r <= r, ("anchor_diameter_mm", "channel_diameter_mm"),
              f"anchor_diameter_mm = {s.anchor_diameter_mm:g} must exceed channel_diameter_mm = {2 * r:g}"),
-            (h + anchor_r >= H / 2,
+            (h + anchor_r >= H / 2, ("height_mm", "anchor_diameter_mm", "tendon_offset_mm"),
              f"tendon_offset_mm + anchor_diameter_mm/2 = {h + anchor_r:g} must be < height_mm/2 = {H / 2:g}"),
-            (anchor_r >= W / 2,
+            (anchor_r >= W / 2, ("width_mm", "anchor_diameter_mm"),
              f"anchor_diameter_mm = {s.anchor_diameter_mm:g} must be < width_mm = {W:g}"),
-            (s.has_proximal_pocket and h - anchor_r <= pocket_y / 2,
+            (s.has_proximal_pocket and h - anchor_r <= pocket_y / 2, ("tendon_offset_mm", "anchor_diameter_mm"),
              f"tendon_offset_mm - anchor_diameter_mm/2 = {h - anchor_r:g} must exceed the pocket"
              f" half-height {pocket_y / 2:g}"),
-            (crossing and s.anchor_depth_mm + r >= a,
+            (crossing and s.anchor_depth_mm + r >= a, ("anchor_depth_mm", "tab_mm"),
              f"anchor_depth_mm + channel_diameter_mm/2 = {s.anchor_depth_mm + r:g} must be"
              f" < tab_mm + pocket_clearance_mm = {a:g} for a crossing channel"),
-            (not crossing and s.anchor_depth_mm + s.chamfer_mm >= L,
+            (not crossing and s.anchor_depth_mm + s.chamfer_mm >= L, ("length_mm", "anchor_depth_mm", "chamfer_mm"),
              f"anchor_depth_mm + chamfer_mm = {s.anchor_depth_mm + s.chamfer_mm:g} must be < length_mm = {L:g}"),
         ]
-    return [message for bad, message in checks if bad]
+    return [LinkProblem(message, parameters) for failed, parameters, message in checks if failed]
 
 
 # ---------------------------------------------------------------- measures

@@ -20,26 +20,28 @@ def _pocket_size(part: FingerPart, proximal: bool) -> tuple[float, float, float]
 
     x_face = 0.0 if proximal else part.shape.length_mm
     inward = 1.0 if proximal else -1.0
-    centre = (x_face + inward * 0.5, 0.0, 0.0)
+    into = min(0.5, part.shape.pocket_depth_mm / 2)  # inside even the shallowest pocket
+    centre = (x_face + inward * into, 0.0, 0.0)
     rays = ((0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1), (inward, 0, 0))
     up, down, left, right, ahead = free_distances_mm(part.vertices, part.faces, centre, rays)
-    return up + down, left + right, 0.5 + ahead
+    return up + down, left + right, into + ahead
 
 
 def fit_check(flexure: FingerPart, links: tuple[FingerPart, FingerPart]) -> tuple:
     lo, hi = flexure.vertices.min(axis=0), flexure.vertices.max(axis=0)
     thickness, width = hi[1] - lo[1], hi[2] - lo[2]
     tab = ((hi[0] - lo[0]) - flexure.shape.length_mm) / 2
-    clearance = links[1].shape.pocket_clearance_mm
     worst, measured = 0.0, []
     for link, proximal in ((links[0], False), (links[1], True)):
         pt, pw, pd = _pocket_size(link, proximal)
+        clearance = link.shape.pocket_clearance_mm  # each link's pockets follow its own module
         gaps = ((pt - thickness) / 2, (pw - width) / 2, pd - tab)
         measured.append(f"{link.stem}: " + "/".join(f"{g:.3f}" for g in gaps))
         worst = max(worst, max(abs(g - clearance) for g in gaps))
+    clearances = sorted({f"{link.shape.pocket_clearance_mm:g}" for link in links})
     return ("fit.pocket", worst <= FIT_TOLERANCE_MM,
             "clearance thickness/width/depth " + "; ".join(measured) + " mm",
-            f"{clearance:g} ± {FIT_TOLERANCE_MM:g} mm", {"worst_deviation_mm": worst})
+            f"{' and '.join(clearances)} ± {FIT_TOLERANCE_MM:g} mm", {"worst_deviation_mm": worst})
 
 
 def relative_pose(link_length_mm: float, flexure_length_mm: float, angle_rad) -> np.ndarray:
