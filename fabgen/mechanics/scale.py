@@ -29,13 +29,28 @@ class Scaling:
     max_force_n: float  # tendon force at the last, fullest sample
 
 
-def _inward(low: float, high: float) -> tuple[str, str]:
-    """``low`` rounded up and ``high`` rounded down to 4 significant digits, as text."""
+def _inward(low: float, high: float, significant: int = 4) -> tuple[str, str] | None:
+    """``low`` rounded up and ``high`` rounded down to ``significant`` digits, as text.
+
+    None when the window is narrower than that: rounded inward, nothing is left.
+    """
     def digits(value: float) -> float:
-        return 10.0 ** (math.floor(math.log10(abs(value))) - 3)
+        return 10.0 ** (math.floor(math.log10(abs(value))) - significant + 1)
 
     lo, hi = math.ceil(low / digits(low)) * digits(low), math.floor(high / digits(high)) * digits(high)
-    return f"{lo:.4g}", f"{hi:.4g}"
+    if lo > hi:
+        return None
+    return f"{lo:.{significant}g}", f"{hi:.{significant}g}"
+
+
+def _force_window_text(low_n: float, high_n: float, span: float) -> str:
+    """Which forces fit, with as many digits as the window needs (up to 8); "no force fits" beyond."""
+    for significant in (4, 6, 8):
+        window = _inward(low_n, high_n, significant)
+        if window is not None:
+            return f"a force between {window[0]} and {window[1]} N fits"
+    return (f"no force fits: the stiffness ratios span {span:.6g}x, all the material covers, which "
+            f"leaves only {low_n:.8g} N (use scale: fit-material)")
 
 
 def _joint_list(indices) -> str:
@@ -80,11 +95,10 @@ class ScaleWindow:
             where = "; ".join(p for p in (
                 f"joints {_joint_list(low)} below" if low.size else "",
                 f"joints {_joint_list(high)} above" if high.size else "") if p)
-            low_n, high_n = _inward(factor_lo * self.reference_max_force_n,
-                                    factor_hi * self.reference_max_force_n)
-            raise SolveError("", (
-                f"{where} the material range at {max_force_n:g} N; a force between "
-                f"{low_n} and {high_n} N fits"))
+            span = float(np.max(self.relative_nmm_per_rad) / np.min(self.relative_nmm_per_rad))
+            fits = _force_window_text(factor_lo * self.reference_max_force_n,
+                                      factor_hi * self.reference_max_force_n, span)
+            raise SolveError("", f"{where} the material range at {max_force_n:g} N; {fits}")
         return self.scaled(factor)
 
 
