@@ -212,19 +212,24 @@ def validate_cli(
                                help="in a terminal, list only the failed checks"),
     verbose: bool = typer.Option(False, "--verbose", "-v",
                                  help="in a pipe or file, list the passed checks too"),
+    strict: bool = typer.Option(False, "--strict",
+                                help="fail on files in a finger's folder that its manifest does not list"),
 ) -> None:
     """Check meshes, dimensions, walls, tendon path, fit and motion. Exit 1 when any check fails."""
     from .pipeline import validate
 
     out = _console()
-    with _command():
-        report = validate(folder, json_path, junit_path)
+    with _command() as err:
+        report = validate(folder, json_path, junit_path, strict=strict)
+        for warning in report.warnings:
+            err.print(f"[bold yellow]warning:[/] {escape(_one_line(warning))}")
         shown = [r for r in report.ordered() if not r.passed or (verbose if not out.is_terminal
                                                                   else not quiet)]
         if not (out.is_terminal and _check_table(out, shown)):
             for r in shown:
                 required = "" if r.passed else f" (required {r.required})"
-                _line(out, f"{'ok' if r.passed else 'FAIL'} {r.finger}/{r.item} {r.check}: "
+                where = f"{r.finger}/{r.item}" if r.finger else r.item
+                _line(out, f"{'ok' if r.passed else 'FAIL'} {where} {r.check}: "
                            f"{r.measured}{required}")
         _line(out, f"{len(report.results)} checks, {len(report.failures)} failed")
     if not report.passed:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import secrets
 import shutil
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -187,26 +188,133 @@ def build(design_path: str | Path, out_dir: str | Path = "out",
                        solutions=tuple(solutions))
 
 
-def read_tree(folder: str | Path) -> dict[str, bytes]:
-    """Every file below ``folder`` by its relative POSIX path (for :func:`validate`)."""
+@dataclass(frozen=True)
+class BuildFolder:
+    """What :func:`read_build` found in a build folder."""
+
+    files: dict[str, bytes]  # each manifest, what it lists, and the files fabgen writes after it
+    listing: tuple[str, ...]  # every file below the folder, read or not (relative POSIX paths)
+
+
+def read_build(folder: str | Path) -> BuildFolder:
+    """The files of a build folder that validate reads, each within its cap, and the folder's listing.
+
+    Each ``manifest.json`` below ``folder`` is read, then only the parts and
+    plates it lists and the files fabgen writes after it
+    (:mod:`fabgen.validation.files`), each at most its cap in
+    :data:`~fabgen.validation.files.READ_LIMITS`. Every path a manifest gives
+    must stay in its finger's folder, and no symbolic link is followed out of
+    ``folder``. Anything that cannot be read is one
+    :class:`~fabgen.errors.ValidationInputError` (exit 2).
+    """
+    from .validation.files import (READ_LIMITS, inside_path, listed_files, read_plan,
+                                   written_after, written_beside)
+
     root = Path(folder)
     if not root.is_dir():
         raise ValidationInputError(f"{root}: not a folder")
-    return {p.relative_to(root).as_posix(): p.read_bytes()
-            for p in sorted(root.rglob("*")) if p.is_file()}
+    listing = _walk(root, READ_LIMITS)
+    present = set(listing)
+    files: dict[str, bytes] = {}
+    manifests = {}
+    for name in listing:
+        if name == "manifest.json" or name.endswith("/manifest.json"):
+            files[name] = _read_inside(root, name, READ_LIMITS.manifest_bytes)
+            manifests[name[: -len("manifest.json")]] = read_manifest(files[name], name)
+    wanted: dict[str, int] = {}
+    for prefix, manifest in manifests.items():
+        for path, field in listed_files(manifest).items():
+            if not inside_path(path):
+                raise ValidationInputError(f"{prefix}manifest.json: {field}: {path[:80]!r} is not a "
+                                           "path inside the finger's folder")
+        wanted.update({prefix + path: cap for path, (_, cap) in read_plan(manifest).items()})
+        wanted.update({prefix + path: READ_LIMITS.other_bytes for path in written_after(manifest)})
+    wanted.update({path: READ_LIMITS.other_bytes for path in written_beside(manifests.values())})
+    for path, cap in sorted(wanted.items()):
+        if path in present and path not in files:
+            files[path] = _read_inside(root, path, cap)
+    return BuildFolder(files=files, listing=tuple(listing))
+
+
+def read_tree(folder: str | Path) -> dict[str, bytes]:
+    """The files of a build folder that validate reads (:func:`read_build`), by relative POSIX path."""
+    return read_build(folder).files
+
+
+def _walk(root: Path, limits) -> list[str]:
+    """Every entry below ``root`` that is not a folder (links not followed), sorted; capped in number and depth."""
+    names: list[str] = []
+    entries = 0
+
+    def refuse(error: OSError) -> None:
+        raise ValidationInputError(f"{error.filename}: cannot list: {error.strerror}")
+
+    for here, folders, found in os.walk(root, onerror=refuse, followlinks=False):
+        relative = Path(here).relative_to(root)
+        depth = len(relative.parts)
+        entries += len(folders) + len(found)
+        if entries > limits.entries:
+            raise ValidationInputError(f"{root}: more than {limits.entries} files and folders: not a "
+                                       "fabgen build output")
+        if depth > limits.depth:
+            raise ValidationInputError(f"{root / relative}: folders nested more than {limits.depth} "
+                                       "deep: not a fabgen build output")
+        links = [f for f in folders if os.path.islink(os.path.join(here, f))]
+        names += [(relative / f).as_posix() for f in found + links]
+        folders.sort()
+    return sorted(names)
+
+
+def _read_inside(root: Path, relative: str, limit: int) -> bytes:
+    """The bytes of regular file ``root/relative``, at most ``limit``; never through a link out of ``root``."""
+    path = root / relative
+    real, real_root = os.path.realpath(path), os.path.realpath(root)
+    if os.path.commonpath([real, real_root]) != real_root:
+        raise ValidationInputError(f"{relative}: a symbolic link out of {root}: validate does not "
+                                   "follow links out of the folder it is given")
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOFOLLOW", 0) | \
+        getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(real, flags)
+    except OSError as error:
+        raise ValidationInputError(f"{relative}: cannot read: {error.strerror}") from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise ValidationInputError(f"{relative}: not a regular file")
+        if info.st_size > limit:
+            raise ValidationInputError(f"{relative} has {info.st_size} bytes, more than the {limit} "
+                                       "validate reads of such a file")
+        chunks, total = [], 0
+        while total <= limit:
+            chunk = os.read(fd, min(1 << 20, limit + 1 - total))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+    except OSError as error:
+        raise ValidationInputError(f"{relative}: cannot read: {error.strerror}") from None
+    finally:
+        os.close(fd)
+    if total > limit:
+        raise ValidationInputError(f"{relative} has more than the {limit} bytes validate reads of such a file")
+    return b"".join(chunks)
 
 
 def validate(folder: str | Path, json_path: str | Path | None = None,
              junit_path: str | Path | None = None,
-             progress: Progress = no_progress) -> ValidationReport:
+             progress: Progress = no_progress, strict: bool = False) -> ValidationReport:
     """``fabgen validate``: check a build's output folder (a design's or one finger's).
 
+    Reads what :func:`read_build` reads. A file in a finger's folder that its
+    manifest does not list is a warning, or with ``strict`` a failed check.
     Writes the report as JSON and/or JUnit XML when paths are given.
     """
     from .export.jsondoc import export_json
     from .export.junit import export_junit
 
-    report = validate_files(read_tree(folder), progress)
+    found = read_build(folder)
+    report = validate_files(found.files, progress, listing=found.listing, strict=strict)
     outputs = {json_path: lambda: export_json(report.as_dict()),
                junit_path: lambda: export_junit(report.ordered())}
     for path, render in outputs.items():
@@ -275,4 +383,5 @@ def _fresh(folder: Path, prefix: str, make):
     raise FileExistsError(f"no free temporary name in {folder}")
 
 
-__all__ = ["BuildResult", "build", "read_tree", "report", "solve", "validate"]
+__all__ = ["BuildFolder", "BuildResult", "build", "read_build", "read_tree", "report", "solve",
+           "validate"]

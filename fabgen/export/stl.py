@@ -1,4 +1,4 @@
-"""Binary STL serialisation of a triangle mesh (numpy only, deterministic)."""
+"""Binary STL serialisation of a triangle mesh (numpy only, deterministic), and reading binary or ASCII STL."""
 
 from __future__ import annotations
 
@@ -56,17 +56,87 @@ def export_stl(vertices_mm: np.ndarray, faces: np.ndarray, header: str = "fabgen
 
 
 def read_stl(data: bytes) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (float64) and faces of a binary STL, with equal corners merged into one vertex.
+    """Vertices (float64) and faces of a binary or ASCII STL, with equal corners merged into one vertex.
 
-    Raises ExportError for data that is not a complete binary STL.
+    Binary when the size is what its facet count says (whatever its header
+    starts with), ASCII when it starts with ``solid``. Raises ExportError, in
+    one line, for data that is neither, for no facets and for a coordinate that
+    is not finite.
     """
-    if len(data) < HEADER_BYTES + 4:
-        raise ExportError(f"not a binary STL: {len(data)} bytes")
-    count = int(np.frombuffer(data, dtype="<u4", count=1, offset=HEADER_BYTES)[0])
-    if len(data) != HEADER_BYTES + 4 + count * FACET_DTYPE.itemsize:
-        raise ExportError(f"not a binary STL: {count} facets need "
-                          f"{HEADER_BYTES + 4 + count * FACET_DTYPE.itemsize} bytes, got {len(data)}")
-    facets = np.frombuffer(data, dtype=FACET_DTYPE, count=count, offset=HEADER_BYTES + 4)
-    corners = facets["vertices"].reshape(-1, 3)
+    if len(data) >= HEADER_BYTES + 4:
+        count = int(np.frombuffer(data, dtype="<u4", count=1, offset=HEADER_BYTES)[0])
+        binary = len(data) == HEADER_BYTES + 4 + count * FACET_DTYPE.itemsize
+    else:
+        count, binary = 0, False
+    if binary:
+        facets = np.frombuffer(data, dtype=FACET_DTYPE, count=count, offset=HEADER_BYTES + 4)
+        corners = facets["vertices"].reshape(-1, 3).astype(np.float64)
+    elif data.lstrip()[:5].lower() == b"solid":
+        corners = _ascii_corners(data)
+    elif len(data) < HEADER_BYTES + 4:
+        raise ExportError(f"not a binary STL ({len(data)} bytes) nor an ASCII one (no 'solid' at the start)")
+    else:
+        raise ExportError(f"not a binary STL ({count} facets need "
+                          f"{HEADER_BYTES + 4 + count * FACET_DTYPE.itemsize} bytes, got {len(data)}) "
+                          "nor an ASCII one (no 'solid' at the start)")
+    if not len(corners):
+        raise ExportError("not a usable STL: it has no facets")
+    bad = ~np.all(np.isfinite(corners), axis=1)
+    if np.any(bad):
+        raise ExportError(f"not a usable STL: facet {int(np.argmax(bad)) // 3 + 1} has a coordinate "
+                          "that is not a finite number")
     vertices, inverse = np.unique(corners, axis=0, return_inverse=True)
-    return vertices.astype(np.float64), inverse.reshape(-1, 3).astype(np.int64)
+    return vertices, inverse.reshape(-1, 3).astype(np.int64)
+
+
+#: an ASCII STL facet, line by line: the keywords and how many numbers follow them
+_FACET = (("facet normal", 3), ("outer loop", 0), ("vertex", 3), ("vertex", 3), ("vertex", 3),
+          ("endloop", 0), ("endfacet", 0))
+
+
+def _ascii_corners(data: bytes) -> np.ndarray:
+    """The facets' corners (3K x 3) of an ASCII STL: ``solid`` ... ``facet normal`` ... ``endsolid``.
+
+    Read here rather than with trimesh, which is not a dependency of fabgen
+    (a test extra, about 1 s to import) and which reads a damaged file without
+    saying where; the grammar is seven keywords. Every problem names its line.
+    """
+    try:
+        text = data.decode("ascii")
+    except UnicodeDecodeError as error:
+        raise ExportError(f"not an ASCII STL: byte {error.start} is not ASCII text") from None
+    lines = [(n, line.split()) for n, line in enumerate(text.splitlines(), start=1) if line.strip()]
+    corners: list[list[float]] = []
+    at = 0
+    while at < len(lines):
+        number, words = lines[at]
+        if words[0].lower() != "solid":
+            raise _ascii_error(number, "'solid'", words)
+        at += 1
+        while at < len(lines) and lines[at][1][0].lower() == "facet":
+            for keyword, count in _FACET:
+                if at == len(lines):
+                    raise ExportError(f"ASCII STL ends inside a facet (expected {keyword!r})")
+                number, words = lines[at]
+                size = len(keyword.split())
+                if [w.lower() for w in words[:size]] != keyword.split() or len(words) != size + count:
+                    raise _ascii_error(number, f"'{keyword}'" + " and 3 numbers" * bool(count), words)
+                if count:
+                    try:
+                        numbers = [float(w) for w in words[size:]]
+                    except ValueError:
+                        raise _ascii_error(number, f"'{keyword}' and 3 numbers", words) from None
+                    if keyword == "vertex":
+                        corners.append(numbers)
+                at += 1
+        if at == len(lines) or lines[at][1][0].lower() != "endsolid":
+            if at == len(lines):
+                raise ExportError("ASCII STL ends without 'endsolid'")
+            raise _ascii_error(lines[at][0], "'facet normal' or 'endsolid'", lines[at][1])
+        at += 1
+    return np.array(corners, dtype=np.float64).reshape(-1, 3)
+
+
+def _ascii_error(line: int, expected: str, words: list[str]) -> ExportError:
+    got = " ".join(words)
+    return ExportError(f"ASCII STL line {line}: expected {expected}, got {got[:40]!r}")

@@ -327,49 +327,96 @@ class ThreeMFObject:
     infill: Mapping[str, str | None]  # slicer -> the value as written, or None
 
 
-def _parse_transform(text: str | None) -> np.ndarray:
+def _parse_transform(text: str | None, where: str) -> np.ndarray:
     matrix = np.eye(4)
     if text:
-        values = np.array([float(v) for v in text.split()], dtype=float).reshape(4, 3)
-        matrix[:3, :] = values.T
+        values = [_number(v, where, "transform") for v in text.split()]
+        if len(values) != 12:
+            raise ExportError(f"not a readable 3MF package ({where}: transform has {len(values)} "
+                              "numbers, not 12)")
+        matrix[:3, :] = np.array(values, dtype=float).reshape(4, 3).T
     return matrix
+
+
+def _number(text: str | None, where: str, name: str) -> float:
+    """A finite number attribute, or ExportError naming the element and the attribute."""
+    try:
+        value = float(text)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        value = math.nan
+    if not math.isfinite(value):
+        shown = "missing" if text is None else f"{text[:40]!r} is not a finite number"
+        raise ExportError(f"not a readable 3MF package ({where}: {name} {shown})")
+    return value
+
+
+def _integer(text: str | None, where: str, name: str) -> int:
+    """A whole number attribute (an id or a vertex index), or ExportError naming it."""
+    try:
+        return int(text)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        shown = "missing" if text is None else f"{text[:40]!r} is not a whole number"
+        raise ExportError(f"not a readable 3MF package ({where}: {name} {shown})") from None
+
+
+def _xml(data: bytes, path: str, ET):
+    """One XML part of the package; a DOCTYPE (entities) is refused, as OPC forbids it."""
+    if b"<!DOCTYPE" in data or b"<!ENTITY" in data:
+        raise ExportError(f"not a readable 3MF package ({path} declares a DOCTYPE)")
+    try:
+        return ET.fromstring(data)
+    except ET.ParseError as error:
+        raise ExportError(f"not a readable 3MF package ({path}: {error})") from None
+
+
+def _mesh(element, core: str, where: str) -> tuple[np.ndarray, np.ndarray]:
+    vertices = np.array([[_number(v.get(a), f"{where} vertex {i}", a) for a in "xyz"]
+                         for i, v in enumerate(element.iter(f"{core}vertex"))], dtype=float).reshape(-1, 3)
+    faces = np.array([[_integer(t.get(a), f"{where} triangle {i}", a) for a in ("v1", "v2", "v3")]
+                      for i, t in enumerate(element.iter(f"{core}triangle"))], dtype=np.int64).reshape(-1, 3)
+    if len(faces) and (faces.min() < 0 or faces.max() >= len(vertices)):
+        raise ExportError(f"not a readable 3MF package ({where}: a triangle refers to a vertex "
+                          f"outside 0 to {len(vertices) - 1})")
+    return vertices, faces
 
 
 def read_3mf(data: bytes) -> tuple[ThreeMFObject, ...]:
     """The objects of a 3MF package written by :func:`export_3mf` (or any single-mesh-object 3MF).
 
-    Raises ExportError for a package that is not a readable 3MF.
+    The zip is read within :data:`fabgen.export.zipread.ZIP_LIMITS`. Raises
+    ExportError, naming the entry, element and attribute, for a package that is
+    not a readable 3MF.
     """
     from xml.etree import ElementTree as ET
 
+    from fabgen.export.zipread import read_entries
+
     core = f"{{{CORE_NS}}}"
-    try:
-        with zipfile.ZipFile(io.BytesIO(data)) as archive:
-            texts = {name: archive.read(name) for name in archive.namelist()}
-        model = ET.fromstring(texts[MODEL_PATH])
-    except (zipfile.BadZipFile, KeyError, ET.ParseError) as error:
-        raise ExportError(f"not a readable 3MF package ({error})") from None
+    texts = read_entries(data, (MODEL_PATH, PRUSA_MODEL_CONFIG_PATH, ORCA_MODEL_CONFIG_PATH))
+    if MODEL_PATH not in texts:
+        raise ExportError(f"not a readable 3MF package (no {MODEL_PATH})")
+    model = _xml(texts[MODEL_PATH], MODEL_PATH, ET)
 
     def per_object(path: str, find) -> dict[int, str | None]:
         if path not in texts:
             return {}
-        root = ET.fromstring(texts[path])
-        return {int(o.get("id")): find(o) for o in root.iter("object")}
+        root = _xml(texts[path], path, ET)
+        return {_integer(o.get("id"), f"{path} object", "id"): find(o) for o in root.iter("object")}
 
     prusa = per_object(PRUSA_MODEL_CONFIG_PATH, lambda o: next(
         (m.get("value") for m in o.findall("metadata") if m.get("key") == "fill_density"), None))
     orca = per_object(ORCA_MODEL_CONFIG_PATH, lambda o: next(
         (m.get("value") for m in o.findall("metadata") if m.get("key") == "sparse_infill_density"),
         None))
-    transforms = {int(item.get("objectid")): _parse_transform(item.get("transform"))
-                  for item in model.iter(f"{core}item")}
+    transforms = {}
+    for i, item in enumerate(model.iter(f"{core}item")):
+        where = f"{MODEL_PATH} build item {i}"
+        transforms[_integer(item.get("objectid"), where, "objectid")] = \
+            _parse_transform(item.get("transform"), where)
     objects = []
-    for element in model.iter(f"{core}object"):
-        object_id = int(element.get("id"))
-        vertices = np.array([[float(v.get(a)) for a in "xyz"]
-                             for v in element.iter(f"{core}vertex")], dtype=float).reshape(-1, 3)
-        faces = np.array([[int(t.get(a)) for a in ("v1", "v2", "v3")]
-                          for t in element.iter(f"{core}triangle")], dtype=np.int64).reshape(-1, 3)
+    for i, element in enumerate(model.iter(f"{core}object")):
+        object_id = _integer(element.get("id"), f"{MODEL_PATH} object {i}", "id")
+        vertices, faces = _mesh(element, core, f"{MODEL_PATH} object {object_id}")
         cura = next((m.text for m in element.iter(f"{core}metadata")
                      if m.get("name", "").endswith("infill_sparse_density")), None)
         objects.append(ThreeMFObject(

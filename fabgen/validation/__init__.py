@@ -11,18 +11,22 @@ validate`` runs them on a folder.
   manifold3d solid made once);
 - :mod:`.parts`: per part (``mesh.*``, ``dimensions.*``, ``wall.*``, ``tendon.*``);
 - :mod:`.joints`: per joint (``fit.pocket``, ``motion.collision``);
-- :mod:`.plates`: per 3MF plate (``plate.*``).
+- :mod:`.plates`: per 3MF plate (``plate.*``);
+- :mod:`.files`: what validate reads of a folder, within which caps, and the
+  files no manifest lists (a warning; ``files.unlisted`` with ``strict``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, Mapping
+from typing import Callable, Iterable, Mapping
 
 import numpy as np
 
 from ..enums import PartRole
 from ..errors import FabgenError, ValidationInputError
+from ..manifest import read_manifest
+from .files import READ_LIMITS, unlisted
 from .joints import fit_check, motion_check
 from .model import CONTACT_VOLUME_MM3, DIMENSION_TOLERANCE_FRAC, FIT_TOLERANCE_MM, load_finger
 from .parts import dimension_checks, mesh_checks, tendon_checks, wall_checks
@@ -50,6 +54,7 @@ class CheckResult:
 @dataclass(frozen=True)
 class ValidationReport:
     results: tuple[CheckResult, ...]
+    warnings: tuple[str, ...] = ()  # e.g. a file in a finger's folder that its manifest does not list
 
     @property
     def failures(self) -> tuple[CheckResult, ...]:
@@ -65,7 +70,8 @@ class ValidationReport:
 
     def as_dict(self) -> dict:
         return {"passed": self.passed, "checks": len(self.results),
-                "failures": len(self.failures), "results": [r.as_dict() for r in self.ordered()]}
+                "failures": len(self.failures), "warnings": list(self.warnings),
+                "results": [r.as_dict() for r in self.ordered()]}
 
 
 def _result(finger: str, item: str, row: tuple) -> CheckResult:
@@ -81,23 +87,40 @@ def finger_prefixes(files: Mapping[str, bytes]) -> tuple[str, ...]:
 
 
 def validate_files(files: Mapping[str, bytes],
-                   progress: Callable[[str, int, int], None] | None = None) -> ValidationReport:
-    """Run every check on a build's files (paths relative to the design's output folder)."""
+                   progress: Callable[[str, int, int], None] | None = None, *,
+                   listing: Iterable[str] | None = None, strict: bool = False) -> ValidationReport:
+    """Run every check on a build's files (paths relative to the design's output folder).
+
+    ``listing``: every file found in the folder (read or not); one that no
+    manifest lists and fabgen does not write (:mod:`.files`) is a warning, or
+    with ``strict`` a failed ``files.unlisted`` check.
+    """
     prefixes = finger_prefixes(files)
     if not prefixes:
         raise ValidationInputError("no manifest.json found: not a fabgen build output")
+    manifests = {p: read_manifest(files[f"{p}manifest.json"], f"{p}manifest.json") for p in prefixes}
     results: list[CheckResult] = []
     for prefix in prefixes:
-        results += _finger_results(prefix, files, progress)
-    return ValidationReport(tuple(results))
+        results += _finger_results(prefix, manifests[prefix], files, progress)
+    warnings = []
+    for prefix, name in unlisted(listing or (), manifests):
+        finger = manifests[prefix].finger if prefix in manifests else ""
+        where = "its manifest does not list it" if prefix in manifests else \
+            "it is in no finger's folder and not a file fabgen writes"
+        if strict:
+            results.append(CheckResult(finger, name[len(prefix):], "files.unlisted", False, where,
+                                       "every file listed by its finger's manifest or written by fabgen"))
+        else:
+            warnings.append(f"{name}: {where} (not checked; --strict makes this a failure)")
+    return ValidationReport(tuple(results), tuple(warnings))
 
 
-def _finger_results(prefix: str, files: Mapping[str, bytes],
+def _finger_results(prefix: str, manifest, files: Mapping[str, bytes],
                     progress: Callable[[str, int, int], None] | None) -> list[CheckResult]:
     """Every check of one finger: its parts, its joints and its plates."""
     from ..geometry.shapes import channel_sides
 
-    manifest, parts = load_finger(prefix, files)
+    parts = load_finger(prefix, files, manifest)
     finger, sides, n = manifest.finger, manifest.sides, manifest.modules
     links = [parts[p.stem] for p in manifest.link_parts]
     flexures = [parts[p.stem] for p in manifest.flexure_parts]
@@ -132,5 +155,5 @@ def _finger_results(prefix: str, files: Mapping[str, bytes],
     return results
 
 
-__all__ = ["CONTACT_VOLUME_MM3", "DIMENSION_TOLERANCE_FRAC", "FIT_TOLERANCE_MM", "CheckResult",
-           "ValidationReport", "finger_prefixes", "validate_files"]
+__all__ = ["CONTACT_VOLUME_MM3", "DIMENSION_TOLERANCE_FRAC", "FIT_TOLERANCE_MM", "READ_LIMITS",
+           "CheckResult", "ValidationReport", "finger_prefixes", "validate_files"]

@@ -10,7 +10,7 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import FabgenError, ValidationInputError
-from ..manifest import FingerManifest, PartRecord, read_manifest
+from ..manifest import FingerManifest, PartRecord
 
 #: largest relative difference of bounds and volume from the manifest's
 DIMENSION_TOLERANCE_FRAC = 1e-3
@@ -55,11 +55,10 @@ class FingerPart:
         return outline_hull_xy(self.vertices)
 
 
-def load_finger(prefix: str, files: Mapping[str, bytes]) -> tuple[FingerManifest, dict[str, FingerPart]]:
-    """A finger's manifest and its parts' meshes (in their local frames), by file stem."""
+def load_finger(prefix: str, files: Mapping[str, bytes], manifest: FingerManifest) -> dict[str, FingerPart]:
+    """A finger's parts' meshes (in their local frames), by file stem."""
     from ..export.stl import read_stl
 
-    manifest = read_manifest(files[f"{prefix}manifest.json"], f"{prefix}manifest.json")
     parts = {}
     for record in manifest.parts:
         path = f"{prefix}{record.file}"
@@ -71,4 +70,4 @@ def load_finger(prefix: str, files: Mapping[str, bytes]) -> tuple[FingerManifest
             raise ValidationInputError(f"{path}: {error}") from None
         transform = np.array(record.print_transform)  # STLs are stored in print orientation
         parts[record.stem] = FingerPart(record, (vertices - transform[:3, 3]) @ transform[:3, :3], faces)
-    return manifest, parts
+    return parts

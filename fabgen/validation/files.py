@@ -1,0 +1,120 @@
+"""Which files of a build folder validate reads, within which caps, and which it reports as unlisted.
+
+``fabgen validate`` reads each ``manifest.json`` below the folder it is given,
+the parts and plates that manifest lists, and the files fabgen writes after
+the manifest (:data:`WRITTEN_AFTER_MANIFEST`, :data:`WRITTEN_BESIDE_FINGERS`),
+each within its cap in :data:`READ_LIMITS`, and nothing else. Every other file
+in a finger's folder is *unlisted*: a warning, or a failed ``files.unlisted``
+check with ``--strict`` (an unlisted ``link-99-evil.stl`` is not a part
+fabgen made).
+
+A path a manifest gives must stay inside the finger's folder
+(:func:`inside_path`): no absolute path, no ``..``, no back-slash.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterable, Mapping
+
+from ..manifest import FingerManifest
+
+MIB = 1024 * 1024
+
+
+@dataclass(frozen=True)
+class ReadLimits:
+    """What validate reads of a folder (the README's "Limits" states the same numbers).
+
+    Each cap is many times what fabgen writes for the largest finger it builds
+    (30 modules, 1000 samples): a manifest of about 3 MB, STLs of about 20 kB,
+    plates of about 1 MB (zip entries: :data:`fabgen.export.zipread.ZIP_LIMITS`).
+    """
+
+    manifest_bytes: int = 8 * MIB
+    stl_bytes: int = 4 * MIB
+    plate_bytes: int = 8 * MIB  # a 3MF file
+    other_bytes: int = 16 * MIB  # the report's figures, a simulation model, an assembly
+    entries: int = 20_000  # files and folders below the folder given
+    depth: int = 8  # folders below the folder given (fabgen writes 3)
+
+
+READ_LIMITS = ReadLimits()
+
+#: files fabgen writes in a finger's folder after (and from) its manifest, which the manifest
+#: therefore does not list: the report (``fabgen report``, ``build --report``), the finger's
+#: MuJoCo model and its assembly; ``{finger}`` is the finger's name
+WRITTEN_AFTER_MANIFEST = tuple(
+    [f"report/{stem}.{fmt}" for stem in ("fingertip-path", "stiffness", "tracking-error",
+                                         "per-sample-stiffness") for fmt in ("png", "svg")]
+    + ["report/trajectory.csv", "{finger}.xml", "assembly.glb", "assembly.html"])
+#: files fabgen writes in a design's folder beside its fingers' folders; ``{design}`` is its name
+WRITTEN_BESIDE_FINGERS = ("{design}.xml", "assembly.glb", "assembly.html")
+
+
+def inside_path(value: str) -> bool:
+    """Whether a manifest's path is a plain relative path that stays in the finger's folder."""
+    if not value or len(value) > 1024 or "\\" in value or not value.isprintable():
+        return False
+    parts = value.split("/")
+    return all(p not in ("", ".", "..") and len(p) <= 255 for p in parts)
+
+
+def listed_files(manifest: FingerManifest) -> dict[str, str]:
+    """Every file a manifest lists, by its path in the finger's folder -> the field that lists it."""
+    out = {"manifest.json": "manifest.json"}
+    for i, part in enumerate(manifest.parts):
+        out.setdefault(part.file, f"parts[{i}].file")
+    for i, plate in enumerate(manifest.plates):
+        out.setdefault(plate.file, f"plates[{i}].file")
+    for i, joint in enumerate(manifest.joints):
+        out.setdefault(joint.flexure_part, f"joints[{i}].flexure_part")
+        out.setdefault(joint.link_part, f"joints[{i}].link_part")
+        out.setdefault(joint.plate.file, f"joints[{i}].plate.file")
+    for i, profile in enumerate(manifest.profiles):
+        out.setdefault(profile, f"profiles[{i}]")
+    return out
+
+
+def read_plan(manifest: FingerManifest) -> dict[str, tuple[str, int]]:
+    """The files of a finger that validate reads: path -> (field or "written after", cap in bytes)."""
+    caps = {part.file: (f"parts[{i}].file", READ_LIMITS.stl_bytes) for i, part in enumerate(manifest.parts)}
+    caps.update({plate.file: (f"plates[{i}].file", READ_LIMITS.plate_bytes)
+                 for i, plate in enumerate(manifest.plates)})
+    return caps
+
+
+def written_after(manifest: FingerManifest) -> tuple[str, ...]:
+    """The names of :data:`WRITTEN_AFTER_MANIFEST` for this finger."""
+    return tuple(name.replace("{finger}", manifest.finger) for name in WRITTEN_AFTER_MANIFEST)
+
+
+def written_beside(manifests: Iterable[FingerManifest]) -> tuple[str, ...]:
+    """The names of :data:`WRITTEN_BESIDE_FINGERS` for the designs these fingers come from."""
+    designs = sorted({m.design.name for m in manifests})
+    return tuple(sorted({name.replace("{design}", d) for d in designs for name in WRITTEN_BESIDE_FINGERS}))
+
+
+def unlisted(listing: Iterable[str], manifests: Mapping[str, FingerManifest]) -> list[tuple[str, str]]:
+    """Files of ``listing`` that no manifest lists and fabgen does not write: (finger prefix, path).
+
+    ``manifests``: by finger prefix ('' or ``"sixth/"``). A file belongs to the
+    finger whose folder holds it most closely; a file in no finger's folder must
+    be one of :data:`WRITTEN_BESIDE_FINGERS`.
+    """
+    known = {prefix: set(listed_files(m)) | set(written_after(m)) for prefix, m in manifests.items()}
+    beside = set(written_beside(manifests.values()))
+    prefixes = sorted(manifests, key=len, reverse=True)
+    out = []
+    for name in sorted(listing):
+        prefix = next((p for p in prefixes if name.startswith(p)), None)
+        if prefix is None:
+            if name not in beside:
+                out.append(("", name))
+        elif name[len(prefix):] not in known[prefix]:
+            out.append((prefix, name))
+    return out
+
+
+__all__ = ["READ_LIMITS", "ReadLimits", "WRITTEN_AFTER_MANIFEST", "WRITTEN_BESIDE_FINGERS",
+           "inside_path", "listed_files", "read_plan", "unlisted", "written_after", "written_beside"]
