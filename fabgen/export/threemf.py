@@ -365,8 +365,8 @@ def _xml(data: bytes, path: str, ET):
         raise ExportError(f"not a readable 3MF package ({path} declares a DOCTYPE)")
     try:
         return ET.fromstring(data)
-    except ET.ParseError as error:
-        raise ExportError(f"not a readable 3MF package ({path}: {error})") from None
+    except (ET.ParseError, LookupError, ValueError) as error:  # LookupError: an unknown encoding
+        raise ExportError(f"not a readable 3MF package ({path}: {str(error)[:120]})") from None
 
 
 def _mesh(element, core: str, where: str) -> tuple[np.ndarray, np.ndarray]:

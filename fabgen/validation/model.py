@@ -20,6 +20,20 @@ FIT_TOLERANCE_MM = 0.01
 CONTACT_VOLUME_MM3 = 1e-3
 
 
+def relative_error(measured: float, wanted: float) -> float:
+    """``|measured / wanted - 1|``; infinite when ``wanted`` is 0 and ``measured`` is not (a tampered record)."""
+    measured, wanted = float(measured), float(wanted)
+    if wanted == 0:
+        return 0.0 if measured == 0 else math.inf
+    return abs(measured / wanted - 1)
+
+
+def bounds_error(measured: np.ndarray, wanted: np.ndarray) -> float:
+    """Largest difference of two (2, 3) bounds, relative to the wanted bounds' largest extent."""
+    scale = float(np.max(wanted[1] - wanted[0]))
+    return relative_error(float(np.max(np.abs(measured - wanted))) + scale, scale)
+
+
 def mm_text(value: float) -> str:
     return "none" if not math.isfinite(value) else f"{value:.4g} mm"
 

@@ -7,7 +7,8 @@ from typing import Iterator
 import numpy as np
 
 from ..enums import Side
-from .model import CONTACT_VOLUME_MM3, DIMENSION_TOLERANCE_FRAC, FingerPart, mm_text
+from .model import (CONTACT_VOLUME_MM3, DIMENSION_TOLERANCE_FRAC, FingerPart, bounds_error, mm_text,
+                    relative_error)
 
 
 def mesh_checks(part: FingerPart) -> Iterator[tuple]:
@@ -41,14 +42,13 @@ def dimension_checks(part: FingerPart) -> Iterator[tuple]:
 
     lo, hi = part.vertices.min(axis=0), part.vertices.max(axis=0)
     want = np.array(part.record.bounds_mm)
-    scale = float(np.max(want[1] - want[0]))
-    bound_error = float(np.max(np.abs(np.stack([lo, hi]) - want))) / scale
+    bound_error = bounds_error(np.stack([lo, hi]), want)
     yield ("dimensions.bounds", bound_error <= DIMENSION_TOLERANCE_FRAC,
            f"{np.round(lo, 3).tolist()} to {np.round(hi, 3).tolist()}",
            f"{want[0].tolist()} to {want[1].tolist()} (±{DIMENSION_TOLERANCE_FRAC:g} rel)",
            {"bounds_error_frac": bound_error})
     volume = mesh_volume(part.vertices, part.faces)
-    volume_error = abs(volume / part.record.volume_mm3 - 1)
+    volume_error = relative_error(volume, part.record.volume_mm3)
     yield ("dimensions.volume", volume_error <= DIMENSION_TOLERANCE_FRAC,
            f"{volume:.6g} mm³", f"{part.record.volume_mm3:.6g} mm³ (±{DIMENSION_TOLERANCE_FRAC:g} rel)",
            {"volume_mm3": volume, "volume_error_frac": volume_error})

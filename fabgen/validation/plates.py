@@ -8,7 +8,7 @@ import numpy as np
 
 from ..enums import PrintMaterial, Slicer
 from ..manifest import PlateRecord
-from .model import DIMENSION_TOLERANCE_FRAC, FingerPart
+from .model import DIMENSION_TOLERANCE_FRAC, FingerPart, bounds_error, relative_error
 
 
 def _percent(text: str | None, slicer: str) -> float | None:
@@ -42,14 +42,17 @@ def plate_checks(plate: PlateRecord, data: bytes, parts: dict[str, FingerPart],
         if part is None:
             mismatch.append(f"{obj.name}: no such part")
             continue
+        if not len(obj.faces):
+            mismatch.append(f"{obj.name}: no triangles")
+            continue
         volume = mesh_volume(obj.vertices_mm, obj.faces)
         want = mesh_volume(part.vertices, part.faces)
         lo, hi = obj.vertices_mm.min(axis=0), obj.vertices_mm.max(axis=0)
         bounds = np.stack([part.vertices.min(axis=0), part.vertices.max(axis=0)])
-        volume_error = abs(volume / want - 1)
-        bounds_error = float(np.max(np.abs(np.stack([lo, hi]) - bounds)) / np.max(bounds[1] - bounds[0]))
-        worst_volume, worst_bounds = max(worst_volume, volume_error), max(worst_bounds, bounds_error)
-        if volume_error > 1e-6 or bounds_error > DIMENSION_TOLERANCE_FRAC:
+        volume_error = relative_error(volume, want)
+        bound_error = bounds_error(np.stack([lo, hi]), bounds)
+        worst_volume, worst_bounds = max(worst_volume, volume_error), max(worst_bounds, bound_error)
+        if volume_error > 1e-6 or bound_error > DIMENSION_TOLERANCE_FRAC:
             mismatch.append(f"{obj.name}: volume {volume:.6g} vs {want:.6g} mm³")
     if names != listed:
         mismatch.append(f"objects {sorted(names)} but the manifest lists {sorted(listed)}")
@@ -72,7 +75,7 @@ def plate_checks(plate: PlateRecord, data: bytes, parts: dict[str, FingerPart],
                {"disagreements": len(wrong)})
     bed = np.array(plate.bed_mm)
     boxes = []
-    for obj in objects:
+    for obj in (o for o in objects if len(o.vertices_mm)):
         placed = transform_points(obj.vertices_mm, obj.transform)
         boxes.append((obj.name, placed.min(axis=0), placed.max(axis=0)))
     problems = [f"{n} outside the {bed[0]:g} x {bed[1]:g} mm bed" for n, lo, hi in boxes
