@@ -12,9 +12,10 @@ into place, so a failed build leaves the previous output as it was.
 from __future__ import annotations
 
 import os
+import re
 import secrets
 import shutil
-import stat
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,6 +30,7 @@ from .fabrication import Progress, finger_files, no_progress, plan_parts, print_
 from .manifest import read_manifest
 from .solution import FingerSolution, solve_finger
 from .validation import ValidationReport, validate_files
+from .validation.files import BuildFolder, read_build
 
 
 def solve(design_path: str | Path):
@@ -96,6 +98,7 @@ def report(folder: str | Path, progress: Progress = no_progress) -> tuple[Path, 
     from .validation import finger_prefixes
 
     root = Path(folder)
+    _recover_tree(root)
     tree = {name: data for name, data in read_tree(root).items() if name.endswith("manifest.json")}
     prefixes = finger_prefixes(tree)
     if not prefixes:
@@ -125,23 +128,39 @@ class BuildResult:
 def _write_tree(target: Path, files: dict[str, bytes]) -> None:
     """Write ``files`` into a fresh folder beside ``target``, then swap it into place.
 
-    Folders and files get the permissions the user's umask gives (``os.mkdir`` and
-    ``open`` apply it; ``tempfile.mkdtemp`` would leave 0700). When anything fails,
-    the staging folder goes, the previous output is put back, and the parent
-    folders this call made are removed again: a failed build leaves nothing behind.
+    The steps, under an exclusive lock on ``target``'s parent folder (so two
+    builds into one ``--out`` never interleave their files):
+
+    1. *recover*: what a killed swap left beside ``target`` is finished first
+       (:func:`_recover_locked`: a lost output comes back from its old copy);
+    2. *stage*: every file into ``.<name>.new-<pid>-<random>``;
+    3. *swap*: ``target`` -> ``.<name>.old-<pid>``, then the staging folder ->
+       ``target``; between the two renames ``target`` is missing, and the next
+       fabgen command (build, validate, report) restores it before anything else;
+    4. *clean*: the old copy goes.
+
+    When a step raises, the staging folder goes, the old output is put back
+    and the parent folders this call made are removed: a failed build leaves
+    nothing behind. Folders and files get the permissions the user's umask
+    gives (``os.mkdir`` and ``open`` apply it; ``tempfile.mkdtemp`` would leave 0700).
     """
     made = _make_folders(target.parent)
     staging = old = None
     try:
-        staging, _ = _fresh(target.parent, f".{target.name}.", os.mkdir)
-        for relative, data in sorted(files.items()):
-            path = staging / relative
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_bytes(data)
-        if target.exists():
-            old = target.with_name(f".{target.name}.old-{os.getpid()}")
-            os.replace(target, old)
-        os.replace(staging, target)
+        with _locked(target.parent):
+            _recover_locked(target.parent, target.name)
+            staging, _ = _fresh(target.parent, f".{target.name}.new-{os.getpid()}-", os.mkdir)
+            for relative, data in sorted(files.items()):
+                path = staging / relative
+                path.parent.mkdir(parents=True, exist_ok=True)
+                path.write_bytes(data)
+            if target.exists():
+                old = target.with_name(f".{target.name}.old-{os.getpid()}")
+                os.replace(target, old)
+            os.replace(staging, target)
+            staging = None
+            if old is not None:  # what cannot go now goes with the next command's recovery
+                shutil.rmtree(old, ignore_errors=True)
     except BaseException:
         if staging is not None:
             shutil.rmtree(staging, ignore_errors=True)
@@ -149,8 +168,91 @@ def _write_tree(target: Path, files: dict[str, bytes]) -> None:
             os.replace(old, target)
         _remove_empty(made)
         raise
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+
+
+#: what a swap leaves when its process dies: ``.<name>.new-<pid>-<hex>`` (staging),
+#: ``.<name>.old-<pid>`` (the previous output), and the staging folders of fabgen
+#: before the lock, ``.<name>.<8 hex>``
+_LEFTOVER = re.compile(r"\.(?P<name>.+)\.(?:new-\d+-[0-9a-f]+|(?P<old>old-\d+)|[0-9a-f]{8})")
+
+
+def _leftovers(folder: Path, name: str | None = None) -> list[tuple[Path, str, bool]]:
+    """(path, the output's name, is an old copy) of every leftover folder in ``folder``."""
+    try:
+        entries = sorted(os.scandir(folder), key=lambda e: e.name)
+    except OSError:
+        return []
+    out = []
+    for entry in entries:
+        match = _LEFTOVER.fullmatch(entry.name)
+        if match and (name is None or match["name"] == name) and entry.is_dir(follow_symlinks=False):
+            out.append((Path(entry.path), match["name"], match["old"] is not None))
+    return out
+
+
+def _recover_locked(folder: Path, name: str | None = None) -> None:
+    """Finish killed swaps in ``folder`` (its lock held, so no live process is in one).
+
+    An output that is missing comes back from its newest old copy; every
+    other old copy and every staging folder is removed.
+    """
+    found = _leftovers(folder, name)
+    olds: dict[str, list[Path]] = {}
+    for path, output, is_old in found:
+        if is_old:
+            olds.setdefault(output, []).append(path)
+        else:
+            shutil.rmtree(path)
+    for output, paths in olds.items():
+        paths.sort(key=lambda p: p.stat().st_mtime)
+        if not (folder / output).exists():
+            os.replace(paths.pop(), folder / output)
+        for path in paths:
+            shutil.rmtree(path)
+
+
+def _recover(folder: Path, name: str | None = None) -> None:
+    """:func:`_recover_locked` under ``folder``'s lock, when there is anything to recover."""
+    if _leftovers(folder, name):
+        with _locked(folder):
+            _recover_locked(folder, name)
+
+
+def _recover_tree(root: Path) -> None:
+    """Before a command reads a build folder: restore it if a killed swap lost it, and finish the
+    swaps left in it or in its fingers' folders (``fabgen report`` swaps each ``report/``).
+
+    Best effort: a folder this user may not change is read as it is.
+    """
+    try:
+        _recover(root.parent, root.name)
+        for here, folders, _ in os.walk(root, followlinks=False):
+            if any(_LEFTOVER.fullmatch(f) for f in folders):
+                _recover(Path(here))
+            folders[:] = [] if Path(here) != root else \
+                [f for f in folders if not _LEFTOVER.fullmatch(f)]
+    except OSError:
+        return
+
+
+@contextmanager
+def _locked(folder: Path):
+    """Hold an exclusive ``flock`` on ``folder`` itself (no lock file to leave behind).
+
+    The kernel drops the lock when its process dies. Without ``fcntl`` (not
+    POSIX) there is no lock.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover (Windows)
+        yield
+        return
+    fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | getattr(os, "O_CLOEXEC", 0))
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)
 
 
 def build(design_path: str | Path, out_dir: str | Path = "out",
@@ -159,8 +261,11 @@ def build(design_path: str | Path, out_dir: str | Path = "out",
 
     ``report``: draw each finger's report (matplotlib, about 0.6 s); ``None``
     draws it for fingers with a fingertip target, where comparing paths is the
-    point. Nothing is written unless every stage of every finger succeeds.
+    point. Nothing is written unless every stage of every finger succeeds. A swap
+    that a killed build left in ``out_dir`` is finished first (:func:`_write_tree`).
     """
+    if Path(out_dir).is_dir():
+        _recover(Path(out_dir))
     design = load_design(design_path)
     files: dict[str, bytes] = {}
     solutions = []
@@ -188,117 +293,9 @@ def build(design_path: str | Path, out_dir: str | Path = "out",
                        solutions=tuple(solutions))
 
 
-@dataclass(frozen=True)
-class BuildFolder:
-    """What :func:`read_build` found in a build folder."""
-
-    files: dict[str, bytes]  # each manifest, what it lists, and the files fabgen writes after it
-    listing: tuple[str, ...]  # every file below the folder, read or not (relative POSIX paths)
-
-
-def read_build(folder: str | Path) -> BuildFolder:
-    """The files of a build folder that validate reads, each within its cap, and the folder's listing.
-
-    Each ``manifest.json`` below ``folder`` is read, then only the parts and
-    plates it lists and the files fabgen writes after it
-    (:mod:`fabgen.validation.files`), each at most its cap in
-    :data:`~fabgen.validation.files.READ_LIMITS`. Every path a manifest gives
-    must stay in its finger's folder, and no symbolic link is followed out of
-    ``folder``. Anything that cannot be read is one
-    :class:`~fabgen.errors.ValidationInputError` (exit 2).
-    """
-    from .validation.files import (READ_LIMITS, inside_path, listed_files, read_plan,
-                                   written_after, written_beside)
-
-    root = Path(folder)
-    if not root.is_dir():
-        raise ValidationInputError(f"{root}: not a folder")
-    listing = _walk(root, READ_LIMITS)
-    present = set(listing)
-    files: dict[str, bytes] = {}
-    manifests = {}
-    for name in listing:
-        if name == "manifest.json" or name.endswith("/manifest.json"):
-            files[name] = _read_inside(root, name, READ_LIMITS.manifest_bytes)
-            manifests[name[: -len("manifest.json")]] = read_manifest(files[name], name)
-    wanted: dict[str, int] = {}
-    for prefix, manifest in manifests.items():
-        for path, field in listed_files(manifest).items():
-            if not inside_path(path):
-                raise ValidationInputError(f"{prefix}manifest.json: {field}: {path[:80]!r} is not a "
-                                           "path inside the finger's folder")
-        wanted.update({prefix + path: cap for path, (_, cap) in read_plan(manifest).items()})
-        wanted.update({prefix + path: READ_LIMITS.other_bytes for path in written_after(manifest)})
-    wanted.update({path: READ_LIMITS.other_bytes for path in written_beside(manifests.values())})
-    for path, cap in sorted(wanted.items()):
-        if path in present and path not in files:
-            files[path] = _read_inside(root, path, cap)
-    return BuildFolder(files=files, listing=tuple(listing))
-
-
 def read_tree(folder: str | Path) -> dict[str, bytes]:
     """The files of a build folder that validate reads (:func:`read_build`), by relative POSIX path."""
     return read_build(folder).files
-
-
-def _walk(root: Path, limits) -> list[str]:
-    """Every entry below ``root`` that is not a folder (links not followed), sorted; capped in number and depth."""
-    names: list[str] = []
-    entries = 0
-
-    def refuse(error: OSError) -> None:
-        raise ValidationInputError(f"{error.filename}: cannot list: {error.strerror}")
-
-    for here, folders, found in os.walk(root, onerror=refuse, followlinks=False):
-        relative = Path(here).relative_to(root)
-        depth = len(relative.parts)
-        entries += len(folders) + len(found)
-        if entries > limits.entries:
-            raise ValidationInputError(f"{root}: more than {limits.entries} files and folders: not a "
-                                       "fabgen build output")
-        if depth > limits.depth:
-            raise ValidationInputError(f"{root / relative}: folders nested more than {limits.depth} "
-                                       "deep: not a fabgen build output")
-        links = [f for f in folders if os.path.islink(os.path.join(here, f))]
-        names += [(relative / f).as_posix() for f in found + links]
-        folders.sort()
-    return sorted(names)
-
-
-def _read_inside(root: Path, relative: str, limit: int) -> bytes:
-    """The bytes of regular file ``root/relative``, at most ``limit``; never through a link out of ``root``."""
-    path = root / relative
-    real, real_root = os.path.realpath(path), os.path.realpath(root)
-    if os.path.commonpath([real, real_root]) != real_root:
-        raise ValidationInputError(f"{relative}: a symbolic link out of {root}: validate does not "
-                                   "follow links out of the folder it is given")
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOFOLLOW", 0) | \
-        getattr(os, "O_CLOEXEC", 0)
-    try:
-        fd = os.open(real, flags)
-    except OSError as error:
-        raise ValidationInputError(f"{relative}: cannot read: {error.strerror}") from None
-    try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            raise ValidationInputError(f"{relative}: not a regular file")
-        if info.st_size > limit:
-            raise ValidationInputError(f"{relative} has {info.st_size} bytes, more than the {limit} "
-                                       "validate reads of such a file")
-        chunks, total = [], 0
-        while total <= limit:
-            chunk = os.read(fd, min(1 << 20, limit + 1 - total))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            total += len(chunk)
-    except OSError as error:
-        raise ValidationInputError(f"{relative}: cannot read: {error.strerror}") from None
-    finally:
-        os.close(fd)
-    if total > limit:
-        raise ValidationInputError(f"{relative} has more than the {limit} bytes validate reads of such a file")
-    return b"".join(chunks)
 
 
 def validate(folder: str | Path, json_path: str | Path | None = None,
@@ -313,6 +310,7 @@ def validate(folder: str | Path, json_path: str | Path | None = None,
     from .export.jsondoc import export_json
     from .export.junit import export_junit
 
+    _recover_tree(Path(folder))
     found = read_build(folder)
     report = validate_files(found.files, progress, listing=found.listing, strict=strict)
     outputs = {json_path: lambda: export_json(report.as_dict()),

@@ -14,10 +14,14 @@ A path a manifest gives must stay inside the finger's folder
 
 from __future__ import annotations
 
+import os
+import stat
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Iterable, Mapping
 
-from ..manifest import FingerManifest
+from ..errors import ValidationInputError
+from ..manifest import FingerManifest, read_manifest
 
 MIB = 1024 * 1024
 
@@ -116,5 +120,112 @@ def unlisted(listing: Iterable[str], manifests: Mapping[str, FingerManifest]) ->
     return out
 
 
-__all__ = ["READ_LIMITS", "ReadLimits", "WRITTEN_AFTER_MANIFEST", "WRITTEN_BESIDE_FINGERS",
+# ---------------------------------------------------------------- reading a folder
+
+@dataclass(frozen=True)
+class BuildFolder:
+    """What :func:`read_build` found in a build folder."""
+
+    files: dict[str, bytes]  # each manifest, what it lists, and the files fabgen writes after it
+    listing: tuple[str, ...]  # every file below the folder, read or not (relative POSIX paths)
+
+
+def read_build(folder: str | Path) -> BuildFolder:
+    """The files of a build folder that validate reads, each within its cap, and the folder's listing.
+
+    Each ``manifest.json`` below ``folder`` is read, then only the parts and
+    plates it lists and the files fabgen writes after it
+    (:mod:`fabgen.validation.files`), each at most its cap in
+    :data:`~fabgen.validation.files.READ_LIMITS`. Every path a manifest gives
+    must stay in its finger's folder, and no symbolic link is followed out of
+    ``folder``. Anything that cannot be read is one
+    :class:`~fabgen.errors.ValidationInputError` (exit 2).
+    """
+    root = Path(folder)
+    if not root.is_dir():
+        raise ValidationInputError(f"{root}: not a folder")
+    listing = _walk(root, READ_LIMITS)
+    present = set(listing)
+    files: dict[str, bytes] = {}
+    manifests = {}
+    for name in listing:
+        if name == "manifest.json" or name.endswith("/manifest.json"):
+            files[name] = _read_inside(root, name, READ_LIMITS.manifest_bytes)
+            manifests[name[: -len("manifest.json")]] = read_manifest(files[name], name)
+    wanted: dict[str, int] = {}
+    for prefix, manifest in manifests.items():
+        for path, field in listed_files(manifest).items():
+            if not inside_path(path):
+                raise ValidationInputError(f"{prefix}manifest.json: {field}: {path[:80]!r} is not a "
+                                           "path inside the finger's folder")
+        wanted.update({prefix + path: cap for path, (_, cap) in read_plan(manifest).items()})
+        wanted.update({prefix + path: READ_LIMITS.other_bytes for path in written_after(manifest)})
+    wanted.update({path: READ_LIMITS.other_bytes for path in written_beside(manifests.values())})
+    for path, cap in sorted(wanted.items()):
+        if path in present and path not in files:
+            files[path] = _read_inside(root, path, cap)
+    return BuildFolder(files=files, listing=tuple(listing))
+
+
+def _walk(root: Path, limits) -> list[str]:
+    """Every entry below ``root`` that is not a folder (links not followed), sorted; capped in number and depth."""
+    names: list[str] = []
+    entries = 0
+
+    def refuse(error: OSError) -> None:
+        raise ValidationInputError(f"{error.filename}: cannot list: {error.strerror}")
+
+    for here, folders, found in os.walk(root, onerror=refuse, followlinks=False):
+        relative = Path(here).relative_to(root)
+        depth = len(relative.parts)
+        entries += len(folders) + len(found)
+        if entries > limits.entries:
+            raise ValidationInputError(f"{root}: more than {limits.entries} files and folders: not a "
+                                       "fabgen build output")
+        if depth > limits.depth:
+            raise ValidationInputError(f"{root / relative}: folders nested more than {limits.depth} "
+                                       "deep: not a fabgen build output")
+        links = [f for f in folders if os.path.islink(os.path.join(here, f))]
+        names += [(relative / f).as_posix() for f in found + links]
+        folders.sort()
+    return sorted(names)
+
+
+def _read_inside(root: Path, relative: str, limit: int) -> bytes:
+    """The bytes of regular file ``root/relative``, at most ``limit``; never through a link out of ``root``."""
+    path = root / relative
+    real, real_root = os.path.realpath(path), os.path.realpath(root)
+    if os.path.commonpath([real, real_root]) != real_root:
+        raise ValidationInputError(f"{relative}: a symbolic link out of {root}: validate does not "
+                                   "follow links out of the folder it is given")
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOFOLLOW", 0) | \
+        getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(real, flags)
+    except OSError as error:
+        raise ValidationInputError(f"{relative}: cannot read: {error.strerror}") from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise ValidationInputError(f"{relative}: not a regular file")
+        if info.st_size > limit:
+            raise ValidationInputError(f"{relative} has {info.st_size} bytes, more than the {limit} "
+                                       "validate reads of such a file")
+        chunks, total = [], 0
+        while total <= limit:
+            chunk = os.read(fd, min(1 << 20, limit + 1 - total))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+    except OSError as error:
+        raise ValidationInputError(f"{relative}: cannot read: {error.strerror}") from None
+    finally:
+        os.close(fd)
+    if total > limit:
+        raise ValidationInputError(f"{relative} has more than the {limit} bytes validate reads of such a file")
+    return b"".join(chunks)
+
+
+__all__ = ["BuildFolder", "read_build", "READ_LIMITS", "ReadLimits", "WRITTEN_AFTER_MANIFEST", "WRITTEN_BESIDE_FINGERS",
            "inside_path", "listed_files", "read_plan", "unlisted", "written_after", "written_beside"]
