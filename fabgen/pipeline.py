@@ -56,18 +56,19 @@ def _solved(design, finger) -> FingerSolution:
 class _Box:
     """A planned part's bounding box as 12 triangles: all the print layout needs of it."""
 
+    name: str
     vertices_mm: np.ndarray
     faces: np.ndarray
 
     @classmethod
-    def of(cls, shape) -> "_Box":
+    def of(cls, name: str, shape) -> "_Box":
         length = getattr(shape, "total_length_mm", getattr(shape, "length_mm", 0.0))
         across = getattr(shape, "height_mm", getattr(shape, "thickness_mm", 0.0))
         lo, hi = np.array([0.0, -across / 2, -shape.width_mm / 2]), \
             np.array([length, across / 2, shape.width_mm / 2])
         corners = np.array([[(hi if (i >> axis) & 1 else lo)[axis] for axis in range(3)]
                             for i in range(8)])
-        return cls(corners, _BOX_FACES)
+        return cls(name, corners, _BOX_FACES)
 
 
 #: the 12 outward triangles of a box whose corner i has bit k set where it is at the high end of axis k
@@ -84,7 +85,7 @@ def _check_layout(solution: FingerSolution) -> None:
     instead of after every mesh is built.
     """
     finger = solution.finger
-    parts = {plan.name: (plan, _Box.of(plan.shape)) for plan in plan_parts(solution)}
+    parts = {plan.name: (plan, _Box.of(plan.name, plan.shape)) for plan in plan_parts(solution)}
     infill = {plan.name: float(solution.infill.infill_pct[plan.index - 1])
               for plan, _ in parts.values() if plan.role is PartRole.FLEXURE}
     try:

@@ -9,9 +9,11 @@ import pytest
 from conftest import TEMPLATES
 
 from fabgen.errors import ExportError
+from fabgen.export.print_process import table_provenance
 from fabgen.export.slicer_profile import (
     FLEXURE_PRINT_SETTINGS,
     PROFILE_TEMPLATES,
+    export_cura_definition,
     export_orca_json,
     export_prusa_ini,
     flexure_layer_height_mm,
@@ -133,16 +135,50 @@ def test_flexure_print_settings_per_slicer():
 
 
 def test_layer_height_splits_the_flexure_into_whole_layers():
+    # issue 9: the largest of the printer's heights (0.05 mm steps, 25-75 % of a 0.4 mm nozzle)
+    # that divides the thickness; 2.4 and 1.5 mm were 0.2 / 0.15 under the former "nearest to 0.2" rule
     assert flexure_layer_height_mm(2.5) == 0.25  # not 0.2: 12.5 layers would print 2.4 or 2.6 mm
-    assert flexure_layer_height_mm(2.4) == 0.2
-    assert flexure_layer_height_mm(1.5) == 0.15  # tie between 0.15 and 0.25: the thinner
-    for thickness in (2.5, 2.4, 1.5, 1.3, 2.57, 3.1):
+    assert flexure_layer_height_mm(2.4) == 0.3
+    assert flexure_layer_height_mm(1.5) == 0.3
+    for thickness in (2.5, 2.4, 1.5, 1.3, 3.1):
         height = flexure_layer_height_mm(thickness)
-        assert 0.05 <= height <= 0.3
+        assert 0.1 <= height <= 0.3
         assert thickness / height == pytest.approx(round(thickness / height), abs=1e-6)
-    assert flexure_print_settings("prusaslicer", thickness_mm=2.4)["first_layer_height"] == "0.2"
-    assert flexure_print_settings("orcaslicer", thickness_mm=2.4)["initial_layer_print_height"] == "0.2"
+    assert flexure_layer_height_mm(2.4, nozzle_mm=0.6, layer_step_mm=0.04) == pytest.approx(0.4)
+    assert flexure_print_settings("prusaslicer", thickness_mm=2.4)["first_layer_height"] == "0.3"
+    assert flexure_print_settings("orcaslicer", thickness_mm=2.4)["initial_layer_print_height"] == "0.3"
     assert flexure_print_settings()["layer_height"] == "0.25"
-    assert plate_print_config("tpu", thickness_mm=2.4)["prusaslicer"]["layer_height"] == "0.2"
+    assert flexure_print_settings(layer_height_mm=0.2)["first_layer_height"] == "0.2"
+    assert plate_print_config("tpu", thickness_mm=2.4)["prusaslicer"]["layer_height"] == "0.3"
     with pytest.raises(ExportError, match="positive"):
         flexure_layer_height_mm(0)
+    with pytest.raises(ExportError, match=r"2.57 mm is not a whole number.*2.55 mm \(17 x 0.15 mm\)"):
+        flexure_print_settings(thickness_mm=2.57)
+
+
+def test_profiles_state_the_tpu_process_and_make_no_claim_about_table_i():
+    tpu = _tpu_ini(35.0).decode()
+    settings = _ini(tpu.encode())
+    assert float(settings["filament_retract_length"]) <= 1.0 and settings["filament_retract_lift"] == "0"
+    assert float(settings["perimeter_speed"]) <= 30 and float(settings["default_acceleration"]) <= 1000
+    assert float(settings["filament_max_volumetric_speed"]) <= 3
+    for words in ("direct-drive", "dry it", "not measured with this profile", "first-layer height"):
+        assert words in tpu, words
+    abs_ = export_prusa_ini(profile_template("prusaslicer", "abs"), profile_values("prusaslicer", "abs")).decode()
+    assert "enclosure" in abs_ and _ini(abs_.encode())["brim_width"] == "3"
+    multi = export_prusa_ini(profile_template("prusaslicer", "multi"), profile_values("prusaslicer", "multi")).decode()
+    beds = {_ini(multi.encode())[k] for k in ("bed_temperature", "first_layer_bed_temperature")}
+    assert beds == {"90,90"} and "not measured with these settings" in multi
+    cura = json.loads(export_cura_definition(profile_template("cura", "tpu"), profile_values("cura", "tpu")))
+    assert "not measured with these settings" in cura["metadata"]["note"]
+    assert cura["overrides"]["layer_height"]["default_value"] == cura["overrides"]["layer_height_0"]["default_value"]
+    for text in (tpu, abs_, multi, json.dumps(cura)):
+        assert "assumes" not in text  # no profile says the table was made with it
+
+
+def test_table_provenance_is_unknown_for_table_i():
+    record = table_provenance("tpu-table1", "not stated in the paper (FDM, NinjaFlex TPU)")
+    assert record["measured_with_print_settings"] == "unknown" and "calibrat" in record["note"].lower()
+    assert record["calibration"]
+    own = table_provenance("my-printer", "PrusaSlicer 2.5, 0.25 mm layers, 1 perimeter")
+    assert own["measured_with_print_settings"] == "PrusaSlicer 2.5, 0.25 mm layers, 1 perimeter"

@@ -44,7 +44,7 @@ from typing import Any
 from ..enums import DesignMethod, InfillMapping, Match, Routing, ScaleMode, TendonModel
 from ..errors import DesignError
 from ..materials import BUILTIN_TABLES, builtin_table, parse_table
-from .consistency import check_finger, check_infill_step, check_module
+from .consistency import check_finger, check_module
 from .fields import choice, count, mapping, name, number, quoted, record, shown
 from .reading import load_yaml, read_text
 from .records import (FORMAT_VERSION, LIMITS, REST_TIP_TOLERANCE_MM, ActuationSpec, Design,
@@ -80,7 +80,6 @@ def _material(raw: Any, base_dir: Path) -> MaterialSpec:
         table = parse_table(text, path.name, max_rows=LIMITS.table_rows)
     mapping_ = choice(raw.get("mapping", "pchip"), "material.mapping", InfillMapping)
     step = number(raw.get("infill_step_pct", 1), "material.infill_step_pct", 0, 50, low_open=True)
-    check_infill_step(step)
     return MaterialSpec(table=table, mapping=mapping_, infill_step_pct=step)
 
 

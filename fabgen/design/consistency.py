@@ -112,25 +112,6 @@ def _check_anchor(m: ModuleSpec, where: str) -> None:
             f"must be shorter than the link ({k.length_mm:g}), got {t.anchor_depth_mm:g}"))
 
 
-#: decimals an infill step may have: the 3MF plates and slicer profiles write an infill with 6
-#: significant digits (``fabgen.export.threemf.format_percent``), so every multiple of the step
-#: below 100 % must need at most 4 decimals to be printed as designed (the ``plate.infill`` check)
-INFILL_STEP_DECIMALS = 4
-
-
-def check_infill_step(step_pct: float) -> None:
-    """Refuse an ``infill_step_pct`` whose multiples the slicers' files cannot hold exactly."""
-    scaled = step_pct * 10 ** INFILL_STEP_DECIMALS
-    if abs(scaled - round(scaled)) > 1e-9 * max(1.0, scaled) or round(scaled) == 0:
-        start = round(33.123456 / step_pct)
-        shown = next((v for v in (round(k * step_pct, 6) for k in range(start, start + 20))
-                      if float(f"{v:.6g}") != v), None)
-        example = "" if shown is None else f": {shown!r} % would print as {shown:.6g} %"
-        raise DesignError("material.infill_step_pct", (
-            f"must be a multiple of {10.0 ** -INFILL_STEP_DECIMALS:g} % (the 3MF plates and profiles "
-            f"write infill with 6 significant digits{example}), got {step_pct:g}"))
-
-
 # ---------------------------------------------------------------- a finger's links
 
 def _location(finger: FingerSpec, module: int) -> str:
@@ -338,6 +319,5 @@ def _rounded(value: float, up: bool) -> float:
     return rounder(value / step - (1e-9 if up else -1e-9)) * step
 
 
-__all__ = ["DESIGN_FIELD", "INFILL_STEP_DECIMALS", "SAME_ALONG_FINGER", "check_finger",
-           "check_infill_step", "check_module", "check_routed",
+__all__ = ["DESIGN_FIELD", "SAME_ALONG_FINGER", "check_finger", "check_module", "check_routed",
            "link_shape_fields", "min_clearance_mm"]
