@@ -66,6 +66,12 @@ def main() -> None:
     fields = collections.Counter(re.sub(r"\[\d+\]", "[]", r.detail.split(":")[0])
                                  for r, _, _ in results if r.kind == "refused")
     print("most common refusals: " + ", ".join(f"{f} {c}" for f, c in fields.most_common(12)))
+    for field, _ in fields.most_common(5):
+        example = next(r.detail for r, _, _ in results if r.kind == "refused"
+                       and re.sub(r"\[\d+\]", "[]", r.detail.split(":")[0]) == field)
+        print(f"  e.g. {example[:200]}")
+    exercised = collections.Counter(f for r, _, _ in results for f in r.features)
+    print("the built designs include: " + ", ".join(f"{c} with {f}" for f, c in sorted(exercised.items())))
     warned = collections.Counter(w for r, _, _ in results for w in r.warnings)
     print("numpy RuntimeWarnings in builds that went through (the CLI hides them): "
           + (", ".join(f"{w!r} x{c}" for w, c in warned.most_common(5)) or "none"))

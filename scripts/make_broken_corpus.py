@@ -3,10 +3,13 @@
     python scripts/make_broken_corpus.py
 
 Each case is a folder holding only the files it changes, relative to the
-template's output folder ``out/soft-sixthfinger/``, and ``expect.json``: which
-check must fail on which item, and a fragment of its message. The test suite
-overlays a case on a fresh build of the template and runs ``fabgen validate``;
-it also checks that this script still produces exactly the committed corpus.
+template's output folder ``out/soft-sixthfinger/``, and ``expect.json``: the
+exit code of ``fabgen validate`` (1: checks fail, 2: the folder cannot be read),
+which check must fail on which item, a fragment of its one line of message, the
+files to remove from the build (``remove``) and the exit code with ``--strict``
+when it differs. The test suite overlays a case on a fresh build of the template
+and runs ``fabgen validate``; it also checks that this script still produces
+exactly the committed corpus.
 """
 
 from __future__ import annotations
@@ -120,17 +123,164 @@ def wrong_3mf_infill(files):
     return {"sixth/sixth-tpu.3mf": buffer.getvalue()}
 
 
+def _document(files) -> dict:
+    return json.loads(files[MANIFEST])
+
+
+def _edited(files, edit) -> dict[str, bytes]:
+    """The manifest after ``edit(document)``, written as fabgen writes JSON."""
+    document = _document(files)
+    edit(document)
+    return {MANIFEST: export_json(document)}
+
+
+def _row(files, stem: str) -> int:
+    return next(i for i, p in enumerate(_document(files)["parts"]) if p["file"] == f"parts/{stem}.stl")
+
+
+def part_without_file(files):
+    return _edited(files, lambda d: d["parts"][3].pop("file"))
+
+
+def part_without_bounds(files):
+    return _edited(files, lambda d: d["parts"][3].pop("bounds_mm"))
+
+
+def infill_not_a_number(files):
+    def edit(d):
+        d["parts"][_row(files, "flexure-02")]["infill_pct"] = "forty"
+    return _edited(files, edit)
+
+
+def bad_print_transform(files):
+    def edit(d):
+        d["parts"][2]["print_transform"] = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
+    return _edited(files, edit)
+
+
+def missing_part(stem: str):
+    """A part gone from the manifest, and its file from the disk (``remove`` in expect.json)."""
+    def edit(files):
+        def drop(d):
+            d["parts"].pop(_row(files, stem))
+        return _edited(files, drop)
+    return edit
+
+
+def path_out_of_the_folder(files):
+    def edit(d):
+        d["parts"][0]["file"] = "../../../../etc/passwd"
+    return _edited(files, edit)
+
+
+def _rezipped(data: bytes, change) -> bytes:
+    """A 3MF with ``change(name, bytes)`` applied to each entry, entries and their order kept."""
+    source = zipfile.ZipFile(io.BytesIO(data))
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as target:
+        for info in source.infolist():
+            target.writestr(info, change(info.filename, source.read(info)), compress_type=zipfile.ZIP_DEFLATED)
+    return buffer.getvalue()
+
+
+def _model_edit(files, old: bytes, new: bytes) -> dict[str, bytes]:
+    def change(name, data):
+        if name == "3D/3dmodel.model":
+            assert old in data, old
+            return data.replace(old, new, 1)
+        return data
+    return {"sixth/sixth-tpu.3mf": _rezipped(files["sixth/sixth-tpu.3mf"], change)}
+
+
+def object_without_id(files):
+    return _model_edit(files, b'<object id="2" ', b"<object ")
+
+
+def bad_coordinate(files):
+    model = zipfile.ZipFile(io.BytesIO(files["sixth/sixth-tpu.3mf"])).read("3D/3dmodel.model")
+    at = model.index(b'<vertex x="') + len(b'<vertex x="')
+    old = model[at - len(b'<vertex x="'):model.index(b'"', at) + 1]
+    return _model_edit(files, old, b'<vertex x="1.2.3"')
+
+
+def corrupt_deflate(files):
+    """The model entry's deflate stream damaged in its middle (its header and sizes intact)."""
+    data = bytearray(files["sixth/sixth-tpu.3mf"])
+    info = zipfile.ZipFile(io.BytesIO(bytes(data))).getinfo("3D/3dmodel.model")
+    start = info.header_offset + 30 + len(info.filename.encode()) + len(info.extra)
+    for offset in range(start + 20, start + 60):
+        data[offset] ^= 0xA5
+    return {"sixth/sixth-tpu.3mf": bytes(data)}
+
+
+def ascii_stl(files):
+    """A part written as ASCII STL by another tool: read as it is, every check passes."""
+    vertices, faces = read_stl(files[f"{PARTS}/link-02-straight.stl"])
+    lines = ["solid link-02-straight"]
+    for a, b, c in faces:
+        lines += ["  facet normal 0 0 0", "    outer loop"]
+        lines += [f"      vertex {' '.join(f'{x:.9e}' for x in vertices[v])}" for v in (a, b, c)]
+        lines += ["    endloop", "  endfacet"]
+    lines.append("endsolid link-02-straight")
+    return {f"{PARTS}/link-02-straight.stl": ("\n".join(lines) + "\n").encode()}
+
+
+def not_an_stl(files):
+    return {f"{PARTS}/flexure-02.stl": b"<html>not a mesh</html>\n" * 10}
+
+
+def unlisted_part(files):
+    return {f"{PARTS}/link-99-evil.stl": files[f"{PARTS}/link-03-straight.stl"]}
+
+
+#: case -> (edit, {"exit": code, "fails": [(item, check)], "message": fragment, "remove": [...],
+#: "strict_exit": code with --strict}); exit 1 is a validate FAIL, 2 input it cannot read
 CASES = {
-    "hole": (hole, [("flexure-03", "mesh.closed")], "open edges"),
-    "flipped-face": (flipped_face, [("link-02-straight", "mesh.oriented")], "traversed twice"),
-    "overlapping-bodies": (overlapping_bodies, [("flexure-04", "mesh.bodies"),
-                                                ("flexure-04", "mesh.self_intersection")], "overlap"),
-    "thin-channel-wall": (thin_channel_wall, [("link-03-straight", "wall.channel")], "0.550"),
-    "flexure-does-not-fit": (flexure_too_wide, [("joint-05", "fit.pocket")], "clearance"),
-    "blocked-channel": (blocked_channel, [("link-04-straight", "tendon.path")], "cuts"),
-    "colliding-links": (colliding_links, [("joint-03", "motion.collision")], "at 2.000 rad"),
-    "wrong-3mf-infill": (wrong_3mf_infill, [("sixth-tpu.3mf", "plate.infill")],
-                         "flexure-03 prusaslicer '40%'"),
+    "hole": (hole, {"fails": [("flexure-03", "mesh.closed")], "message": "open edges"}),
+    "flipped-face": (flipped_face, {"fails": [("link-02-straight", "mesh.oriented")],
+                                    "message": "traversed twice"}),
+    "overlapping-bodies": (overlapping_bodies, {"fails": [("flexure-04", "mesh.bodies"),
+                                                          ("flexure-04", "mesh.self_intersection")],
+                                                "message": "overlap"}),
+    "thin-channel-wall": (thin_channel_wall, {"fails": [("link-03-straight", "wall.channel")],
+                                              "message": "0.550"}),
+    "flexure-does-not-fit": (flexure_too_wide, {"fails": [("joint-05", "fit.pocket")], "message": "clearance"}),
+    "blocked-channel": (blocked_channel, {"fails": [("link-04-straight", "tendon.path")], "message": "cuts"}),
+    "colliding-links": (colliding_links, {"fails": [("joint-03", "motion.collision")],
+                                          "message": "at 2.000 rad"}),
+    "wrong-3mf-infill": (wrong_3mf_infill, {"fails": [("sixth-tpu.3mf", "plate.infill")],
+                                            "message": "flexure-03 prusaslicer '40%'"}),
+    "manifest-part-without-file": (part_without_file, {
+        "exit": 2, "message": "sixth/manifest.json: parts[3].file: missing"}),
+    "manifest-part-without-bounds": (part_without_bounds, {
+        "exit": 2, "message": "sixth/manifest.json: parts[3].bounds_mm: missing"}),
+    "manifest-infill-not-a-number": (infill_not_a_number, {
+        "exit": 2, "message": ".infill_pct: must be a number, got 'forty'"}),
+    "manifest-bad-print-transform": (bad_print_transform, {
+        "exit": 2, "message": "parts[2].print_transform: must be a list of 4 lists of 4 numbers, got a list of 3"}),
+    "manifest-flexure-missing": (missing_part("flexure-03"), {
+        "exit": 2, "remove": [f"{PARTS}/flexure-03.stl"],
+        "message": "sixth/manifest.json: parts: must hold one flexure per module 1 to 7, got modules [1, 2, 4, 5, 6, 7]"}),
+    "manifest-link-missing": (missing_part("link-04-straight"), {
+        "exit": 2, "remove": [f"{PARTS}/link-04-straight.stl"],
+        "message": "sixth/manifest.json: parts: must hold one link per module 0 to 7, got modules [0, 1, 2, 3, 5, 6, 7]"}),
+    "manifest-path-out-of-the-folder": (path_out_of_the_folder, {
+        "exit": 2, "message": "sixth/manifest.json: parts[0].file: '../../../../etc/passwd' is not a path inside "
+                              "the finger's folder"}),
+    "3mf-object-without-id": (object_without_id, {
+        "fails": [("sixth-tpu.3mf", "plate.objects")], "message": "3D/3dmodel.model object #2: id missing"}),
+    "3mf-bad-coordinate": (bad_coordinate, {
+        "fails": [("sixth-tpu.3mf", "plate.objects")],
+        "message": "3D/3dmodel.model object 1 vertex 0: x '1.2.3' is not a finite number"}),
+    "3mf-corrupt-deflate": (corrupt_deflate, {
+        "fails": [("sixth-tpu.3mf", "plate.objects")], "message": "zip entry 3D/3dmodel.model cannot be inflated"}),
+    "stl-ascii": (ascii_stl, {"exit": 0, "fails": [], "message": "checks, 0 failed"}),
+    "stl-not-an-stl": (not_an_stl, {
+        "exit": 2, "message": "sixth/parts/flexure-02.stl: not a binary STL (543236212 facets need "
+                              "27161810684 bytes, got 240) nor an ASCII one (no 'solid' at the start)"}),
+    "unlisted-part": (unlisted_part, {
+        "exit": 0, "strict_exit": 1, "fails": [], "message": "checks, 0 failed",
+        "warning": "sixth/parts/link-99-evil.stl: its manifest does not list it"}),
 }
 
 
@@ -143,10 +293,11 @@ def good_build() -> dict[str, bytes]:
 def corpus(files: dict[str, bytes]) -> dict[str, bytes]:
     """Every file of the corpus by its path below tests/data/broken/."""
     out = {}
-    for case, (edit, fails, fragment) in CASES.items():
+    for case, (edit, expect) in CASES.items():
         for name, data in edit(files).items():
             out[f"{case}/{name}"] = data
-        expect = {"fails": [list(f) for f in fails], "message": fragment}
+        expect = {"exit": 1, "fails": [], **expect}
+        expect["fails"] = [list(f) for f in expect["fails"]]
         out[f"{case}/expect.json"] = (json.dumps(expect, indent=2) + "\n").encode()
     return out
 

@@ -1,16 +1,29 @@
-"""Hostile and careless design inputs, each written into a folder, for tests and bench/bench_hostile.py.
+"""Hostile and careless inputs, each written into a folder, for tests and bench/bench_hostile.py.
 
-Every case must be refused at load: exit 2, one line, no traceback, bounded memory
-and time, nothing written. :func:`run` runs ``fabgen build`` on one in a child
-process with its address space capped (``resource.setrlimit``) and a hang guard.
+:data:`CASES`: design inputs. Every one must be refused at load: exit 2, one line,
+no traceback, bounded memory and time, nothing written. :func:`run` runs
+``fabgen build`` on one in a child process with its address space capped
+(``resource.setrlimit``) and a hang guard.
+
+:data:`VALIDATE_CASES`: tampered build folders, made from a good build
+(:func:`good_build`). ``fabgen validate`` (:func:`run_validate`, capped the same
+way) gives exit 2 and one line for a folder it cannot read, or its FAIL lines
+and exit 1; never a traceback, never more memory than the cap (200 MB for the
+3MF of 3 x 2 GiB of zeros).
 """
 
 from __future__ import annotations
 
+import io
+import json
 import os
 import resource
+import shutil
+import struct
 import subprocess
 import sys
+import zipfile
+import zlib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -132,13 +145,191 @@ CASES.update({
 })
 
 
-def _limit_memory() -> None:  # pragma: no cover (runs in the child)
-    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_BYTES, MEMORY_BYTES))
+def _limited(memory_bytes: int):
+    def limit() -> None:  # pragma: no cover (runs in the child)
+        resource.setrlimit(resource.RLIMIT_AS, (memory_bytes, memory_bytes))
+    return limit
+
+
+ENV = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
 
 
 def run(design: Path, folder: Path) -> subprocess.CompletedProcess:
     """``fabgen build design -o folder/out`` under the memory cap; TimeoutExpired if it hangs."""
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
     return subprocess.run([sys.executable, "-m", "fabgen", "build", str(design), "-o",
-                           str(folder / "out"), "-q"], capture_output=True, text=True, env=env,
-                          cwd=folder, timeout=HANG_SECONDS, preexec_fn=_limit_memory)
+                           str(folder / "out"), "-q"], capture_output=True, text=True, env=ENV,
+                          cwd=folder, timeout=HANG_SECONDS, preexec_fn=_limited(MEMORY_BYTES))
+
+
+# ---------------------------------------------------------------- tampered build folders
+
+BOMB_MEMORY_BYTES = 200 * 1024 * 1024  # issue 14: the zip bomb within 200 MB
+GIB = 1 << 30
+#: zlib.crc32(bytes(2 * GIB)): the CRC of 2 GiB of zeros (3 s to compute, so written out)
+CRC_2GIB_ZEROS = 0x4DBDF21C
+
+
+def good_build(folder: Path) -> Path:
+    """The template built into ``folder`` (in this process): the folder every validate case tampers."""
+    from fabgen.pipeline import build
+
+    return build(ROOT / "templates" / "soft-sixthfinger.yaml", folder, report=False).out_dir
+
+
+def _zeros_deflated(size: int) -> bytes:
+    """``size`` zero bytes (a multiple of 1 MiB) as a raw deflate stream, without deflating them all:
+    after a full flush each MiB deflates to the same bytes, so the stream is those bytes repeated."""
+    mib = bytes(1 << 20)
+    deflate = zlib.compressobj(9, zlib.DEFLATED, -15)
+    block = deflate.compress(mib) + deflate.flush(zlib.Z_FULL_FLUSH)
+    return block * (size >> 20) + deflate.flush()
+
+
+def _zip(entries: list[tuple[str, bytes, int, int]]) -> bytes:
+    """A zip of (name, raw deflate data, CRC-32, declared size) entries, written by hand so that the
+    declared sizes and CRCs are whatever the case says."""
+    out, central = io.BytesIO(), []
+    for name, data, crc, size in entries:
+        raw = name.encode()
+        central.append(struct.pack("<IHHHHHHIIIHHHHHII", 0x02014B50, 20, 20, 0, 8, 0, 0x21, crc,
+                                   len(data), size, len(raw), 0, 0, 0, 0, 0, out.tell()) + raw)
+        out.write(struct.pack("<IHHHHHIIIHH", 0x04034B50, 20, 0, 8, 0, 0x21, crc, len(data), size,
+                              len(raw), 0) + raw + data)
+    start = out.tell()
+    out.write(b"".join(central))
+    out.write(struct.pack("<IHHHHIIH", 0x06054B50, 0, 0, len(entries), len(entries),
+                          out.tell() - start, start, 0))
+    return out.getvalue()
+
+
+def _entries(data: bytes) -> list[tuple[str, bytes, int, int]]:
+    """A 3MF's entries as :func:`_zip` takes them."""
+    source = zipfile.ZipFile(io.BytesIO(data))
+    out = []
+    for info in source.infolist():
+        text = source.read(info)
+        deflate = zlib.compressobj(6, zlib.DEFLATED, -15)
+        out.append((info.filename, deflate.compress(text) + deflate.flush(), zlib.crc32(text), len(text)))
+    return out
+
+
+def _tampered(folder: Path, good: Path, change) -> Path:
+    target = folder / "tampered"
+    shutil.copytree(good, target, symlinks=True)
+    change(target / "sixth")
+    return target
+
+
+def _zip_bomb(finger: Path) -> None:
+    plate = finger / "sixth-tpu.3mf"
+    bombs = [(f"Metadata/zeros-{i}.bin", _zeros_deflated(2 * GIB), CRC_2GIB_ZEROS, 2 * GIB) for i in (1, 2, 3)]
+    plate.write_bytes(_zip(_entries(plate.read_bytes()) + bombs))
+
+
+def _lying_model(finger: Path) -> None:
+    """The model entry says 1000 bytes but its stream inflates to 1 GiB of zeros."""
+    plate = finger / "sixth-tpu.3mf"
+    entries = [e if e[0] != "3D/3dmodel.model" else (e[0], _zeros_deflated(GIB), e[2], 1000)
+               for e in _entries(plate.read_bytes())]
+    plate.write_bytes(_zip(entries))
+
+
+def _sparse(path: Path, size: int, start: bytes = b"") -> None:
+    path.unlink(missing_ok=True)
+    with open(path, "wb") as stream:
+        stream.write(start)
+        stream.truncate(size)
+
+
+def _fifo(path: Path) -> None:
+    path.unlink()
+    os.mkfifo(path)
+
+
+def _link(path: Path, to: str) -> None:
+    path.unlink()
+    path.symlink_to(to)
+
+
+def _manifest(finger: Path, edit) -> None:
+    path = finger / "manifest.json"
+    document = json.loads(path.read_text())
+    edit(document)
+    path.write_text(json.dumps(document))
+
+
+def _many_files(finger: Path) -> None:
+    crowd = finger / "crowd"
+    crowd.mkdir()
+    for i in range(20_001):
+        (crowd / f"{i}").touch()
+
+
+def _deep(finger: Path) -> None:
+    (finger / "/".join(["d"] * 10)).mkdir(parents=True)
+
+
+def _outside(folder: Path) -> str:
+    secret = folder / "secret.stl"
+    secret.write_bytes(b"not yours")
+    return str(secret)
+
+
+#: name -> (makes the folder to validate from (case folder, good build), extra CLI arguments,
+#: exit code, what the one line (exit 2) or a FAIL line (exit 1) says, memory cap)
+VALIDATE_CASES = {
+    "3MF holding 3 x 2 GiB of zeros": (
+        lambda f, g: _tampered(f, g, _zip_bomb), (), 1,
+        "plate.objects: zip entry Metadata/zeros-1.bin declares 2147483648 bytes, more than the 4194304",
+        BOMB_MEMORY_BYTES),
+    "3MF model that inflates past its declared size": (
+        lambda f, g: _tampered(f, g, _lying_model), (), 1,
+        "plate.objects: zip entry 3D/3dmodel.model", BOMB_MEMORY_BYTES),
+    "a 50 MB STL": (
+        lambda f, g: _tampered(f, g, lambda d: _sparse(d / "parts" / "flexure-01.stl", BIG_BYTES)), (), 2,
+        "sixth/parts/flexure-01.stl has 52428800 bytes, more than the 4194304 validate reads", MEMORY_BYTES),
+    "a 50 MB manifest": (
+        lambda f, g: _tampered(f, g, lambda d: _sparse(d / "manifest.json", BIG_BYTES, b"{")), (), 2,
+        "sixth/manifest.json has 52428800 bytes, more than the 8388608 validate reads", MEMORY_BYTES),
+    "a manifest nested 100k deep": (
+        lambda f, g: _tampered(f, g, lambda d: (d / "manifest.json").write_text("[" * 100_000)), (), 2,
+        "sixth/manifest.json: not a fabgen manifest", MEMORY_BYTES),
+    "a part that is a FIFO": (
+        lambda f, g: _tampered(f, g, lambda d: _fifo(d / "parts" / "link-02-straight.stl")), (), 2,
+        "sixth/parts/link-02-straight.stl: not a regular file", MEMORY_BYTES),
+    "a part linked to /dev/zero": (
+        lambda f, g: _tampered(f, g, lambda d: _link(d / "parts" / "flexure-02.stl", "/dev/zero")), (), 2,
+        "sixth/parts/flexure-02.stl: a symbolic link out of", MEMORY_BYTES),
+    "a part linked out of the folder": (
+        lambda f, g: _tampered(f, g, lambda d: _link(d / "parts" / "flexure-02.stl", _outside(f))), (), 2,
+        "validate does not follow links out of the folder it is given", MEMORY_BYTES),
+    "a finger folder linked from elsewhere": (
+        lambda f, g: _tampered(f, g, lambda d: (shutil.move(str(d), str(f / "elsewhere")),
+                                                d.symlink_to(f / "elsewhere"))), (), 2,
+        "no manifest.json found: not a fabgen build output", MEMORY_BYTES),
+    "a part at an absolute path": (
+        lambda f, g: _tampered(f, g, lambda d: _manifest(d, lambda m: m["parts"][1].update(
+            file="/etc/passwd"))), (), 2,
+        "sixth/manifest.json: parts[1].file: '/etc/passwd' is not a path inside the finger's folder",
+        MEMORY_BYTES),
+    "a plate up the tree": (
+        lambda f, g: _tampered(f, g, lambda d: _manifest(d, lambda m: m["plates"][0].update(
+            file="../../secret.3mf"))), (), 2,
+        "sixth/manifest.json: plates[0].file: '../../secret.3mf' is not a path inside", MEMORY_BYTES),
+    "20001 files": (lambda f, g: _tampered(f, g, _many_files), (), 2,
+                    "more than 20000 files and folders: not a fabgen build output", MEMORY_BYTES),
+    "folders 10 deep": (lambda f, g: _tampered(f, g, _deep), (), 2,
+                        "folders nested more than 8 deep: not a fabgen build output", MEMORY_BYTES),
+    "an unlisted part, --strict": (
+        lambda f, g: _tampered(f, g, lambda d: shutil.copy(d / "parts" / "link-03-straight.stl",
+                                                           d / "parts" / "link-99-evil.stl")),
+        ("--strict",), 1, "FAIL sixth/parts/link-99-evil.stl files.unlisted: its manifest does not list it",
+        MEMORY_BYTES),
+}
+
+
+def run_validate(folder: Path, arguments=(), memory_bytes: int = MEMORY_BYTES) -> subprocess.CompletedProcess:
+    """``fabgen validate folder`` under a memory cap; TimeoutExpired if it hangs."""
+    return subprocess.run([sys.executable, "-m", "fabgen", "validate", str(folder), *arguments],
+                          capture_output=True, text=True, env=ENV, cwd=folder.parent,
+                          timeout=HANG_SECONDS, preexec_fn=_limited(memory_bytes))

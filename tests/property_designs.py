@@ -38,6 +38,9 @@ DEFAULTS = {
                "anchor_diameter_mm": 2.2, "anchor_depth_mm": 3.0},
 }
 ZERO_ALLOWED = {"pocket_clearance_mm", "clearance_mm", "chamfer_mm"}
+#: what may differ from module to module of one finger (the section and the tendon may not)
+PER_MODULE = frozenset({"flexure.length_mm", "link.length_mm", "link.height_mm", "link.width_mm",
+                        "link.pocket_clearance_mm", "tendon.clearance_mm", "tendon.chamfer_mm"})
 
 
 @dataclass(frozen=True)
@@ -73,8 +76,8 @@ class Spread:
 @st.composite
 def spreads(draw) -> Spread:
     return Spread(scale=2.0 ** draw(st.one_of(st.just(0.0), st.floats(-1.2, 1.6))),
-                  jitter=draw(st.sampled_from([0.0, 0.05, 0.15, 0.35])),
-                  wild_pct=draw(st.sampled_from([0, 1, 3, 10])))
+                  jitter=draw(st.sampled_from([0.0, 0.03, 0.1, 0.25])),
+                  wild_pct=draw(st.sampled_from([0, 0, 1, 3, 10])))
 
 
 @st.composite
@@ -92,15 +95,20 @@ def value(draw, default: float, spread: Spread, zero: bool = False) -> float:
 
 
 @st.composite
-def module_fields(draw, spread: Spread, keep: float = 0.0) -> dict:
-    """Some fields of a module, each drawn with :func:`value` (``keep``: chance to leave one out)."""
+def module_fields(draw, spread: Spread, keep: float = 0.0, only: frozenset | None = None) -> dict:
+    """Some fields of a module, each drawn with :func:`value` (``keep``: chance to leave one out;
+    ``only``: the ``part.field`` names that may be drawn)."""
     out = {}
     for part, fields_ in DEFAULTS.items():
         chosen = {}
         for name, default in fields_.items():
+            if only is not None and f"{part}.{name}" not in only:
+                continue
             if keep and draw(st.floats(0, 1)) < keep:
                 continue
             v = draw(value(default, spread, zero=name in ZERO_ALLOWED))
+            if name == "thickness_mm" and draw(st.integers(0, 9)) < 7:  # whole 0.1 mm layers, mostly
+                v = max(round(v, 1), 0.1)
             if v != default:
                 chosen[name] = v
         if chosen:
@@ -179,7 +187,8 @@ def designs(draw) -> DesignCase:
              else st.integers(10, LIMITS.modules))
     per_module = None
     if draw(st.integers(0, 99)) < 25:
-        per_module = [draw(module_fields(spread, keep=0.9)) if draw(st.integers(0, 2)) == 0 else {}
+        per_module = [draw(module_fields(spread, keep=0.7, only=None if draw(st.integers(0, 6)) == 0
+                                         else PER_MODULE)) if draw(st.booleans()) else {}
                       for _ in range(n)]
     modules = [_merged(top, finger_module, (per_module or [{}] * n)[i]) for i in range(n)]
     stiffness = 2.0 ** np.array(draw(st.lists(st.floats(0.0, 2.8), min_size=n, max_size=n)))
@@ -190,14 +199,12 @@ def designs(draw) -> DesignCase:
     csv, angles, force = _trajectory_csv(modules, stiffness, sides, samples, bend)
 
     routing_pick = draw(st.integers(0, 99))
-    if routing_pick < 70:
+    if routing_pick < 80:
         routing = "auto"
-    elif routing_pick < 80:
-        routing = "straight"
-    elif routing_pick < 85:
-        routing = "switched"
-    else:
+    elif routing_pick < 90:  # the routing the trajectory was made with, joint by joint
         routing = "[" + ", ".join("switched" if s < 0 else "straight" for s in sides) + "]"
+    else:  # one routing for all: refused where the trajectory bends the other way
+        routing = "straight" if routing_pick < 96 else "switched"
     scale = draw(st.sampled_from(["fit-material", "fit-material", "fixed-force"]))
     force_n = draw(st.one_of(st.just(1.0), st.floats(0.05, 3.0),
                              st.floats(LIMITS.force_n[0], LIMITS.force_n[1])))
@@ -241,6 +248,22 @@ class Outcome:
     kind: str  # one of KINDS
     detail: str  # the refusal, the failed checks, or what went wrong
     warnings: tuple[str, ...] = ()  # numpy RuntimeWarnings of a build that went through
+    features: tuple[str, ...] = ()  # of a design that was built: what it exercised
+
+
+def _features(solutions) -> tuple[str, ...]:
+    out = set()
+    for s in solutions:
+        sides = list(s.stiffness.sides)
+        if any(a != b for a, b in zip(sides, sides[1:])):
+            out.add("crossing link")
+        if any(m != s.finger.modules[0] for m in s.finger.modules):
+            out.add("modules differ")
+        if s.finger.n_joints >= 10:
+            out.add("10+ modules")
+        if s.fit is not None or s.ik is not None:
+            out.add("fingertip target")
+    return tuple(sorted(out))
 
 
 @contextmanager
@@ -278,7 +301,7 @@ def outcome(case: DesignCase, folder: Path) -> Outcome:
     with _watched() as seen, warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)  # counted (bench), ignored as the CLI does
         try:
-            build(design, folder / "out", report=False)
+            result = build(design, folder / "out", report=False)
         except FieldError as error:
             message = str(error)
             if seen["meshes"]:
@@ -298,4 +321,4 @@ def outcome(case: DesignCase, folder: Path) -> Outcome:
             return Outcome("crash", f"{type(error).__name__} after {seen['meshes']} meshes: {error}")
         except Exception as error:  # noqa: BLE001 - the point is to catch everything
             return Outcome("crash", f"{type(error).__name__}: {error}")
-    return Outcome("built", "", tuple(str(w.message) for w in caught))
+    return Outcome("built", "", tuple(str(w.message) for w in caught), _features(result.solutions))

@@ -11,7 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from fabgen.cli import app
-from fabgen.errors import GeometryError
+from fabgen.errors import GeometryError, ValidationInputError
 from fabgen.pipeline import build, read_tree, validate
 
 from conftest import ROOT, SECOND, SIXTH
@@ -60,24 +60,34 @@ def test_measured_figures_match_the_geometry(good):
 
 
 def overlay(good, case, tmp_path):
+    """A copy of the good build with the case's files laid over it (and its ``remove`` list gone)."""
     target = tmp_path / "design"
     shutil.copytree(good, target)
     for path in (CORPUS / case).rglob("*"):
         if path.is_file() and path.name != "expect.json":
             destination = target / path.relative_to(CORPUS / case)
             destination.write_bytes(path.read_bytes())
+    for name in json.loads((CORPUS / case / "expect.json").read_text()).get("remove", []):
+        (target / name).unlink()
     return target
 
 
 @pytest.mark.parametrize("case", CASES)
 def test_broken_case_is_caught_by_its_own_check(good, tmp_path, case):
     expect = json.loads((CORPUS / case / "expect.json").read_text())
-    report = validate(overlay(good, case, tmp_path))
+    folder = overlay(good, case, tmp_path)
+    if expect["exit"] == 2:
+        with pytest.raises(ValidationInputError) as info:
+            validate(folder)
+        assert expect["message"] in str(info.value)
+        return
+    report = validate(folder)
+    assert report.passed == (expect["exit"] == 0), report.failures
     failed = {(r.item, r.check) for r in report.failures}
     for item, check in expect["fails"]:
         assert (item, check) in failed, (case, sorted(failed))
     messages = " ".join(r.measured for r in report.failures if [r.item, r.check] in expect["fails"])
-    assert expect["message"] in messages
+    assert expect["message"] in (messages if expect["fails"] else f"{len(report.results)} checks, 0 failed")
 
 
 def test_corpus_is_what_the_script_makes(good):

@@ -4,8 +4,9 @@ Issue 14 §3: a design either builds with every check passing, or is refused
 with one line naming the field. What the build and ``fabgen validate`` would
 find on the meshes is refused here from the same rules:
 
-- :func:`check_module`: the relations between one module's fields and the
-  walls of at least ``checks.min_wall_mm`` that the ``wall.*`` checks measure;
+- :func:`check_module`: the relations between one module's fields, the walls
+  of at least ``checks.min_wall_mm`` that the ``wall.*`` checks measure, and a
+  flexure thickness the TPU plate prints in whole layers;
 - :func:`check_finger` (at load): the values that must be the same along a
   finger, the channel clearance a tendon needs to pass its faceted bore (the
   ``tendon.path`` check), and every link's :class:`~fabgen.geometry.shapes.LinkShape`
@@ -25,7 +26,8 @@ import math
 from typing import Callable, Sequence
 
 from ..enums import ChannelKind
-from ..errors import DesignError
+from ..errors import DesignError, FieldError
+from ..materials.process import whole_layer_height_mm
 from ..geometry.shapes import (CIRCULAR_SEGMENTS, LinkShape, channel_bore_radius_mm,
                                channel_sides)
 from .records import LIMITS, NON_NEGATIVE, FingerSpec, ModuleSpec
@@ -71,6 +73,11 @@ def check_module(m: ModuleSpec, where: str, min_wall_mm: float, tip: bool = True
             f"{2 * (t.offset_mm + t.channel_diameter_mm / 2 + t.chamfer_mm):g}, got {k.height_mm:g}"))
     if tip:
         _check_anchor(m, where)
+    _check_clearance(m, where, ChannelKind.STRAIGHT)
+    try:  # the TPU plate prints the flexure in whole layers (the profiles' rule, default printer)
+        whole_layer_height_mm(f.thickness_mm)
+    except FieldError as error:
+        raise DesignError(f"{where}.flexure.thickness_mm", error.reason) from None
     if k.length_mm <= 2 * (f.tab_mm + k.pocket_clearance_mm):
         raise DesignError(f"{where}.link.length_mm", (
             f"must be longer than two flexure pockets (2 × {f.tab_mm + k.pocket_clearance_mm:g} mm),"
@@ -160,8 +167,6 @@ def check_finger(finger: FingerSpec, min_wall_mm: float) -> None:
                 raise DesignError(f"{_location(finger, i)}.tendon.{key}", (
                     f"must be the same along the finger ({why}): {getattr(m.tendon, key):g} here, "
                     f"{getattr(first, key):g} in the first module"))
-    for i, m in enumerate(finger.modules):
-        _check_clearance(finger, i, m, ChannelKind.STRAIGHT)
     _check_links(finger, _sides_at_load(finger), min_wall_mm)
 
 
@@ -170,7 +175,7 @@ def check_routed(finger: FingerSpec, sides: Sequence[int], min_wall_mm: float) -
     sides = tuple(int(s) for s in sides)
     for i, (stem, values) in enumerate(link_shape_fields(finger, sides)):
         if values["entry_side"] != values["exit_side"]:
-            _check_clearance(finger, i - 1, finger.modules[i - 1], ChannelKind.CROSSING, stem)
+            _check_clearance(finger.modules[i - 1], _location(finger, i - 1), ChannelKind.CROSSING, stem)
     _check_links(finger, sides, min_wall_mm)
 
 
@@ -180,18 +185,17 @@ def min_clearance_mm(tendon_diameter_mm: float, kind: ChannelKind) -> float:
     return tendon_diameter_mm / unit - tendon_diameter_mm
 
 
-def _check_clearance(finger: FingerSpec, module: int, m: ModuleSpec, kind: ChannelKind,
-                     stem: str = "") -> None:
+def _check_clearance(m: ModuleSpec, where: str, kind: ChannelKind, stem: str = "") -> None:
+    """The channel must pass the tendon: ``tendon.clearance_mm`` of at least :func:`min_clearance_mm`."""
     t = m.tendon
     need = min_clearance_mm(t.diameter_mm, kind)
     if t.clearance_mm >= need:
         return
-    shown = _rounded(need, up=True)
     bore = (f"the {CIRCULAR_SEGMENTS}-sided bore of a straight channel" if kind is ChannelKind.STRAIGHT
             else f"{stem}'s crossing channel, a tube of faceted spheres,")
-    raise DesignError(f"{_location(finger, module)}.tendon.clearance_mm", (
-        f"a {t.diameter_mm:g} mm tendon needs at least {shown:g} mm to pass {bore} without "
-        f"touching it (the tendon.path check), got {t.clearance_mm:g}"))
+    raise DesignError(f"{where}.tendon.clearance_mm", (
+        f"a {t.diameter_mm:g} mm tendon needs at least {_rounded(need, up=True):g} mm to pass {bore} "
+        f"without touching it (the tendon.path check), got {t.clearance_mm:g}"))
 
 
 def _link_failure(finger: FingerSpec, sides: Sequence[int], min_wall_mm: float):

@@ -157,11 +157,11 @@ def read_3mf(data: bytes) -> tuple[ThreeMFObject, ...]:
         raise _broken(f"no {MODEL_PATH}")
     model = _xml(texts, MODEL_PATH, ET)
     prusa, orca = _prusa_volumes(texts, ET), _orca_objects(texts, ET)
-    elements = {_integer(e.get("id"), f"{MODEL_PATH} object {i}", "id"): e
+    elements = {_integer(e.get("id"), f"{MODEL_PATH} object #{i + 1}", "id"): e
                 for i, e in enumerate(model.iter(f"{core}object"))}
     objects = []
     for i, item in enumerate(model.iter(f"{core}item")):
-        where = f"{MODEL_PATH} build item {i}"
+        where = f"{MODEL_PATH} build item #{i + 1}"
         object_id = _integer(item.get("objectid"), where, "objectid")
         element = elements.get(object_id)
         if element is None:

@@ -32,13 +32,13 @@ class Scaling:
 def _inward(low: float, high: float, significant: int = 4) -> tuple[str, str] | None:
     """``low`` rounded up and ``high`` rounded down to ``significant`` digits, as text.
 
-    None when the window is narrower than that: rounded inward, nothing is left.
+    None when the window is narrower than that: rounded inward, nothing (or one point) is left.
     """
     def digits(value: float) -> float:
         return 10.0 ** (math.floor(math.log10(abs(value))) - significant + 1)
 
     lo, hi = math.ceil(low / digits(low)) * digits(low), math.floor(high / digits(high)) * digits(high)
-    if lo > hi:
+    if lo >= hi:
         return None
     return f"{lo:.{significant}g}", f"{hi:.{significant}g}"
 

@@ -111,6 +111,9 @@ def stiffness_along(
     """
     sides = tuple(Side(int(s)) for s in sides)
     consistent, eq9 = per_sample_stiffness(chain, angle_rad, force_n, np.array(sides))
+    for i in np.flatnonzero(~np.any(np.isfinite(consistent), axis=0)):  # Remark 2 needs a motion
+        raise SolveError("", "does not move along the finger's motion: its stiffness is "
+                         "undetermined", joint=int(i) + 1)
     designed = (np.nanmean(consistent, axis=0) if stiffness_nmm_per_rad is None
                 else np.array(stiffness_nmm_per_rad, dtype=float))
     return StiffnessDesign(

@@ -1,0 +1,234 @@
+"""Refused before building what the build would refuse (issue 14 §3), each from the check's own rule.
+
+A design either builds with every check passing or is refused with one line naming
+the field, at load or at solve, before any mesh is made. Each rule here is tied to
+the check it stands in for: the smallest value a refusal names works and a little
+less does not, the clearance a tendon needs is what ``tendon.path`` measures.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import fabgen.fabrication as fabrication
+from fabgen.design import load_design
+from fabgen.design.consistency import link_shape_fields, min_clearance_mm
+from fabgen.enums import ChannelKind
+from fabgen.errors import DesignError, SolveError
+from fabgen.geometry.shapes import (CIRCULAR_SEGMENTS, GEODESIC_INRADIUS, LinkShape,
+                                    channel_bore_radius_mm)
+from fabgen.pipeline import build, solve, validate
+
+from conftest import SECOND, SIXTH
+
+
+@pytest.fixture
+def no_mesh(monkeypatch):
+    """Fail the test if a mesh is made: every refusal here must come before."""
+    def refuse(plan):
+        raise AssertionError(f"a mesh was made ({plan.name}) before the refusal")
+
+    monkeypatch.setattr(fabrication, "build_part", refuse)
+
+
+def refusal(path) -> DesignError:
+    with pytest.raises(DesignError) as info:
+        solve(path)
+    return info.value
+
+
+# ---------------------------------------------------------------- the tendon's channel
+
+def test_the_bore_constants_are_manifold3ds():
+    """The straight channel's 32 flats and the geodesic sphere's facets, measured."""
+    from manifold3d import Manifold
+
+    from fabgen.geometry import parts
+
+    assert parts.CIRCULAR_SEGMENTS == CIRCULAR_SEGMENTS
+    mesh = Manifold.sphere(1.0, CIRCULAR_SEGMENTS).to_mesh()
+    v, f = np.asarray(mesh.vert_properties)[:, :3], np.asarray(mesh.tri_verts)
+    normal = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    inradius = float(np.min(np.abs(np.sum(normal * v[f[:, 0]], axis=1))))
+    assert inradius == pytest.approx(GEODESIC_INRADIUS, abs=1e-5)
+    assert np.allclose(np.linalg.norm(v, axis=1), 1.0)  # its vertices on the sphere
+    assert channel_bore_radius_mm(2.0, ChannelKind.STRAIGHT) == pytest.approx(math.cos(math.pi / 32))
+
+
+def _link(clearance_mm: float, tendon_mm: float, kind: ChannelKind) -> LinkShape:
+    scale = max(1.0, tendon_mm)
+    return LinkShape(length_mm=20 * scale, height_mm=16 * scale, width_mm=25 * scale,
+                     flexure_thickness_mm=2.5, flexure_width_mm=21, tab_mm=4, pocket_clearance_mm=0.15,
+                     tendon_offset_mm=6 * scale, channel_diameter_mm=tendon_mm + clearance_mm,
+                     chamfer_mm=0.4, entry_side=1, exit_side=1 if kind is ChannelKind.STRAIGHT else -1,
+                     has_proximal_pocket=True, has_distal_pocket=True)
+
+
+def _tendon_path_passes(shape: LinkShape, tendon_mm: float) -> bool:
+    """validate's own ``tendon.path`` check on the built link."""
+    from fabgen.geometry import build_link
+    from fabgen.geometry.shapes import tendon_route_mm
+    from fabgen.manifest import PartRecord
+    from fabgen.validation.model import FingerPart
+    from fabgen.validation.parts import tendon_checks
+
+    part = build_link(shape, "link")
+    record = PartRecord(file="parts/link.stl", role="link", module=1, material="ABS", infill_pct=None,
+                        volume_mm3=part.volume_mm3, bounds_mm=part.bounds_mm, triangles=len(part.faces),
+                        shape=shape, print_transform=tuple(map(tuple, np.eye(4))),
+                        tendon_route_mm=tuple(map(tuple, tendon_route_mm(shape))))
+    row = next(tendon_checks(FingerPart(record, part.vertices_mm, part.faces), tendon_mm,
+                             shape.entry_side, shape.exit_side))
+    assert row[0] == "tendon.path"
+    return bool(row[1])
+
+
+@pytest.mark.parametrize("kind", [ChannelKind.STRAIGHT, ChannelKind.CROSSING])
+@pytest.mark.parametrize("tendon_mm", [0.3, 1.0, 3.0])
+def test_the_minimum_clearance_is_where_the_tendon_path_check_starts_to_pass(kind, tendon_mm):
+    need = min_clearance_mm(tendon_mm, kind)
+    assert _tendon_path_passes(_link(need * 1.001, tendon_mm, kind), tendon_mm)
+    assert not _tendon_path_passes(_link(0.0, tendon_mm, kind), tendon_mm)
+    if kind is ChannelKind.CROSSING:  # the straight rule is not enough where the channel crosses
+        straight = min_clearance_mm(tendon_mm, ChannelKind.STRAIGHT)
+        assert need > 2 * straight
+
+
+def test_a_clearance_of_zero_is_refused_with_the_minimum(design_copy, no_mesh):
+    error = refusal(design_copy(SIXTH, {"clearance_mm: 0.3": "clearance_mm: 0"}))
+    assert str(error) == ("module.tendon.clearance_mm: a 1 mm tendon needs at least 0.004839 mm to "
+                          "pass the 32-sided bore of a straight channel without touching it (the "
+                          "tendon.path check), got 0")
+
+
+def test_a_crossing_channel_needs_more_clearance_refused_at_solve(design_copy, no_mesh):
+    """The second template's proximal joint is switched: link-01 crosses, known only at solve."""
+    path = design_copy(SECOND, {"clearance_mm: 0.3": "clearance_mm: 0.008"})
+    load_design(path)  # every channel is straight as far as the load can tell: it loads
+    error = refusal(path)
+    assert error.field == "fingers[0].module.tendon.clearance_mm"
+    assert "at least 0.01332 mm to pass link-01-crossing's crossing channel" in str(error)
+    solve(design_copy(SECOND, {"clearance_mm: 0.3": "clearance_mm: 0.01332"}))
+
+
+# ---------------------------------------------------------------- link shapes
+
+def test_a_link_shape_problem_is_named_by_its_field_with_the_smallest_value(design_copy, no_mesh):
+    path = design_copy(SECOND, {"length_mm: 14": "length_mm: 10"})
+    error = refusal(path)
+    assert error.field == "fingers[0].module.link.length_mm"
+    text = str(error)
+    assert "link-01-crossing: the crossing channel would cut a flexure pocket" in text
+    smallest = float(text.split("the smallest link.length_mm that works is ")[1].split()[0])
+    assert 10 < smallest < 11
+    solve(design_copy(SECOND, {"length_mm: 14": f"length_mm: {smallest}"}))
+    with pytest.raises(DesignError, match="crossing channel would cut"):
+        solve(design_copy(SECOND, {"length_mm: 14": f"length_mm: {smallest * 0.999}"}))
+
+
+def test_the_value_a_refusal_names_builds_and_validates(design_copy, tmp_path):
+    path = design_copy(SECOND, {"length_mm: 14": "length_mm: 10"})
+    text = str(refusal(path))
+    smallest = text.split("the smallest link.length_mm that works is ")[1].split()[0]
+    result = build(design_copy(SECOND, {"length_mm: 14": f"length_mm: {smallest}"}), tmp_path / "out",
+                   report=False)
+    assert validate(result.out_dir).passed
+
+
+def test_link_shape_fields_are_the_parts_fabrication_plans():
+    """The load-time shapes and fabrication's plan_parts agree link by link (the same construction)."""
+    from fabgen.solution import solve_finger
+
+    for template in (SIXTH, SECOND):
+        design = load_design(template)
+        solution = solve_finger(design, design.fingers[0])
+        planned = {p.name: p.shape for p in fabrication.plan_parts(solution) if isinstance(p.shape, LinkShape)}
+        mine = dict(link_shape_fields(design.fingers[0], solution.stiffness.sides))
+        assert {name: LinkShape(**values) for name, values in mine.items()} == planned
+
+
+# ---------------------------------------------------------------- along the finger
+
+@pytest.mark.parametrize("field, value, reason", [
+    ("diameter_mm", 0.8, "one tendon runs through every link"),
+    ("offset_mm", 6.5, "eq. (10) holds only when both channel mouths are at the same offset h"),
+])
+def test_what_one_tendon_fixes_must_be_the_same_along_the_finger(design_copy, field, value, reason):
+    path = design_copy(SIXTH, {"modules: 7": f"modules: [{{}}, {{}}, {{tendon: {{{field}: {value}}}}}, "
+                                            "{}, {}, {}, {}]"})
+    with pytest.raises(DesignError) as info:
+        load_design(path)
+    assert info.value.field == f"fingers[0].modules[2].tendon.{field}"
+    assert reason in str(info.value) and "anchor" not in str(info.value)
+
+
+def test_only_the_tip_module_is_checked_for_the_anchor_pocket(design_copy):
+    """The anchor pocket is the tip's: its fields on another module are no reason to refuse it."""
+    def modules(at: int) -> str:
+        entries = ["{}"] * 7
+        entries[at] = "{tendon: {anchor_diameter_mm: 9}}"  # would break through a 16 mm link
+        return f"modules: [{', '.join(entries)}]"
+
+    load_design(design_copy(SIXTH, {"modules: 7": modules(2)}))
+    with pytest.raises(DesignError) as info:
+        load_design(design_copy(SIXTH, {"modules: 7": modules(6)}))
+    assert info.value.field == "fingers[0].modules[6].tendon.anchor_diameter_mm"
+    assert "anchor pocket" in str(info.value)
+
+
+def test_clearances_may_differ_per_module_and_each_link_follows_its_own(design_copy, tmp_path):
+    modules = ("modules: [{}, {link: {pocket_clearance_mm: 0.3}}, {tendon: {clearance_mm: 0.5}}, "
+               "{}, {link: {pocket_clearance_mm: 0.05}, tendon: {clearance_mm: 0.1}}, {}, {}]")
+    result = build(design_copy(SIXTH, {"modules: 7": modules}), tmp_path / "out", report=False)
+    report = validate(result.out_dir)
+    assert report.passed, report.failures
+    fits = {r.item: r.required for r in report.results if r.check == "fit.pocket"}
+    assert fits["joint-02"] == "0.15 and 0.3 ± 0.01 mm" and fits["joint-06"] == "0.05 and 0.15 ± 0.01 mm"
+
+
+# ---------------------------------------------------------------- infill, force, plates
+
+def test_an_infill_step_of_1e_5_prints_as_designed(design_copy, tmp_path):
+    """Today's formatter holds 10 digits: a step of 0.00001 % is written exactly (plate.infill passes)."""
+    result = build(design_copy(SIXTH, {"infill_step_pct: 1": "infill_step_pct: 0.00001"}),
+                   tmp_path / "out", report=False)
+    infill = result.solutions[0].infill.infill_pct.tolist()
+    assert any(round(v, 4) != v for v in infill)  # more digits than a 1 % step has
+    report = validate(result.out_dir)
+    assert [r.passed for r in report.results if r.check == "plate.infill"] == [True]
+
+
+def test_an_empty_force_window_says_no_force_fits():
+    from fabgen.mechanics.scale import material_window
+
+    relative = np.array([1.0, 9.0])
+    narrow = material_window(relative, 1.0, 1.0, 9.0 * (1 + 1e-11))  # ratios span all the material does
+    with pytest.raises(SolveError) as info:
+        narrow.scaling("fixed-force", 2.0)
+    assert "no force fits: the stiffness ratios span 9x, all the material covers, which leaves only 1 N" \
+        in str(info.value)
+    tight = material_window(relative, 1.0, 1.0, 9.0 * (1 + 1e-5))  # 4 digits show nothing, 8 do
+    with pytest.raises(SolveError, match=r"a force between 1 and 1.00001 N fits"):
+        tight.scaling("fixed-force", 2.0)
+
+
+def test_parts_larger_than_the_bed_are_refused_before_any_mesh(design_copy, no_mesh):
+    error = refusal(design_copy(SIXTH, {"width_mm: 25": "width_mm: 195"}))
+    assert error.field == "fingers[0]"
+    assert "cannot be laid out for printing" in str(error) and "larger than the 200 x 200 mm bed" in str(error)
+
+
+def test_a_refusal_at_solve_is_one_line_with_exit_2(design_copy):
+    from typer.testing import CliRunner
+
+    from fabgen.cli import app
+
+    path = design_copy(SECOND, {"length_mm: 14": "length_mm: 10"})
+    done = CliRunner().invoke(app, ["build", str(path), "-o", str(path.parent / "out"), "-q"])
+    assert done.exit_code == 2 and done.output.count("\n") == 1, done.output
+    assert done.output.startswith("error: fingers[0].module.link.length_mm: link-01-crossing")
+    assert not (path.parent / "out").exists()
