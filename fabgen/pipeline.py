@@ -27,10 +27,9 @@ from .drawing import report_files
 from .enums import PartRole
 from .errors import ChecksFailed, DesignError, ExportError, ValidationInputError
 from .fabrication import Progress, finger_files, no_progress, plan_parts, print_files
-from .manifest import read_manifest
 from .solution import FingerSolution, solve_finger
-from .validation import ValidationReport, validate_files
-from .validation.files import BuildFolder, read_build
+from .validation import ValidationReport, validate_files, validate_folder
+from .validation.files import open_build
 
 
 def solve(design_path: str | Path):
@@ -96,19 +95,15 @@ def _check_layout(solution: FingerSolution) -> None:
 
 def report(folder: str | Path, progress: Progress = no_progress) -> tuple[Path, ...]:
     """``fabgen report``: re-render every finger's report below ``folder`` from its manifest."""
-    from .validation import finger_prefixes
-
     root = Path(folder)
     _recover_tree(root)
-    tree = {name: data for name, data in read_tree(root).items() if name.endswith("manifest.json")}
-    prefixes = finger_prefixes(tree)
-    if not prefixes:
+    build = open_build(root)
+    if not build.prefixes:
         raise ValidationInputError(f"{root}: no manifest.json found: not a fabgen build output")
     written = []
-    for done, prefix in enumerate(prefixes):
-        progress(f"report {prefix or root.name}", done, len(prefixes))
-        name = f"{prefix}manifest.json"
-        files = report_files(read_manifest(tree[name], name))
+    for done, prefix in enumerate(build.prefixes):
+        progress(f"report {prefix or root.name}", done, len(build.prefixes))
+        files = report_files(build.manifest(prefix))
         target = root / prefix / "report"
         _write_tree(target, files)
         written += [target / name for name in sorted(files)]
@@ -295,8 +290,13 @@ def build(design_path: str | Path, out_dir: str | Path = "out",
 
 
 def read_tree(folder: str | Path) -> dict[str, bytes]:
-    """The files of a build folder that validate reads (:func:`read_build`), by relative POSIX path."""
-    return read_build(folder).files
+    """The files of a build folder that validate reads, every finger's at once, by relative POSIX path.
+
+    Each manifest and only what it lists, each file within its cap
+    (:mod:`fabgen.validation.files`); ``fabgen validate`` reads them one finger
+    at a time.
+    """
+    return open_build(folder).read_all()
 
 
 def validate(folder: str | Path, json_path: str | Path | None = None,
@@ -304,7 +304,7 @@ def validate(folder: str | Path, json_path: str | Path | None = None,
              progress: Progress = no_progress, strict: bool = False) -> ValidationReport:
     """``fabgen validate``: check a build's output folder (a design's or one finger's).
 
-    Reads what :func:`read_build` reads. A file in a finger's folder that its
+    Reads what :func:`read_tree` reads, one finger at a time. A file in a finger's folder that its
     manifest does not list is a warning, or with ``strict`` a failed check.
     Writes the report as JSON and/or JUnit XML when paths are given.
     """
@@ -312,8 +312,7 @@ def validate(folder: str | Path, json_path: str | Path | None = None,
     from .export.junit import export_junit
 
     _recover_tree(Path(folder))
-    found = read_build(folder)
-    report = validate_files(found.files, progress, listing=found.listing, strict=strict)
+    report = validate_folder(folder, progress, strict=strict)
     outputs = {json_path: lambda: export_json(report.as_dict()),
                junit_path: lambda: export_junit(report.ordered())}
     for path, render in outputs.items():
@@ -382,5 +381,4 @@ def _fresh(folder: Path, prefix: str, make):
     raise FileExistsError(f"no free temporary name in {folder}")
 
 
-__all__ = ["BuildFolder", "BuildResult", "build", "read_build", "read_tree", "report", "solve",
-           "validate"]
+__all__ = ["BuildResult", "build", "read_tree", "report", "solve", "validate"]

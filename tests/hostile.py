@@ -26,6 +26,8 @@ import zipfile
 import zlib
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent
 TEMPLATE = (ROOT / "templates" / "soft-sixthfinger.yaml").read_text()
 TRAJECTORY = (ROOT / "templates" / "first-synergy.csv").read_text()
@@ -287,10 +289,10 @@ VALIDATE_CASES = {
         "plate.objects: zip entry 3D/3dmodel.model", BOMB_MEMORY_BYTES),
     "a 50 MB STL": (
         lambda f, g: _tampered(f, g, lambda d: _sparse(d / "parts" / "flexure-01.stl", BIG_BYTES)), (), 2,
-        "sixth/parts/flexure-01.stl has 52428800 bytes, more than the 4194304 validate reads", MEMORY_BYTES),
+        "sixth/parts/flexure-01.stl has 52428800 bytes, more than the 1048576 validate reads", MEMORY_BYTES),
     "a 50 MB manifest": (
         lambda f, g: _tampered(f, g, lambda d: _sparse(d / "manifest.json", BIG_BYTES, b"{")), (), 2,
-        "sixth/manifest.json has 52428800 bytes, more than the 8388608 validate reads", MEMORY_BYTES),
+        "sixth/manifest.json has 52428800 bytes, more than the 16777216 validate reads", MEMORY_BYTES),
     "a manifest nested 100k deep": (
         lambda f, g: _tampered(f, g, lambda d: (d / "manifest.json").write_text("[" * 100_000)), (), 2,
         "sixth/manifest.json: not a fabgen manifest", MEMORY_BYTES),
@@ -325,6 +327,65 @@ VALIDATE_CASES = {
                                                            d / "parts" / "link-99-evil.stl")),
         ("--strict",), 1, "FAIL sixth/parts/link-99-evil.stl files.unlisted: its manifest does not list it",
         MEMORY_BYTES),
+}
+
+
+def _dense_stl(size: int) -> bytes:
+    """A binary STL of ``size`` bytes at most: as many facets of a fine sphere as fit."""
+    count = (size - 84) // 50
+    rings = int(np.sqrt(count / 2)) + 2
+    theta, phi = np.meshgrid(np.linspace(0, np.pi, rings), np.linspace(0, 2 * np.pi, rings))
+    grid = np.stack([7 + 7 * np.sin(theta) * np.cos(phi), 7 * np.sin(theta) * np.sin(phi),
+                     7 * np.cos(theta)], axis=-1)
+    a, b, c, d = grid[:-1, :-1], grid[1:, :-1], grid[1:, 1:], grid[:-1, 1:]
+    corners = np.concatenate([np.stack([a, b, c], -2).reshape(-1, 3, 3),
+                              np.stack([a, c, d], -2).reshape(-1, 3, 3)])[:count]
+    facets = np.zeros(len(corners), dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
+    facets["v"] = corners
+    return b"dense".ljust(80) + struct.pack("<I", len(facets)) + facets.tobytes()
+
+
+def _dense_parts(finger: Path) -> None:
+    data = _dense_stl(1024 * 1024)
+    for part in (finger / "parts").glob("*.stl"):
+        part.write_bytes(data)
+
+
+def _big_model(finger: Path) -> None:
+    """The TPU plate's model entry grown to its 4 MiB cap with vertices no triangle uses."""
+    plate = finger / "sixth-tpu.3mf"
+    entries = []
+    for name, data, crc, size in _entries(plate.read_bytes()):
+        if name == "3D/3dmodel.model":
+            text = zlib.decompressobj(-15).decompress(data)
+            rows = b"".join(b'     <vertex x="%d.234567" y="%d.2" z="2.345678"/>\n' % (i, i % 97)
+                            for i in range(80_000))
+            at = text.index(b"</vertices>")
+            text = text[:at] + rows[: 4 * 1024 * 1024 - len(text) - 100].rpartition(b"\n")[0] + b"\n" + text[at:]
+            deflate = zlib.compressobj(6, zlib.DEFLATED, -15)
+            data, crc, size = deflate.compress(text) + deflate.flush(), zlib.crc32(text), len(text)
+        entries.append((name, data, crc, size))
+    plate.write_bytes(_zip(entries))
+
+
+def _big_manifest(finger: Path) -> None:
+    """The manifest grown to its 16 MiB cap: one per-sample list of ~800 000 forces."""
+    def grow(document):
+        document["prediction"]["force_n"] = [0.123456789 + i * 1e-9 for i in range(780_000)]
+    _manifest(finger, grow)
+
+
+#: inputs at validate's caps: read and checked, not refused, so their time grows with them
+#: (not held to the 2 s of a refusal); their memory stays under the 300 MB cap
+AT_CAPS = {
+    "every part an STL at its 1 MiB cap": (
+        lambda f, g: _tampered(f, g, _dense_parts), (), 1, "FAIL sixth/flexure-01 dimensions.bounds",
+        MEMORY_BYTES),
+    "a plate model entry at its 4 MiB cap": (
+        lambda f, g: _tampered(f, g, _big_model), (), 0, "checks, 0 failed", MEMORY_BYTES),
+    "a manifest at its 16 MiB cap": (
+        lambda f, g: _tampered(f, g, _big_manifest), (), 2,
+        "sixth/manifest.json: prediction.target_fingertip_mm: must have 780000 samples", MEMORY_BYTES),
 }
 
 

@@ -4,7 +4,8 @@
   line, exit 2, nothing written;
 - :data:`hostile.VALIDATE_CASES`, tampered build folders (a zip bomb, files too large,
   FIFOs, links out of the folder, paths up the tree, ...), and every committed case of
-  tests/data/broken/: ``fabgen validate`` answers with exit 2 and one line for a folder
+  tests/data/broken/, and folders whose files sit at validate's caps
+  (:data:`hostile.AT_CAPS`): ``fabgen validate`` answers with exit 2 and one line for a folder
   it cannot read, or its FAIL lines and exit 1; warnings only as ``warning:`` lines.
 
 No answer holds a traceback. Each child's address space is capped at 300 MB (200 MB
@@ -18,7 +19,7 @@ import subprocess
 
 import pytest
 
-from hostile import CASES, HANG_SECONDS, VALIDATE_CASES, good_build, run, run_validate
+from hostile import AT_CAPS, CASES, HANG_SECONDS, VALIDATE_CASES, good_build, run, run_validate
 
 from conftest import ROOT
 
@@ -63,9 +64,9 @@ def good(tmp_path_factory):
     return good_build(tmp_path_factory.mktemp("good"))
 
 
-@pytest.mark.parametrize("case", list(VALIDATE_CASES))
+@pytest.mark.parametrize("case", list(VALIDATE_CASES) + list(AT_CAPS))
 def test_a_tampered_build_folder_gets_one_line_or_its_fail_lines(good, tmp_path, case):
-    make, arguments, code, message, memory = VALIDATE_CASES[case]
+    make, arguments, code, message, memory = {**VALIDATE_CASES, **AT_CAPS}[case]
     folder = make(tmp_path, good)
     try:
         done = run_validate(folder, arguments, memory)

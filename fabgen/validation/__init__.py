@@ -26,7 +26,7 @@ import numpy as np
 from ..enums import PartRole
 from ..errors import FabgenError, ValidationInputError
 from ..manifest import read_manifest
-from .files import READ_LIMITS, unlisted
+from .files import READ_LIMITS, known_files, open_build, unlisted, written_beside
 from .joints import fit_check, motion_check
 from .model import CONTACT_VOLUME_MM3, DIMENSION_TOLERANCE_FRAC, FIT_TOLERANCE_MM, load_finger
 from .parts import dimension_checks, mesh_checks, tendon_checks, wall_checks
@@ -102,8 +102,29 @@ def validate_files(files: Mapping[str, bytes],
     results: list[CheckResult] = []
     for prefix in prefixes:
         results += _finger_results(prefix, manifests[prefix], files, progress)
+    return _with_unlisted(results, listing or (), manifests, strict)
+
+
+def validate_folder(folder, progress: Callable[[str, int, int], None] | None = None,
+                    strict: bool = False) -> ValidationReport:
+    """:func:`validate_files` on a folder on disk, reading one finger at a time (:mod:`.files`)."""
+    build = open_build(folder)
+    if not build.prefixes:
+        raise ValidationInputError(f"{build.root}: no manifest.json found: not a fabgen build output")
+    results: list[CheckResult] = []
+    manifests = {}
+    for finger in build.fingers():
+        results += _finger_results(finger.prefix, finger.manifest, finger.files, progress)
+        manifests[finger.prefix] = finger.manifest
+    return _with_unlisted(results, build.listing, manifests, strict)
+
+
+def _with_unlisted(results: list[CheckResult], listing: Iterable[str], manifests: Mapping,
+                   strict: bool) -> ValidationReport:
+    """The report, with a warning (or with ``strict`` a failed check) per unlisted file."""
+    known = {prefix: known_files(m) for prefix, m in manifests.items()}
     warnings = []
-    for prefix, name in unlisted(listing or (), manifests):
+    for prefix, name in unlisted(listing, known, written_beside(manifests.values())):
         finger = manifests[prefix].finger if prefix in manifests else ""
         where = "its manifest does not list it" if prefix in manifests else \
             "it is in no finger's folder and not a file fabgen writes"
@@ -156,4 +177,4 @@ def _finger_results(prefix: str, manifest, files: Mapping[str, bytes],
 
 
 __all__ = ["CONTACT_VOLUME_MM3", "DIMENSION_TOLERANCE_FRAC", "FIT_TOLERANCE_MM", "READ_LIMITS",
-           "CheckResult", "ValidationReport", "finger_prefixes", "validate_files"]
+           "CheckResult", "ValidationReport", "finger_prefixes", "validate_files", "validate_folder"]

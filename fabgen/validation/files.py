@@ -18,7 +18,7 @@ import os
 import stat
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Mapping
+from typing import Iterable, Iterator, Mapping
 
 from ..errors import ValidationInputError
 from ..manifest import FingerManifest, read_manifest
@@ -30,15 +30,18 @@ MIB = 1024 * 1024
 class ReadLimits:
     """What validate reads of a folder (the README's "Limits" states the same numbers).
 
-    Each cap is many times what fabgen writes for the largest finger it builds
-    (30 modules, 1000 samples): a manifest of about 3 MB, STLs of about 20 kB,
-    plates of about 1 MB (zip entries: :data:`fabgen.export.zipread.ZIP_LIMITS`).
+    Each cap is several times what fabgen writes for the largest finger it
+    builds (100 modules, 1000 samples): a manifest of about 5 MB, STLs of at most
+    about 35 kB (a crossing link), plates of about 0.3 MB, about 12 MB in all
+    (zip entries: :data:`fabgen.export.zipread.ZIP_LIMITS`). At the caps a
+    finger's check stays within about 250 MB (tests/hostile.py).
     """
 
-    manifest_bytes: int = 8 * MIB
-    stl_bytes: int = 4 * MIB
+    manifest_bytes: int = 16 * MIB
+    stl_bytes: int = 1 * MIB
     plate_bytes: int = 8 * MIB  # a 3MF file
     other_bytes: int = 16 * MIB  # the report's figures, a simulation model, an assembly
+    finger_bytes: int = 32 * MIB  # everything read for one finger (fingers are checked one by one)
     entries: int = 20_000  # files and folders below the folder given
     depth: int = 8  # folders below the folder given (fabgen writes 3)
 
@@ -99,16 +102,21 @@ def written_beside(manifests: Iterable[FingerManifest]) -> tuple[str, ...]:
     return tuple(sorted({name.replace("{design}", d) for d in designs for name in WRITTEN_BESIDE_FINGERS}))
 
 
-def unlisted(listing: Iterable[str], manifests: Mapping[str, FingerManifest]) -> list[tuple[str, str]]:
+def known_files(manifest: FingerManifest) -> set[str]:
+    """Every file a finger's folder may hold: what its manifest lists and what fabgen writes after it."""
+    return set(listed_files(manifest)) | set(written_after(manifest))
+
+
+def unlisted(listing: Iterable[str], known: Mapping[str, set[str]],
+             beside: Iterable[str]) -> list[tuple[str, str]]:
     """Files of ``listing`` that no manifest lists and fabgen does not write: (finger prefix, path).
 
-    ``manifests``: by finger prefix ('' or ``"sixth/"``). A file belongs to the
-    finger whose folder holds it most closely; a file in no finger's folder must
-    be one of :data:`WRITTEN_BESIDE_FINGERS`.
+    ``known``: by finger prefix ('' or ``"sixth/"``), :func:`known_files`. A file
+    belongs to the finger whose folder holds it most closely; a file in no
+    finger's folder must be one of ``beside`` (:func:`written_beside`).
     """
-    known = {prefix: set(listed_files(m)) | set(written_after(m)) for prefix, m in manifests.items()}
-    beside = set(written_beside(manifests.values()))
-    prefixes = sorted(manifests, key=len, reverse=True)
+    beside = set(beside)
+    prefixes = sorted(known, key=len, reverse=True)
     out = []
     for name in sorted(listing):
         prefix = next((p for p in prefixes if name.startswith(p)), None)
@@ -122,49 +130,86 @@ def unlisted(listing: Iterable[str], manifests: Mapping[str, FingerManifest]) ->
 
 # ---------------------------------------------------------------- reading a folder
 
-@dataclass(frozen=True)
-class BuildFolder:
-    """What :func:`read_build` found in a build folder."""
+@dataclass(frozen=True, eq=False)
+class FolderFinger:
+    """One finger of a build folder, as validate reads it."""
 
-    files: dict[str, bytes]  # each manifest, what it lists, and the files fabgen writes after it
+    prefix: str  # its folder below the folder given: "" or "sixth/"
+    manifest: FingerManifest
+    files: dict[str, bytes]  # its manifest, parts, plates and later files, by path below the folder given
+
+
+@dataclass(frozen=True, eq=False)
+class BuildFolder:
+    """A build folder as found (:func:`open_build`): its listing, and its fingers read one at a time."""
+
+    root: Path
     listing: tuple[str, ...]  # every file below the folder, read or not (relative POSIX paths)
 
+    @property
+    def prefixes(self) -> tuple[str, ...]:
+        return tuple(name[: -len("manifest.json")] for name in self.listing
+                     if name == "manifest.json" or name.endswith("/manifest.json"))
 
-def read_build(folder: str | Path) -> BuildFolder:
-    """The files of a build folder that validate reads, each within its cap, and the folder's listing.
+    def manifest(self, prefix: str) -> FingerManifest:
+        """The manifest of the finger in folder ``prefix``, read within its cap."""
+        name = f"{prefix}manifest.json"
+        return read_manifest(_read_inside(self.root, name, READ_LIMITS.manifest_bytes), name)
 
-    Each ``manifest.json`` below ``folder`` is read, then only the parts and
-    plates it lists and the files fabgen writes after it
-    (:mod:`fabgen.validation.files`), each at most its cap in
-    :data:`~fabgen.validation.files.READ_LIMITS`. Every path a manifest gives
-    must stay in its finger's folder, and no symbolic link is followed out of
-    ``folder``. Anything that cannot be read is one
-    :class:`~fabgen.errors.ValidationInputError` (exit 2).
-    """
+    def fingers(self) -> Iterator[FolderFinger]:
+        """Each finger with what validate reads of it (:func:`read_finger`), one after the other."""
+        present = set(self.listing)
+        for prefix in self.prefixes:
+            yield read_finger(self.root, prefix, present)
+
+    def read_all(self) -> dict[str, bytes]:
+        """Every finger's files at once (for ``fabgen report`` and tests; validate reads one by one)."""
+        files: dict[str, bytes] = {}
+        for finger in self.fingers():
+            files.update(finger.files)
+            if sum(map(len, files.values())) > 2 * READ_LIMITS.finger_bytes:
+                raise ValidationInputError(f"{self.root}: its fingers' files add up to more than "
+                                           f"{2 * READ_LIMITS.finger_bytes} bytes, read together")
+        return files
+
+
+def open_build(folder: str | Path) -> BuildFolder:
+    """A build folder's listing (:func:`_walk`): no file is read yet."""
     root = Path(folder)
     if not root.is_dir():
         raise ValidationInputError(f"{root}: not a folder")
-    listing = _walk(root, READ_LIMITS)
-    present = set(listing)
-    files: dict[str, bytes] = {}
-    manifests = {}
-    for name in listing:
-        if name == "manifest.json" or name.endswith("/manifest.json"):
-            files[name] = _read_inside(root, name, READ_LIMITS.manifest_bytes)
-            manifests[name[: -len("manifest.json")]] = read_manifest(files[name], name)
-    wanted: dict[str, int] = {}
-    for prefix, manifest in manifests.items():
-        for path, field in listed_files(manifest).items():
-            if not inside_path(path):
-                raise ValidationInputError(f"{prefix}manifest.json: {field}: {path[:80]!r} is not a "
-                                           "path inside the finger's folder")
-        wanted.update({prefix + path: cap for path, (_, cap) in read_plan(manifest).items()})
-        wanted.update({prefix + path: READ_LIMITS.other_bytes for path in written_after(manifest)})
-    wanted.update({path: READ_LIMITS.other_bytes for path in written_beside(manifests.values())})
+    return BuildFolder(root=root, listing=tuple(_walk(root, READ_LIMITS)))
+
+
+def read_finger(root: Path, prefix: str, present: set[str]) -> FolderFinger:
+    """The files of one finger that validate reads, each within its cap, together within
+    :attr:`ReadLimits.finger_bytes`.
+
+    Its ``manifest.json``, then only the parts and plates that manifest lists
+    and the files fabgen writes after it, and those fabgen writes beside the
+    fingers. Every path the manifest gives must stay in the finger's folder;
+    no symbolic link is followed out of ``root``. Anything that cannot be read
+    is one :class:`~fabgen.errors.ValidationInputError` (exit 2).
+    """
+    name = f"{prefix}manifest.json"
+    files = {name: _read_inside(root, name, READ_LIMITS.manifest_bytes)}
+    manifest = read_manifest(files[name], name)
+    for path, field in listed_files(manifest).items():
+        if not inside_path(path):
+            raise ValidationInputError(f"{name}: {field}: {path[:80]!r} is not a path inside the "
+                                       "finger's folder")
+    wanted = {prefix + path: cap for path, (_, cap) in read_plan(manifest).items()}
+    wanted.update({prefix + path: READ_LIMITS.other_bytes for path in written_after(manifest)})
+    wanted.update({path: READ_LIMITS.other_bytes for path in written_beside([manifest])})
+    total = len(files[name])
     for path, cap in sorted(wanted.items()):
         if path in present and path not in files:
             files[path] = _read_inside(root, path, cap)
-    return BuildFolder(files=files, listing=tuple(listing))
+            total += len(files[path])
+            if total > READ_LIMITS.finger_bytes:
+                raise ValidationInputError(f"{prefix or root.name + '/'}: the files of one finger add up "
+                                           f"to more than the {READ_LIMITS.finger_bytes} bytes validate reads")
+    return FolderFinger(prefix=prefix, manifest=manifest, files=files)
 
 
 def _walk(root: Path, limits) -> list[str]:
@@ -227,5 +272,6 @@ def _read_inside(root: Path, relative: str, limit: int) -> bytes:
     return b"".join(chunks)
 
 
-__all__ = ["BuildFolder", "read_build", "READ_LIMITS", "ReadLimits", "WRITTEN_AFTER_MANIFEST", "WRITTEN_BESIDE_FINGERS",
-           "inside_path", "listed_files", "read_plan", "unlisted", "written_after", "written_beside"]
+__all__ = ["BuildFolder", "FolderFinger", "READ_LIMITS", "ReadLimits", "WRITTEN_AFTER_MANIFEST",
+           "WRITTEN_BESIDE_FINGERS", "inside_path", "known_files", "listed_files", "open_build",
+           "read_finger", "read_plan", "unlisted", "written_after", "written_beside"]
