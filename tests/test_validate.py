@@ -195,3 +195,54 @@ def test_report_figures_are_finite_or_reported_as_none(good):
     for r in report.results:
         for value in r.figures.values():
             assert math.isfinite(value) or value == math.inf
+
+
+def test_the_readme_states_what_validate_reads():
+    """The README's "What validate reads" table gives the caps the code enforces."""
+    import re
+
+    from fabgen.export.zipread import ZIP_LIMITS
+    from fabgen.validation.files import READ_LIMITS
+
+    text = (ROOT / "README.md").read_text()
+    table = text.split("### What validate reads\n", 1)[1].split("\n## ", 1)[0]
+    rows = dict(re.findall(r"^\| (.+?) \| (.+?) \|$", table, re.M))
+    assert f"at most {READ_LIMITS.entries}, nested at most {READ_LIMITS.depth} deep" in \
+        rows["files and folders below the folder"]
+    assert f"at most {READ_LIMITS.manifest_bytes} bytes" in rows["`manifest.json`"]
+    assert f"at most {READ_LIMITS.stl_bytes} bytes" in rows["a part's STL"]
+    assert f"at most {READ_LIMITS.plate_bytes} bytes" in rows["a plate's 3MF"]
+    assert f"at most {READ_LIMITS.other_bytes} bytes" in rows["a file fabgen writes after the manifest"]
+    assert f"at most {READ_LIMITS.finger_bytes} bytes" in rows["one finger's files together"]
+    zipped = rows["a 3MF's zip entries"]
+    assert f"at most {ZIP_LIMITS.entries} entries" in zipped
+    assert f"at most {ZIP_LIMITS.entry_bytes} bytes" in zipped
+    assert f"together at most {ZIP_LIMITS.total_bytes} bytes" in zipped
+    assert f"at most {ZIP_LIMITS.ratio:g}:1" in zipped
+
+
+def test_files_fabgen_writes_after_the_manifest_are_never_unlisted(tmp_path):
+    """A build with its report and `fabgen report` again: no warning; an extra file is one."""
+    from fabgen.pipeline import report
+
+    built = build(SIXTH, tmp_path, report=True).out_dir
+    report(built)
+    assert validate(built).warnings == ()
+    (built / "sixth" / "report" / "notes.txt").write_text("mine")
+    (built / "notes.txt").write_text("mine")
+    warnings = validate(built).warnings
+    assert [w.split(":")[0] for w in warnings] == ["notes.txt", "sixth/report/notes.txt"]
+    strict = validate(built, strict=True)
+    assert {(r.item, r.check) for r in strict.failures} == {("notes.txt", "files.unlisted"),
+                                                           ("report/notes.txt", "files.unlisted")}
+
+
+def test_a_link_inside_the_folder_is_followed(good, tmp_path):
+    linked = tmp_path / "linked"
+    shutil.copytree(good, linked)
+    part = linked / "sixth" / "parts" / "flexure-01.stl"
+    (linked / "sixth" / "kept.stl").write_bytes(part.read_bytes())
+    part.unlink()
+    part.symlink_to("../kept.stl")
+    report = validate(linked)
+    assert report.passed and [w.split(":")[0] for w in report.warnings] == ["sixth/kept.stl"]
