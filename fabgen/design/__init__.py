@@ -13,6 +13,7 @@ The file (lengths in mm, forces in N, angles in rad)::
     fabgen: 1
     name: soft-sixthfinger
     checks: {min_wall_mm: 0.8}     # printability limits that build and validate enforce
+    printer: {nozzle_mm: 0.4, layer_step_mm: 0.05, bed_mm: [200, 200]}   # see .printer
     module:                        # defaults for every module
       flexure: {length_mm: 13, thickness_mm: 2.5, width_mm: 21, tab_mm: 4}
       link:    {length_mm: 14, height_mm: 16, width_mm: 25, pocket_clearance_mm: 0.15}
@@ -45,6 +46,7 @@ from ..enums import DesignMethod, InfillMapping, Match, Routing, ScaleMode, Tend
 from ..errors import DesignError
 from ..materials import BUILTIN_TABLES, builtin_table, parse_table
 from .fields import choice, count, mapping, name, number, quoted, record, shown
+from .printer import PrinterSpec, check_bed, flexure_layers, parse_printer, thickness_field
 from .reading import load_yaml, read_text
 from .records import (FORMAT_VERSION, LIMITS, REST_TIP_TOLERANCE_MM, ActuationSpec, Design,
                       FingerSpec, FingertipTrajectory, FlexureSpec, JointTrajectory, Limits,
@@ -170,7 +172,7 @@ def _actuation(raw: Any, where: str) -> ActuationSpec:
 
 
 def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
-            min_wall_mm: float) -> FingerSpec:
+            min_wall_mm: float, printer: PrinterSpec) -> FingerSpec:
     where = f"fingers[{index}]"
     raw = mapping(raw, where, ("name", "modules", "module", "routing", "tendon_model",
                                "actuation", "target", "design_method", "match"))
@@ -185,7 +187,9 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
         routing=_routing(raw.get("routing", Routing.AUTO.value), f"{where}.routing", len(modules)),
         tendon_model=choice(raw.get("tendon_model", TendonModel.EXACT.value), f"{where}.tendon_model",
                             TendonModel),
-        actuation=_actuation(raw.get("actuation"), f"{where}.actuation"), target=None)
+        actuation=_actuation(raw.get("actuation"), f"{where}.actuation"), target=None,
+        flexure_layers=flexure_layers(printer, modules[0].flexure.thickness_mm, thickness_field(raw, where)))
+    check_bed(printer, spec)
     if "joint_trajectory" in target_raw:
         for key in ("design_method", "match"):
             if key in raw:
@@ -209,7 +213,7 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
 def parse_design(text: str, path: Path) -> Design:
     """Validate the text of a design file; relative paths resolve against ``path``'s folder."""
     raw = load_yaml(text, path.name)
-    top = ("fabgen", "name", "checks", "module", "material", "fingers")
+    top = ("fabgen", "name", "checks", "printer", "module", "material", "fingers")
     if raw is not None and not isinstance(raw, dict):
         raise DesignError("", f"{path.name}: must be a mapping of {', '.join(top)}, got {shown(raw)}")
     raw = mapping(raw, "", top)
@@ -220,20 +224,21 @@ def parse_design(text: str, path: Path) -> Design:
     design_name = name(raw.get("name"), "name")
     checks = mapping(raw.get("checks"), "checks", ("min_wall_mm",))
     min_wall = number(checks.get("min_wall_mm", 0.8), "checks.min_wall_mm", *LIMITS.length_mm, unit=" mm")
+    printer = parse_printer(raw.get("printer"))
     defaults = _module(raw.get("module"), ModuleSpec(), "module", min_wall)
     material = _material(raw.get("material"), path.parent)
     fingers_raw = raw.get("fingers")
     if not isinstance(fingers_raw, list):
         raise DesignError("fingers", f"must be a list of fingers, got {shown(fingers_raw)}")
     count(len(fingers_raw), "fingers", 1, LIMITS.fingers, "fingers")
-    fingers = tuple(_finger(f, i, defaults, path.parent, min_wall) for i, f in enumerate(fingers_raw))
+    fingers = tuple(_finger(f, i, defaults, path.parent, min_wall, printer) for i, f in enumerate(fingers_raw))
     seen: set[str] = set()
     for i, finger in enumerate(fingers):
         if finger.name in seen:
             raise DesignError(f"fingers[{i}].name", f"duplicate finger name {finger.name!r}")
         seen.add(finger.name)
     return Design(name=design_name, path=path, sha256=sha256(text),
-                  material=material, fingers=fingers, min_wall_mm=min_wall)
+                  material=material, fingers=fingers, min_wall_mm=min_wall, printer=printer)
 
 
 def load_design(path: str | Path) -> Design:
@@ -244,5 +249,5 @@ def load_design(path: str | Path) -> Design:
 
 __all__ = ["ActuationSpec", "Design", "FORMAT_VERSION", "FingerSpec", "FingertipTrajectory",
            "FlexureSpec", "JointTrajectory", "LIMITS", "Limits", "LinkSpec", "MaterialSpec",
-           "ModuleSpec", "REST_TIP_TOLERANCE_MM", "TendonSpec", "load_design", "parse_design",
+           "ModuleSpec", "PrinterSpec", "REST_TIP_TOLERANCE_MM", "TendonSpec", "load_design", "parse_design",
            "parse_fingertip_trajectory", "parse_joint_trajectory", "straight_length_mm"]

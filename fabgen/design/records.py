@@ -10,6 +10,8 @@ import numpy as np
 
 from ..enums import DesignMethod, InfillMapping, Match, Routing, ScaleMode, TendonModel
 from ..materials import MaterialTable
+from ..materials.process import WholeLayers
+from .printer import PrinterSpec
 
 FORMAT_VERSION = 1
 #: how far the first fingertip sample may be from the straight finger's tip, mm
@@ -39,6 +41,9 @@ class Limits:
     sample_force: tuple[float, float] = (0.0, 1e6)  # f_n of a trajectory (its shape is what counts)
     joint_angle_rad: float = math.pi  # |q| of a joint trajectory
     quoted_chars: int = 60  # of a bad value in a message
+    nozzle_mm: tuple[float, float] = (0.1, 2.0)  # printer.nozzle_mm
+    layer_step_mm: tuple[float, float] = (0.001, 1.0)  # printer.layer_step_mm: at most 1000 allowed heights
+    bed_mm: tuple[float, float] = (10.0, 2000.0)  # printer.bed_mm, each side
 
 
 LIMITS = Limits()
@@ -143,6 +148,7 @@ class FingerSpec:
     target: JointTrajectory | FingertipTrajectory
     design_method: DesignMethod = DesignMethod.FIT  # fingertip targets: fit or paper
     match: Match = Match.POINTS  # fit: at the target's forces, or the path's shape only
+    flexure_layers: WholeLayers | None = None  # the flexure thickness in whole layers of the printer's
 
     @property
     def n_joints(self) -> int:
@@ -171,3 +177,4 @@ class Design:
     material: MaterialSpec
     fingers: tuple[FingerSpec, ...]
     min_wall_mm: float = 0.8  # printability: thinnest wall a part may have
+    printer: PrinterSpec = PrinterSpec()  # nozzle, z step and bed
