@@ -43,6 +43,28 @@ BATCH_PX = 16
 """Triangles whose bounding box fits this many pixels are rasterised together, one numpy pass for all."""
 
 
+BATCH_PIXELS = 1 << 18
+"""At most this many candidate pixels (triangles x span²) are tested in one numpy pass."""
+
+
+def _large_batches(large: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, int]]:
+    """The larger triangles in batches of one span each (their extent rounded up to :data:`BATCH_PX`).
+
+    One pass per batch rather than per triangle: a link's top face has 28 such
+    triangles, and one pass each made the ABS plate's view 28 ms (measured);
+    extra pixels of a wider span fall outside the triangle's box and are dropped.
+    """
+    if len(large) == 0:
+        return []
+    spans = -(-(np.max(hi[large] - lo[large], axis=1) + 1) // BATCH_PX) * BATCH_PX
+    batches = []
+    for span in np.unique(spans):
+        members = large[spans == span]
+        step = max(1, BATCH_PIXELS // int(span) ** 2)
+        batches += [(members[i:i + step], int(span)) for i in range(0, len(members), step)]
+    return batches
+
+
 def _rasterise(depth: np.ndarray, owner: np.ndarray, corners: np.ndarray, index: int) -> None:
     """Write the upward-facing triangles (image column, row and z) into the z-buffer."""
     size = depth.shape[0]
@@ -52,11 +74,9 @@ def _rasterise(depth: np.ndarray, owner: np.ndarray, corners: np.ndarray, index:
     lo = np.floor(np.stack([x.min(axis=1), y.min(axis=1)], axis=1)).astype(int)
     hi = np.ceil(np.stack([x.max(axis=1), y.max(axis=1)], axis=1)).astype(int)
     small = upward & np.all(hi - lo < BATCH_PX, axis=1)
-    for chosen, extent in ((np.flatnonzero(small), BATCH_PX), *(([i], None) for i in np.flatnonzero(upward & ~small))):
+    for chosen, span in [(np.flatnonzero(small), BATCH_PX), *_large_batches(np.flatnonzero(upward & ~small), lo, hi)]:
         if len(chosen) == 0:
             continue
-        chosen = np.asarray(chosen)
-        span = extent or int(np.max(hi[chosen] - lo[chosen])) + 1
         offsets = np.arange(span)
         px = lo[chosen, 0, None, None] + offsets[None, None, :] + 0.5  # (n, 1, span): columns
         py = lo[chosen, 1, None, None] + offsets[None, :, None] + 0.5  # (n, span, 1): rows
@@ -93,6 +113,8 @@ def plate_thumbnail(items: Sequence[PlateItem], bed_mm: tuple[float, float] = (2
         raise ValueError(f"thumbnail size {size} must divide {RENDER_SIZE}")
     image = _render(tuple(items), (float(bed_mm[0]), float(bed_mm[1])))
     step = RENDER_SIZE // size
+    if step == 1:
+        return png_bytes(image)
     small = image.reshape(size, step, size, step, 4).astype(np.float64).mean(axis=(1, 3))
     return png_bytes(np.round(small).astype(np.uint8))
 
