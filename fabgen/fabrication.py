@@ -3,7 +3,8 @@
 :func:`plan_parts` turns a :class:`~fabgen.solution.FingerSolution` into the
 shapes of the base, every flexure and link, and the tip; :func:`build_part`
 meshes one with manifold3d; :func:`print_files` lays them out for printing
-(STLs in print orientation, the TPU and ABS 3MF plates, slicer profiles) and
+(STLs in print orientation, the TPU, ABS and multi-material 3MF plates in
+PrusaSlicer's and Orca's layouts, slicer profiles) and
 :func:`finger_manifest` says what was made, as a
 :class:`~fabgen.manifest.FingerManifest`. :func:`finger_files` runs them for
 one finger. Nothing here writes to disk, and the report is the pipeline's.
@@ -11,6 +12,7 @@ one finger. Nothing here writes to disk, and the report is the pipeline's.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Callable, Mapping
@@ -20,12 +22,13 @@ import numpy as np
 from .design import Design
 from .enums import (DesignMethod, InfillMapping, Match, PartRole, PrintMaterial, ScaleMode, Side,
                     Slicer, TendonModel)
+from .errors import ExportError
 from .geometry.shapes import FlexureShape, LinkShape, channel_sides
 from .manifest import (FRAME, ActuationRecord, ChecksRecord, DesignMethodRecord, DesignRecord,
                        ErrorMetrics, FingerManifest, FitRecord, IKRecord, JointRecord,
-                       MaterialRecord, MetricsRecord, PartRecord, PlateObject, PlateRecord, PlateRef,
-                       PredictionRecord, StiffnessSpread, TendonRecord, frozen, manifest_json,
-                       read_manifest)
+                       MaterialRecord, MetricsRecord, PartRecord, PlateModifier, PlateObject, PlateRecord,
+                       PlateRef, PredictionRecord, PrinterRecord, StiffnessSpread, TableProvenance, TendonRecord,
+                       frozen, manifest_json, read_manifest)
 from .mechanics.tendon import routed_delta_length_mm
 from .solution import FingerSolution
 
@@ -120,13 +123,15 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
         tendon_model=TendonModel(finger.tendon_model),
         material=MaterialRecord(table=design.material.table.name, mapping=InfillMapping(plan.mapping),
                                 infill_step_pct=float(plan.step_pct),
-                                table_print_settings=design.material.table.print_settings),
+                                table_print_settings=design.material.table.print_settings,
+                                table_provenance=_provenance(design)),
         actuation=ActuationRecord(
             scale=ScaleMode(act.scale),
             max_force_n=None if act.max_force_n is None else float(act.max_force_n),
             scale_factor=float(solution.scaling.factor),
             force_needed_at_last_sample_n=float(solution.scaling.max_force_n)),
         checks=ChecksRecord(min_wall_mm=float(design.min_wall_mm)),
+        printer=_printer_record(design, finger),
         joints=_joint_records(solution, parts, printed),
         tendon=_tendon_record(solution, parts),
         prediction=_prediction_record(solution),
@@ -141,6 +146,20 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
     )
 
 
+def _provenance(design: Design) -> TableProvenance:
+    from .export.print_process import table_provenance
+
+    table = design.material.table
+    return TableProvenance(**table_provenance(table.name, table.print_settings))
+
+
+def _printer_record(design: Design, finger) -> PrinterRecord:
+    printer, layers = design.printer, finger.flexure_layers
+    return PrinterRecord(nozzle_mm=float(printer.nozzle_mm), layer_step_mm=float(printer.layer_step_mm),
+                         bed_mm=(float(printer.bed_mm[0]), float(printer.bed_mm[1])),
+                         layer_height_mm=float(layers.layer_height_mm), flexure_layers=int(layers.layers))
+
+
 def _links(parts: dict) -> dict[int, PartPlan]:
     return {plan.index: plan for plan, _ in parts.values() if plan.role is not PartRole.FLEXURE}
 
@@ -149,8 +168,8 @@ def _joint_records(solution: FingerSolution, parts: dict, printed: "PrintFiles")
     plan, factor = solution.infill, solution.scaling.factor
     k, k_eq9 = solution.stiffness_nmm_per_rad, solution.eq9_nmm_per_rad
     links = _links(parts)
-    on_plate = {o.name: PlateRef(file=p.file, object_id=o.id, object=o.name)
-                for p in printed.plates for o in p.objects}
+    on_plate = {o.name: PlateRef(file=p.file, object_id=o.id, object=o.name)  # the TPU plate, PrusaSlicer's file
+                for p in printed.plates if p.material == "TPU" and p.layout == "prusaslicer" for o in p.objects}
     joints = []
     for i, spread in enumerate(solution.stiffness.spread):
         flexure = f"flexure-{i + 1:02d}"
@@ -257,7 +276,10 @@ def _method_record(solution: FingerSolution) -> DesignMethodRecord:
 
 ORIENTATION = {PartRole.FLEXURE: "flat-flexure", PartRole.BASE: "link-upright",
                PartRole.LINK: "link-upright", PartRole.TIP: "link-upright"}
-BED_MM = (200.0, 200.0)
+LAYOUTS = (("prusaslicer", "", (Slicer.PRUSASLICER,)), ("components", "-orca", (Slicer.ORCASLICER, Slicer.CURA)))
+"""Each plate's two files: PrusaSlicer's ``<name>.3mf``, and ``<name>-orca.3mf`` for Orca, Bambu Studio and Cura."""
+PLATES = (("tpu", "TPU", "flat-flexure"), ("abs", "ABS", "link-upright"), ("multi", "TPU+ABS", "mixed"))
+"""Each plate: its file stem's suffix, its material(s) and how its parts lie."""
 
 
 def _print_transform(vertices: np.ndarray, orientation: str) -> np.ndarray:
@@ -278,18 +300,99 @@ class PrintFiles:
     transforms: dict[str, np.ndarray]  # part name -> local-to-STL transform
     plates: tuple[PlateRecord, ...]
     profiles: tuple[str, ...]
-    flexure_settings: Mapping[Slicer, Mapping[str, str]]  # the settings the table assumes
+    flexure_settings: Mapping[Slicer, Mapping[str, str]]  # the plate settings the flexures print with
 
 
-def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
-                thickness_mm: float) -> PrintFiles:
-    """STLs in print orientation, the TPU and ABS 3MF plates and the slicer profiles of a finger."""
-    from .export.plate import layout_plates
-    from .export.slicer_profile import (export_orca_json, export_prusa_ini,
-                                        flexure_print_settings, plate_print_config,
+def _settings(intent, slicers, scope: str) -> Mapping[Slicer, Mapping[str, str]]:
+    from .export.print_intent import slicer_settings
+
+    return MappingProxyType({s: MappingProxyType(slicer_settings(intent, s, scope)) for s in slicers})
+
+
+def _plate_records(plates, stem: str, material: str, orientation: str, bed_mm) -> list[PlateRecord]:
+    """The manifest's record of each plate file: per object its placement, extruder, settings and modifiers."""
+    from .export.print_plates import plate_names
+    from .export.threemf import object_ids
+
+    records = []
+    for name, items in zip(plate_names(stem, len(plates)), plates):
+        for layout, suffix, slicers in LAYOUTS:
+            objects = tuple(PlateObject(
+                id=object_id, name=item.name, infill_pct=_pct(item.settings.infill_pct),
+                transform=frozen(item.transform), extruder=item.settings.extruder,
+                settings=_settings(item.settings, slicers, "object"),
+                modifiers=tuple(PlateModifier(m.name, _settings(m.intent, slicers, "volume")) for m in item.modifiers))
+                for object_id, item in zip(object_ids(items, layout), items))
+            records.append(PlateRecord(file=f"{name}{suffix}.3mf", material=material, bed_mm=bed_mm,
+                                       orientation=orientation, layout=layout, slicers=slicers, objects=objects))
+    return records
+
+
+def _plates(finger_name: str, parts: dict, infill_by_part: dict[str, float], layer_height_mm: float,
+            nozzle_mm: float, bed_mm: tuple[float, float]) -> tuple[dict[str, bytes], list[PlateRecord]]:
+    """The TPU, ABS and multi-material plates (each numbered when the bed needs more than one), both layouts."""
+    from .export.print_plates import (PlatePart, abs_plates, multi_material_plates, plate_files, tpu_plates,
+                                      wipe_tower_position_mm)
+    from .export.slicer_profile import plate_print_config
+
+    everything = []
+    for name, (plan, part) in parts.items():
+        flexure = plan.role is PartRole.FLEXURE
+        everything.append(PlatePart(name, part.vertices_mm, part.faces, "TPU" if flexure else "ABS",
+                                    infill_by_part[name] if flexure else None,
+                                    dataclasses.asdict(plan.shape) if flexure else None))
+    h, n = layer_height_mm, nozzle_mm
+    multi = plate_print_config("multi", layer_height_mm=h, nozzle_mm=n)
+    multi["prusaslicer"].update(wipe_tower_position_mm(bed_mm))
+    laid = {
+        "tpu": (tpu_plates([p for p in everything if p.material == "TPU"], layer_height_mm=h, nozzle_mm=n,
+                           bed_mm=bed_mm, plate_name=f"{finger_name}-tpu"),
+                plate_print_config("tpu", layer_height_mm=h, nozzle_mm=n)),
+        "abs": (abs_plates([p for p in everything if p.material == "ABS"], bed_mm=bed_mm,
+                           plate_name=f"{finger_name}-abs"), plate_print_config("abs")),
+        "multi": (multi_material_plates(everything, layer_height_mm=h, nozzle_mm=n, bed_mm=bed_mm,
+                                        plate_name=f"{finger_name}-multi"), multi),
+    }
+    files: dict[str, bytes] = {}
+    records: list[PlateRecord] = []
+    for kind, material, orientation in PLATES:
+        plates, config = laid[kind]
+        files |= plate_files(plates, f"{finger_name}-{kind}", config, bed_mm=bed_mm)
+        records += _plate_records(plates, f"{finger_name}-{kind}", material, orientation, bed_mm)
+    return files, records
+
+
+def _profiles(infill_by_part: dict[str, float], layer_height_mm: float, nozzle_mm: float,
+              bed_mm: tuple[float, float]) -> dict[str, bytes]:
+    """Per slicer a TPU plate profile and one per flexure; PrusaSlicer's and Orca's ABS, PrusaSlicer's multi."""
+    from .export.slicer_profile import (export_cura_definition, export_orca_json, export_prusa_ini,
                                         profile_template, profile_values)
+
+    writers = {"prusaslicer": ("ini", export_prusa_ini), "orcaslicer": ("json", export_orca_json),
+               "cura": ("def.json", export_cura_definition)}
+    files = {}
+    for slicer, (ext, write) in writers.items():
+        jobs = [(f"{slicer}-tpu-plate", "tpu", None)]
+        jobs += [(f"{slicer}-abs", "abs", None)] if slicer != "cura" else []
+        jobs += [("prusaslicer-multi-material", "multi", None)] if slicer == "prusaslicer" else []
+        jobs += [(f"{slicer}-{name}", "tpu", pct) for name, pct in infill_by_part.items()]
+        for stem, material, pct in jobs:
+            values = profile_values(slicer, material, infill_pct=pct, name=stem, layer_height_mm=layer_height_mm,
+                                    nozzle_mm=nozzle_mm, bed_mm=bed_mm)
+            files[f"profiles/{stem}.{ext}"] = write(profile_template(slicer, material), values)
+    return files
+
+
+def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float], *, layer_height_mm: float,
+                nozzle_mm: float, bed_mm: tuple[float, float]) -> PrintFiles:
+    """STLs in print orientation, the TPU, ABS and multi-material 3MF plates and the slicer profiles of a finger.
+
+    ``layer_height_mm`` splits the flexures into whole layers (the design's
+    ``FingerSpec.flexure_layers``); ``nozzle_mm`` and ``bed_mm`` are the
+    design's printer.
+    """
+    from .export.slicer_profile import flexure_print_settings
     from .export.stl import export_stl
-    from .export.threemf import export_3mf
 
     files: dict[str, bytes] = {}
     transforms = {}
@@ -298,39 +401,15 @@ def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
         transforms[name] = transform
         placed = part.vertices_mm @ transform[:3, :3].T + transform[:3, 3]
         files[f"parts/{name}.stl"] = export_stl(placed, part.faces, header=f"fabgen {name}")
-    plates = []
-    for material, roles, orientation in (
-            ("tpu", (PartRole.FLEXURE,), "flat-flexure"),
-            ("abs", (PartRole.BASE, PartRole.LINK, PartRole.TIP), "link-upright")):
-        chosen = [(name, part.vertices_mm, part.faces) for name, (plan, part) in parts.items()
-                  if plan.role in roles]
-        stem = f"{finger_name}-{material}"
-        infill = {n: infill_by_part[n] for n, _, _ in chosen} if material == "tpu" else None
-        laid = layout_plates(chosen, orientation, infill_pct=infill, bed_mm=BED_MM, plate_name=stem)
-        for number, items in enumerate(laid, start=1):
-            plate_name = stem if len(laid) == 1 else f"{stem}-{number}"  # numbered when split
-            files[f"{plate_name}.3mf"] = export_3mf(
-                items, plate_name=plate_name,
-                print_config=plate_print_config(material, thickness_mm if material == "tpu" else None))
-            plates.append(PlateRecord(
-                file=f"{plate_name}.3mf", material=PrintMaterial(material.upper()), bed_mm=BED_MM,
-                orientation=orientation,
-                objects=tuple(PlateObject(id=i, name=item.name, infill_pct=_pct(item.infill_pct),
-                                          transform=frozen(item.transform))
-                              for i, item in enumerate(items, start=1))))
-    writers = {"prusaslicer": ("ini", export_prusa_ini), "orcaslicer": ("json", export_orca_json)}
-    for slicer, (ext, write) in writers.items():
-        jobs = [(f"{slicer}-tpu-plate", "tpu", None), (f"{slicer}-abs", "abs", None)]
-        jobs += [(f"{slicer}-{name}", "tpu", pct) for name, pct in infill_by_part.items()]
-        for stem, material, pct in jobs:
-            values = profile_values(slicer, material, infill_pct=pct, name=stem,
-                                    thickness_mm=thickness_mm if material == "tpu" else None)
-            files[f"profiles/{stem}.{ext}"] = write(profile_template(slicer, material), values)
+    bed = (float(bed_mm[0]), float(bed_mm[1]))
+    plate_bytes, plates = _plates(finger_name, parts, infill_by_part, layer_height_mm, nozzle_mm, bed)
+    files |= plate_bytes
+    files |= _profiles(infill_by_part, layer_height_mm, nozzle_mm, bed)
     return PrintFiles(
         files=files, transforms=transforms, plates=tuple(plates),
         profiles=tuple(sorted(n for n in files if n.startswith("profiles/"))),
-        flexure_settings=MappingProxyType({s: MappingProxyType(flexure_print_settings(s, thickness_mm))
-                                           for s in Slicer}))
+        flexure_settings=MappingProxyType({s: MappingProxyType(flexure_print_settings(
+            s, layer_height_mm=layer_height_mm, nozzle_mm=nozzle_mm)) for s in Slicer}))
 
 
 @dataclass(frozen=True, eq=False)
@@ -359,7 +438,11 @@ def finger_files(design: Design, solution: FingerSolution,
     progress(f"{name}: plates and profiles", len(plans), len(plans))
     infill = {plan.name: float(solution.infill.infill_pct[plan.index - 1])
               for plan, _ in parts.values() if plan.role is PartRole.FLEXURE}
-    printed = print_files(name, parts, infill, solution.finger.modules[0].flexure.thickness_mm)
+    layers, printer = solution.finger.flexure_layers, design.printer
+    if layers is None:
+        raise ExportError(f"{name}: the design has no whole-layer height for its flexures (load it with load_design)")
+    printed = print_files(name, parts, infill, layer_height_mm=layers.layer_height_mm, nozzle_mm=printer.nozzle_mm,
+                          bed_mm=printer.bed_mm)
     files = dict(printed.files)
     files["manifest.json"] = export_json(manifest_json(finger_manifest(design, solution, parts, printed)))
     return FingerFiles(files=files, manifest=read_manifest(files["manifest.json"], f"{name}/manifest.json"))

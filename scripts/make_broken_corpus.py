@@ -103,21 +103,47 @@ def colliding_links(files):
     return {MANIFEST: export_json(manifest_json(replace(manifest, prediction=prediction)))}
 
 
-def wrong_3mf_infill(files):
-    """PrusaSlicer's per-object infill of flexure-03 no longer says what the manifest says."""
-    source = zipfile.ZipFile(io.BytesIO(files["sixth/sixth-tpu.3mf"]))
+def _edit_3mf(files, plate: str, entry: str, after: tuple[str, ...], key: str, value: str):
+    """``plate`` with the first ``key="..."`` value after the texts ``after`` (in turn) in ``entry`` set to ``value``."""
+    source = zipfile.ZipFile(io.BytesIO(files[f"sixth/{plate}"]))
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w") as target:
         for info in source.infolist():
             data = source.read(info)
-            if info.filename == "Metadata/Slic3r_PE_model.config":
+            if info.filename == entry:
                 text = data.decode()
-                start = text.index('value="flexure-03"')
-                at = text.index('key="fill_density" value="', start) + len('key="fill_density" value="')
+                start = 0
+                for anchor in after:
+                    start = text.index(anchor, start)
+                at = text.index(f'key="{key}" value="', start) + len(f'key="{key}" value="')
                 end = text.index('"', at)
-                data = (text[:at] + "40%" + text[end:]).encode()
+                data = (text[:at] + value + text[end:]).encode()
             target.writestr(info, data, compress_type=zipfile.ZIP_DEFLATED)
-    return {"sixth/sixth-tpu.3mf": buffer.getvalue()}
+    return {f"sixth/{plate}": buffer.getvalue()}
+
+
+def wrong_3mf_infill(files):
+    """PrusaSlicer's per-object infill of flexure-03 no longer says what the manifest says."""
+    return _edit_3mf(files, "sixth-tpu.3mf", "Metadata/Slic3r_PE_model.config", ('value="flexure-03"',),
+                     "fill_density", "40%")
+
+
+def soft_tab(files):
+    """flexure-05's distal tab modifier prints at 20 %, not solid."""
+    return _edit_3mf(files, "sixth-tpu.3mf", "Metadata/Slic3r_PE_model.config",
+                     ('value="flexure-05"', 'value="tab-distal"'), "fill_density", "20%")
+
+
+def three_orca_walls(files):
+    """In the Orca/Cura file, flexure-02 gets three walls: its stiffness no longer follows its infill."""
+    return _edit_3mf(files, "sixth-tpu-orca.3mf", "Metadata/model_settings.config", ('value="flexure-02"',),
+                     "wall_loops", "3")
+
+
+def tpu_on_the_abs_extruder(files):
+    """On the multi-material plate, flexure-04 prints with the ABS extruder."""
+    return _edit_3mf(files, "sixth-multi.3mf", "Metadata/Slic3r_PE_model.config", ('value="flexure-04"',),
+                     "extruder", "1")
 
 
 CASES = {
@@ -131,6 +157,11 @@ CASES = {
     "colliding-links": (colliding_links, [("joint-03", "motion.collision")], "at 2.000 rad"),
     "wrong-3mf-infill": (wrong_3mf_infill, [("sixth-tpu.3mf", "plate.infill")],
                          "flexure-03 prusaslicer '40%'"),
+    "soft-tab": (soft_tab, [("sixth-tpu.3mf", "plate.tabs")], "flexure-05 tab-distal prusaslicer infill '20%'"),
+    "three-orca-walls": (three_orca_walls, [("sixth-tpu-orca.3mf", "plate.settings")],
+                         "flexure-02 orcaslicer wall_loops = '3', not '1'"),
+    "tpu-on-the-abs-extruder": (tpu_on_the_abs_extruder, [("sixth-multi.3mf", "plate.settings")],
+                                "flexure-04 prusaslicer extruder = '1', not '2'"),
 }
 
 

@@ -67,7 +67,7 @@ def test_build_summary_lines_never_wrap_in_a_pipe(long_names):
     lines = built.stdout.splitlines()
     assert lines[0].startswith(f"{LONG_FINGER}: 7 joints, tendon force ")
     assert lines[0].endswith(" mm after quantisation")
-    assert lines[1] == f"wrote 36 files to {out}"
+    assert lines[1] == f"wrote 49 files to {out}"
     assert len(lines) == 2 and built.stderr == ""  # no progress display in a pipe
 
 
@@ -143,7 +143,7 @@ def test_validate_in_a_terminal_shows_a_table_that_never_folds_names(long_names,
 def test_build_through_clirunner(tmp_path):
     result = runner.invoke(app, ["build", str(SECOND), "--out", str(tmp_path), "--quiet"])
     assert result.exit_code == 0, result.output
-    assert "wrote 36 files" in result.output
+    assert "wrote 49 files" in result.output
     assert (tmp_path / "second-synergy" / "sixth" / "parts" / "link-01-crossing.stl").is_file()
 
 

@@ -54,7 +54,7 @@ def test_record_to_json_to_record_is_equal(builds):
         assert data == result.files["manifest.json"], name  # the bytes fabrication wrote
         again = read_manifest(data, NAME)
         assert again == record and export_json(manifest_json(again)) == data, name
-        assert json.loads(data)["fabgen_manifest"] == MANIFEST_VERSION == 2
+        assert json.loads(data)["fabgen_manifest"] == MANIFEST_VERSION == 3
 
 
 def test_records_come_back_as_their_types(builds):
@@ -82,6 +82,46 @@ def test_records_come_back_as_their_types(builds):
     # samples where a joint did not move are None (JSON null), not NaN
     per_sample = builds["fit"].manifest.prediction.per_sample_stiffness_nmm_per_rad
     assert all(v is None or v == v for row in per_sample for v in row)
+
+
+def test_the_print_records_say_how_each_plate_prints(builds):
+    """Issue 9: the printer and its layers, Table I's provenance, and every plate file's objects with their settings."""
+    from fabgen.export.print_intent import flexure_intent, slicer_settings
+
+    m = builds["sixth"].manifest
+    assert (m.printer.nozzle_mm, m.printer.layer_step_mm, m.printer.bed_mm) == (0.4, 0.05, (200.0, 200.0))
+    assert (m.printer.layer_height_mm, m.printer.flexure_layers) == (0.25, 10)
+    provenance = m.material.table_provenance
+    assert provenance.measured_with_print_settings == "unknown" and "Calibrate" in provenance.note
+    assert "your printer" in provenance.calibration
+    files = {p.file: p for p in m.plates}
+    assert sorted(files) == sorted(f"sixth-{kind}{suffix}.3mf" for kind in ("tpu", "abs", "multi")
+                                   for suffix in ("", "-orca"))
+    for plate in m.plates:
+        assert plate.bed_mm == m.printer.bed_mm
+        assert plate.slicers == ((Slicer.PRUSASLICER,) if plate.layout == "prusaslicer"
+                                 else (Slicer.ORCASLICER, Slicer.CURA))
+    infill = {j.plate.object: j.infill_pct for j in m.joints}
+    assert {j.plate.file for j in m.joints} == {"sixth-tpu.3mf"}
+    for name in ("sixth-tpu.3mf", "sixth-tpu-orca.3mf", "sixth-multi.3mf", "sixth-multi-orca.3mf"):
+        plate = files[name]
+        multi = plate.material == "TPU+ABS"
+        for obj in plate.objects:
+            if not obj.name.startswith("flexure"):
+                assert multi and obj.extruder == 1 and obj.modifiers == ()
+                continue
+            assert obj.infill_pct == infill[obj.name] and obj.extruder == (2 if multi else None)
+            intent = flexure_intent(infill[obj.name], 0.25, extruder=obj.extruder)
+            assert dict(obj.settings) == {s: slicer_settings(intent, s) for s in plate.slicers}, (name, obj.name)
+            assert [t.name for t in obj.modifiers] == ["tab-proximal", "tab-distal"]
+            for tab in obj.modifiers:
+                assert set(tab.settings) == set(plate.slicers)
+                for slicer, settings in tab.settings.items():
+                    key = {"prusaslicer": "fill_density", "orcaslicer": "sparse_infill_density",
+                           "cura": "infill_sparse_density"}[slicer]
+                    assert settings[key] == ("100" if slicer == "cura" else "100%")
+    orca_ids = [o.id for o in files["sixth-tpu-orca.3mf"].objects]
+    assert orca_ids == [4 * i for i in range(1, 8)]  # the object over each flexure's part and two tabs
 
 
 def decode_error(builds, edit) -> str:
@@ -139,6 +179,13 @@ def _set(path: str, value):
     ("parts[2].module", 9, "parts: must hold one link per module 0 to 7"),
     ("parts[0].role", "tip", "parts[0].role: module 0 must be base, got tip"),
     ("modules", 6, "joints: must list 6 joints (modules), got 7"),
+    ("plates[1].objects[0].settings.cura.wall_line_count", 1,
+     "plates[1].objects[0].settings.cura.wall_line_count: must be text, got 1"),
+    ("plates[0].layout", "cura", "plates[0].layout: must be one of prusaslicer, components, got 'cura'"),
+    ("plates[4].material", "PLA", "plates[4].material: must be one of TPU, ABS, TPU+ABS, got 'PLA'"),
+    ("plates[0].objects[2].modifiers[0].name", KeyError, "plates[0].objects[2].modifiers[0].name: missing"),
+    ("printer.flexure_layers", 9.5, "printer.flexure_layers: must be an integer, got 9.5"),
+    ("material.table_provenance", KeyError, "material.table_provenance: missing"),
 ])
 def test_a_bad_field_is_named_in_one_line(builds, path, value, message):
     assert decode_error(builds, _set(path, value)).startswith(message)
@@ -146,9 +193,10 @@ def test_a_bad_field_is_named_in_one_line(builds, path, value, message):
 
 @pytest.mark.parametrize("version, message", [
     (1, "written by an older fabgen (manifest version 1); rebuild with fabgen build"),
+    (2, "written by an older fabgen (manifest version 2); rebuild with fabgen build"),
     (KeyError, "written by an older fabgen (no manifest version); rebuild with fabgen build"),
-    (3, "written by a newer fabgen (manifest version 3); this fabgen reads version 2"),
-    ("2", "fabgen_manifest: must be an integer, got '2'"),
+    (4, "written by a newer fabgen (manifest version 4); this fabgen reads version 3"),
+    ("3", "fabgen_manifest: must be an integer, got '3'"),
     (True, "fabgen_manifest: must be an integer, got true"),
 ])
 def test_another_version_is_refused(builds, version, message):

@@ -231,11 +231,22 @@ def test_build_writes_plates_and_profiles_that_agree_with_the_manifest(built):
         assert joint["print_settings"]["prusaslicer"]["perimeters"] == "1"
         assert joint["print_settings"]["orcaslicer"]["wall_loops"] == "1"
     profiles = sorted(p.name for p in (folder / "profiles").iterdir())
-    assert "prusaslicer-tpu-plate.ini" in profiles and "prusaslicer-abs.ini" in profiles
-    assert "orcaslicer-flexure-07.json" in profiles and len(profiles) == 2 * (2 + 7)
+    flexures = [f"flexure-{i:02d}" for i in range(1, 8)]
+    assert profiles == sorted(["prusaslicer-tpu-plate.ini", "prusaslicer-abs.ini", "prusaslicer-multi-material.ini",
+                               "orcaslicer-tpu-plate.json", "orcaslicer-abs.json", "cura-tpu-plate.def.json"]
+                              + [f"prusaslicer-{f}.ini" for f in flexures] + [f"orcaslicer-{f}.json" for f in flexures]
+                              + [f"cura-{f}.def.json" for f in flexures])
+    assert sorted(m["profiles"]) == sorted(f"profiles/{name}" for name in profiles)
     ini = (folder / "profiles" / "prusaslicer-flexure-03.ini").read_text()
     assert f"fill_density = {want['flexure-03']:g}%" in ini
-    assert (folder / "sixth-abs.3mf").is_file()
+    cura = json.loads((folder / "profiles" / "cura-flexure-03.def.json").read_text())["overrides"]
+    assert cura["infill_sparse_density"]["default_value"] == f"{want['flexure-03']:g}"
+    assert cura["layer_height"]["default_value"] == cura["layer_height_0"]["default_value"] == "0.25"
+    multi = (folder / "profiles" / "prusaslicer-multi-material.ini").read_text()
+    assert "wipe_tower_y = 165\n" in multi and "first_layer_height = 0.25\n" in multi
+    plates = sorted(p.name for p in folder.glob("*.3mf"))
+    assert plates == sorted(f"sixth-{kind}{suffix}.3mf" for kind in ("tpu", "abs", "multi") for suffix in ("", "-orca"))
+    assert sorted(p["file"] for p in m["plates"]) == plates
 
 
 def test_stls_are_in_print_orientation(built):
@@ -247,18 +258,42 @@ def test_stls_are_in_print_orientation(built):
 
 
 def test_3mf_objects_read_by_trimesh_match_their_stls(built):
-    """Round trip: trimesh loads each plate; every object equals its STL (volume, placed size)."""
+    """Round trip: trimesh loads each plate; every object equals its STL (volume, placed size).
+
+    The Orca/Cura layout holds each part and each tab modifier as a mesh of its own: the parts equal
+    their STLs and the tabs lie inside their flexure. The PrusaSlicer layout appends a flexure's tab
+    boxes to its mesh (PrusaSlicer's volume table tells them apart; trimesh sees one mesh), so there
+    a flexure's volume is its STL's and the two boxes'.
+    """
+    from fabgen.export.plate import TAB_INSET_MM
+
     folder = built["second-synergy"].out_dir / "sixth"
-    for plate in ("sixth-tpu.3mf", "sixth-abs.3mf"):
-        scene = trimesh.load(folder / plate, file_type="3mf")
-        placed = {name: scene.geometry[g].copy().apply_transform(scene.graph[name][0])
-                  for name, g in ((n, scene.graph[n][1]) for n in scene.graph.nodes_geometry)}
-        assert len(placed) == (7 if "tpu" in plate else 8)
-        for name, mesh in placed.items():
-            stl = trimesh.load(folder / "parts" / f"{name}.stl", file_type="stl")
-            assert mesh.volume == pytest.approx(stl.volume, rel=1e-6), (plate, name)
-            assert np.allclose(mesh.extents, stl.extents, atol=1e-5), (plate, name)
-            assert mesh.bounds[0][2] == pytest.approx(0.0, abs=1e-6)  # on the bed, as the STL
+    m = manifest(built["second-synergy"])
+    shapes = {p["file"][len("parts/"):-len(".stl")]: p["shape"] for p in m["parts"]}
+
+    def tabs_mm3(shape):
+        inset = TAB_INSET_MM
+        return 2 * (shape["tab_mm"] - inset) * (shape["thickness_mm"] - 2 * inset) * (shape["width_mm"] - 2 * inset)
+
+    for plate in ("sixth-tpu", "sixth-abs", "sixth-multi"):
+        for suffix in ("", "-orca"):
+            scene = trimesh.load(folder / f"{plate}{suffix}.3mf", file_type="3mf")
+            placed = {name: scene.geometry[g].copy().apply_transform(scene.graph[name][0])
+                      for name, g in ((n, scene.graph[n][1]) for n in scene.graph.nodes_geometry)}
+            parts = {name: mesh for name, mesh in placed.items() if name in shapes}
+            assert len(parts) == {"sixth-tpu": 7, "sixth-abs": 8, "sixth-multi": 15}[plate]
+            tabs = [mesh for name, mesh in placed.items() if name not in shapes]
+            flexures = [name for name in parts if name.startswith("flexure")]
+            assert len(tabs) == (2 * len(flexures) if suffix else 0), (plate, sorted(placed))
+            for name, mesh in parts.items():
+                stl = trimesh.load(folder / "parts" / f"{name}.stl", file_type="stl")
+                extra = tabs_mm3(shapes[name]) if name in flexures and not suffix else 0.0
+                assert mesh.volume == pytest.approx(stl.volume + extra, rel=1e-6), (plate, suffix, name)
+                assert np.allclose(mesh.extents, stl.extents, atol=1e-5), (plate, name)
+                assert mesh.bounds[0][2] == pytest.approx(0.0, abs=1e-6)  # on the bed, as the STL
+            for tab in tabs:
+                assert any(np.all(tab.bounds[0] >= parts[f].bounds[0] - 1e-9)
+                           and np.all(tab.bounds[1] <= parts[f].bounds[1] + 1e-9) for f in flexures)
 
 
 def test_fixed_force_at_the_trajectorys_own_force_returns_the_generating_stiffness(design_copy):

@@ -42,9 +42,13 @@ def test_every_part_of_every_template_passes(tmp_path, template):
     checks = {r.check for r in report.results}
     assert {"mesh.closed", "mesh.self_intersection", "dimensions.bounds", "wall.channel",
             "wall.pocket", "wall.anchor", "tendon.path", "tendon.side", "fit.pocket",
-            "motion.collision", "plate.objects", "plate.infill", "plate.layout"} <= checks
-    # 15 parts, 7 joints and 2 plates
-    assert len({r.item for r in report.results}) == 15 + 7 + 2
+            "motion.collision", "plate.objects", "plate.infill", "plate.settings", "plate.tabs",
+            "plate.layers", "plate.layout"} <= checks
+    # 15 parts, 7 joints and 6 plate files: TPU, ABS and multi-material, each for PrusaSlicer and for Orca/Cura
+    assert len({r.item for r in report.results}) == 15 + 7 + 6
+    plates = {r.item for r in report.results if r.check == "plate.tabs"}
+    finger = result.solutions[0].finger.name
+    assert plates == {f"{finger}-{kind}{suffix}.3mf" for kind in ("tpu", "multi") for suffix in ("", "-orca")}
 
 
 def test_measured_figures_match_the_geometry(good):
@@ -185,3 +189,47 @@ def test_report_figures_are_finite_or_reported_as_none(good):
     for r in report.results:
         for value in r.figures.values():
             assert math.isfinite(value) or value == math.inf
+
+
+def _rewrite_entry(plate, entry: str, edit) -> None:
+    """Rewrite one entry of a 3MF package in place, keeping the others."""
+    import io
+    import zipfile
+
+    source = zipfile.ZipFile(io.BytesIO(plate.read_bytes()))
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as target:
+        for info in source.infolist():
+            data = source.read(info)
+            target.writestr(info, edit(data.decode()).encode() if info.filename == entry else data,
+                            compress_type=zipfile.ZIP_DEFLATED)
+    plate.write_bytes(buffer.getvalue())
+
+
+def test_settings_edited_in_the_file_and_the_manifest_alike_are_still_caught(good, tmp_path):
+    """Issue 9: a flexure's settings are judged against what its stiffness needs, not only against the manifest."""
+    edited = tmp_path / "edited"
+    shutil.copytree(good, edited)
+    folder = edited / "sixth"
+    _rewrite_entry(folder / "sixth-tpu.3mf", "Metadata/Slic3r_PE_model.config",
+                   lambda text: text.replace('key="perimeters" value="1"', 'key="perimeters" value="3"'))
+    document = json.loads((folder / "manifest.json").read_text())
+    for obj in document["plates"][0]["objects"]:
+        obj["settings"]["prusaslicer"]["perimeters"] = "3"
+    (folder / "manifest.json").write_text(json.dumps(document))
+    report = validate(edited)
+    failed = {(r.item, r.check): r.measured for r in report.failures}
+    assert set(failed) == {("sixth-tpu.3mf", "plate.settings")}, sorted(failed)
+    assert "flexure-01 prusaslicer (manifest) perimeters = '3', not '1'" in failed["sixth-tpu.3mf", "plate.settings"]
+
+
+def test_a_first_layer_thinner_than_the_flexure_layers_is_caught(good, tmp_path):
+    edited = tmp_path / "edited"
+    shutil.copytree(good, edited)
+    _rewrite_entry(edited / "sixth" / "sixth-multi.3mf", "Metadata/Slic3r_PE.config",
+                   lambda text: text.replace("; first_layer_height = 0.25", "; first_layer_height = 0.2"))
+    _rewrite_entry(edited / "sixth" / "sixth-tpu-orca.3mf", "Metadata/project_settings.config",
+                   lambda text: text.replace('"initial_layer_print_height": "0.25"', '"initial_layer_print_height": "0.2"'))
+    failed = {(r.item, r.check): r.measured for r in validate(edited).failures}
+    assert failed == {("sixth-multi.3mf", "plate.layers"): "plate config: first_layer_height = '0.2'",
+                      ("sixth-tpu-orca.3mf", "plate.layers"): "plate config: initial_layer_print_height = '0.2'"}

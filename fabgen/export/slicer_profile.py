@@ -219,14 +219,18 @@ def profile_values(slicer: str, material: str, infill_pct: float | None = None,
         name: Profile name written into the file (default: the template's stem).
         thickness_mm: TPU only: flexure thickness, for the layer height.
         layer_height_mm, nozzle_mm, layer_step_mm: as for :func:`flexure_print_settings`.
-        bed_mm: Cura only: the machine's bed (CuraEngine places a mesh's origin at its middle).
+        bed_mm: The bed: Cura's machine (CuraEngine places a mesh's origin at its middle), and where the
+            multi-material profile puts the wipe tower.
     """
     _check(slicer, material)
     if (slicer, material) not in PROFILE_TEMPLATES:
         raise ExportError(f"no {slicer} profile template for {material}")
     if material == "multi":
+        from fabgen.export.print_plates import wipe_tower_position_mm
+
         values = dict(plate_print_config("multi", thickness_mm, layer_height_mm=layer_height_mm, nozzle_mm=nozzle_mm,
                                          layer_step_mm=layer_step_mm)[slicer])
+        values.update(wipe_tower_position_mm(bed_mm))  # the strip the plate keeps free (a profile outranks the 3MF)
     elif material == "tpu":
         height = _layer_height(thickness_mm, layer_height_mm, nozzle_mm, layer_step_mm)
         scope = "global" if slicer == "cura" else _SCOPE[slicer]

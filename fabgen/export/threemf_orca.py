@@ -130,6 +130,11 @@ def _ids(items: Sequence[PlateItem]) -> list[tuple[int, list[int], int]]:
     return out
 
 
+def build_object_ids(items: Sequence[PlateItem]) -> tuple[int, ...]:
+    """The id of each item's object of components (its build item's ``objectid``)."""
+    return tuple(top for _, _, top in _ids(items))
+
+
 def _model(items: Sequence[PlateItem], ids, plate_name: str, cura: Mapping[str, str]) -> str:
     data = orca_defaults()
     metadata = {"Application": f"BambuStudio-{data['slic3r_version']}", "BambuStudio:3mfVersion": "1",

@@ -29,6 +29,7 @@ from fabgen.manifest.records import (FRAME, ActuationRecord, ChecksRecord, Desig
                                     MaterialRecord, MetricsRecord, PartRecord, PlateObject,
                                     PlateRecord, PlateRef, PredictionRecord, StiffnessSpread,
                                     TendonRecord, frozen)
+from fabgen.manifest.records import PlateModifier, PrinterRecord, TableProvenance  # issue 9: print fidelity
 
 __all__ = ["ActuationRecord", "ChecksRecord", "DesignMethodRecord", "DesignRecord", "ErrorMetrics",
            "FRAME", "FingerManifest", "FitRecord", "FlexureShape", "IKRecord", "JointRecord",
@@ -36,3 +37,4 @@ __all__ = ["ActuationRecord", "ChecksRecord", "DesignMethodRecord", "DesignRecor
            "MaterialRecord", "Matrix4", "MetricsRecord", "PartRecord", "PlateObject", "PlateRecord",
            "PlateRef", "PredictionRecord", "SHAPE_KINDS", "StiffnessSpread", "TendonRecord", "frozen",
            "manifest_json", "read_manifest", "record_fields", "to_json"]
+__all__ += ["PlateModifier", "PrinterRecord", "TableProvenance"]

@@ -23,7 +23,7 @@ from fabgen.errors import FabgenError, ManifestError
 from fabgen.geometry.shapes import FlexureShape, LinkShape
 from fabgen.manifest.records import FingerManifest
 
-MANIFEST_VERSION = 2
+MANIFEST_VERSION = 3
 """Version of the manifest's layout, written as ``fabgen_manifest``."""
 
 SHAPE_KINDS: dict[str, type] = {"link": LinkShape, "flexure": FlexureShape}
@@ -185,6 +185,8 @@ def _decode(hint: Any, value: Any, path: str) -> Any:
         key_type, value_type = get_args(hint)
         if not isinstance(value, dict):
             raise _Bad(path, f"must be an object, got {_got(value)}")
+        if key_type is str and value_type is str and all(type(k) is str and type(v) is str for k, v in value.items()):
+            return types.MappingProxyType(dict(value))  # slicer settings, the common case, without a path per key
         return types.MappingProxyType({_decode(key_type, k, _at(path, k)): _decode(value_type, v, _at(path, k))
                                        for k, v in value.items()})
     if origin is Literal or (isinstance(hint, type) and issubclass(hint, Enum)):

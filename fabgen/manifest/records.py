@@ -43,11 +43,35 @@ class DesignRecord:
 
 
 @dataclass(frozen=True)
+class TableProvenance:
+    """Which print settings the k(infill) table was measured with ("unknown" for Table I), and what to do."""
+
+    table: str
+    source: str
+    measured_with_print_settings: str  # "unknown" when the table does not say
+    printed_with: str  # where the settings fabgen prints with are recorded
+    note: str
+    calibration: str  # how to make a table for one's own printer
+
+
+@dataclass(frozen=True)
 class MaterialRecord:
     table: str
     mapping: InfillMapping
     infill_step_pct: float
     table_print_settings: str  # what the table says it was printed with
+    table_provenance: TableProvenance
+
+
+@dataclass(frozen=True)
+class PrinterRecord:
+    """The design's printer and the flexure layers chosen for it (every plate's first layer is as thick)."""
+
+    nozzle_mm: float
+    layer_step_mm: float
+    bed_mm: Vec2
+    layer_height_mm: float  # the flexures' layer height, and the first layer's
+    flexure_layers: int  # thickness = flexure_layers x layer_height_mm
 
 
 @dataclass(frozen=True)
@@ -108,7 +132,7 @@ class JointRecord:
     flexure_part: str
     link_part: str
     plate: PlateRef
-    print_settings: Mapping[Slicer, Mapping[str, str]]  # the settings the table assumes
+    print_settings: Mapping[Slicer, Mapping[str, str]]  # the plate's settings the flexure prints with
 
 
 @dataclass(frozen=True)
@@ -144,20 +168,38 @@ class PartRecord:
         return self.shape.channel_kind if isinstance(self.shape, LinkShape) else None
 
 
+SlicerSettings = Mapping[Slicer, Mapping[str, str]]  # per slicer, its keys and values as written
+PlateLayout = Literal["prusaslicer", "components"]
+PlateMaterial = Literal["TPU", "ABS", "TPU+ABS"]
+
+
+@dataclass(frozen=True)
+class PlateModifier:
+    """A settings region of a plate object (a flexure's tab), with what each slicer prints inside it."""
+
+    name: str
+    settings: SlicerSettings  # the plate's slicers
+
+
 @dataclass(frozen=True)
 class PlateObject:
     id: int
     name: str
     infill_pct: float | None
     transform: Matrix4  # placement on the bed
+    extruder: int | None  # 1-based; None: the slicer's default
+    settings: SlicerSettings  # the object's own settings for the plate's slicers
+    modifiers: tuple[PlateModifier, ...]
 
 
 @dataclass(frozen=True)
 class PlateRecord:
     file: str
-    material: PrintMaterial
+    material: PlateMaterial
     bed_mm: Vec2
-    orientation: Literal["flat-flexure", "link-upright"]
+    orientation: Literal["flat-flexure", "link-upright", "mixed"]
+    layout: PlateLayout  # prusaslicer: <name>.3mf; components: <name>-orca.3mf (Orca, Bambu Studio, Cura)
+    slicers: tuple[Slicer, ...]  # the slicers the file is for
     objects: tuple[PlateObject, ...]
 
 
@@ -229,6 +271,7 @@ class FingerManifest:
     material: MaterialRecord
     actuation: ActuationRecord
     checks: ChecksRecord
+    printer: PrinterRecord
     joints: tuple[JointRecord, ...]
     tendon: TendonRecord
     prediction: PredictionRecord

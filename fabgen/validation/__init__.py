@@ -125,7 +125,7 @@ def _finger_results(prefix: str, files: Mapping[str, bytes],
         if path not in files:
             raise ValidationInputError(f"{path}: listed in the manifest but missing")
         try:
-            rows = list(plate_checks(plate, files[path], parts, infill))
+            rows = list(plate_checks(plate, files[path], parts, infill, manifest.printer))
         except FabgenError as error:
             rows = [("plate.objects", False, str(error), "a readable 3MF package", {})]
         results += [_result(finger, plate.file, row) for row in rows]
