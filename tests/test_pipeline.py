@@ -338,3 +338,23 @@ def test_a_design_with_two_fingers_builds_both(design_copy, tmp_path):
     sixth, thumb = result.solutions
     # the thumb designs from the sixth finger's own fingertip path: the same stiffness comes back
     assert np.allclose(thumb.stiffness_nmm_per_rad, sixth.stiffness_nmm_per_rad, rtol=1e-4)
+
+
+def test_a_small_bed_numbers_the_plates_and_every_file_checks(design_copy, tmp_path):
+    """Issue 9 §3: the design's printer.bed_mm lays every plate out; a finger that needs more beds is numbered."""
+    from fabgen.pipeline import validate
+
+    path = design_copy(SIXTH, {"name: soft-sixthfinger": "name: soft-sixthfinger\nprinter: {bed_mm: [60, 100]}"})
+    result = build(path, tmp_path / "out", report=False)
+    m = manifest(result)
+    files = sorted(p["file"] for p in m["plates"])
+    assert files == sorted(p.name for p in (result.out_dir / "sixth").glob("*.3mf"))
+    tpu = [f for f in files if f.startswith("sixth-tpu-") and not f.endswith("-orca.3mf") and f != "sixth-tpu-orca.3mf"]
+    assert tpu == ["sixth-tpu-1.3mf", "sixth-tpu-2.3mf"] and "sixth-tpu-2-orca.3mf" in files
+    assert sum(f.startswith("sixth-multi-") and not f.endswith("-orca.3mf") for f in files) > 2
+    assert {p["bed_mm"] == [60.0, 100.0] for p in m["plates"]} == {True} and m["printer"]["bed_mm"] == [60.0, 100.0]
+    on = {j["plate"]["file"] for j in m["joints"]}
+    assert on == {"sixth-tpu-1.3mf", "sixth-tpu-2.3mf"}
+    report = validate(result.out_dir)  # plate.layout: every object inside the 60 x 100 mm bed, apart
+    assert report.passed, report.failures
+    assert {r.item for r in report.results if r.check == "plate.layout"} == set(files)
