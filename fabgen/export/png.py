@@ -39,44 +39,39 @@ def png_bytes(rgba: np.ndarray) -> bytes:
     return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b"")
 
 
-BATCH_PX = 16
-"""Triangles whose bounding box fits this many pixels are rasterised together, one numpy pass for all."""
-
-
 BATCH_PIXELS = 1 << 18
 """At most this many candidate pixels (triangles x span²) are tested in one numpy pass."""
 
 
-def _large_batches(large: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, int]]:
-    """The larger triangles in batches of one span each (their extent rounded up to :data:`BATCH_PX`).
+def _batches(chosen: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, int]]:
+    """Triangles in batches of one span each: their extent in pixels, rounded up to a power of two.
 
-    One pass per batch rather than per triangle: a link's top face has 28 such
-    triangles, and one pass each made the ABS plate's view 28 ms (measured);
-    extra pixels of a wider span fall outside the triangle's box and are dropped.
+    One numpy pass per batch, over every part of the plate, rather than one
+    per part and triangle: one pass per larger triangle of a part made the ABS
+    plate's view 28 ms (measured). A wider span than a triangle needs only
+    adds pixels outside its box, which are dropped.
     """
-    if len(large) == 0:
+    if len(chosen) == 0:
         return []
-    spans = -(-(np.max(hi[large] - lo[large], axis=1) + 1) // BATCH_PX) * BATCH_PX
+    extent = np.max(hi[chosen] - lo[chosen], axis=1) + 1
+    spans = 1 << np.ceil(np.log2(extent)).astype(int)
     batches = []
     for span in np.unique(spans):
-        members = large[spans == span]
+        members = chosen[spans == span]
         step = max(1, BATCH_PIXELS // int(span) ** 2)
         batches += [(members[i:i + step], int(span)) for i in range(0, len(members), step)]
     return batches
 
 
-def _rasterise(depth: np.ndarray, owner: np.ndarray, corners: np.ndarray, index: int) -> None:
-    """Write the upward-facing triangles (image column, row and z) into the z-buffer."""
+def _rasterise(depth: np.ndarray, owner: np.ndarray, corners: np.ndarray, index: np.ndarray) -> None:
+    """Write the upward-facing triangles (image column, row and z) into the z-buffer, each as its ``index``."""
     size = depth.shape[0]
     x, y, z = corners[:, :, 0], corners[:, :, 1], corners[:, :, 2]
     area = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
     upward = area < -1e-12  # rows grow downwards, so an upward face is clockwise here
     lo = np.floor(np.stack([x.min(axis=1), y.min(axis=1)], axis=1)).astype(int)
     hi = np.ceil(np.stack([x.max(axis=1), y.max(axis=1)], axis=1)).astype(int)
-    small = upward & np.all(hi - lo < BATCH_PX, axis=1)
-    for chosen, span in [(np.flatnonzero(small), BATCH_PX), *_large_batches(np.flatnonzero(upward & ~small), lo, hi)]:
-        if len(chosen) == 0:
-            continue
+    for chosen, span in _batches(np.flatnonzero(upward), lo, hi):
         offsets = np.arange(span)
         px = lo[chosen, 0, None, None] + offsets[None, None, :] + 0.5  # (n, 1, span): columns
         py = lo[chosen, 1, None, None] + offsets[None, :, None] + 0.5  # (n, span, 1): rows
@@ -89,12 +84,13 @@ def _rasterise(depth: np.ndarray, owner: np.ndarray, corners: np.ndarray, index:
         inside = (w0 >= -1e-9) & (w1 >= -1e-9) & (w2 >= -1e-9) & (col >= 0) & (col < size) & (row >= 0) & (row < size)
         inside &= (col <= hi[chosen, 0, None, None]) & (row <= hi[chosen, 1, None, None])
         height = w0 * cz[:, 0] + w1 * cz[:, 1] + w2 * cz[:, 2]
-        r, c, h = row[inside], col[inside], height[inside]
+        which = np.broadcast_to(index[chosen][:, None, None], w0.shape)
+        r, c, h, k = row[inside], col[inside], height[inside], which[inside]
         order = np.argsort(h, kind="stable")  # the highest last, so it wins the assignment
-        r, c, h = r[order], c[order], h[order]
+        r, c, h, k = r[order], c[order], h[order], k[order]
         nearer = h > depth[r, c]
         depth[r[nearer], c[nearer]] = h[nearer]
-        owner[r[nearer], c[nearer]] = index
+        owner[r[nearer], c[nearer]] = k[nearer]
 
 
 RENDER_SIZE = 256
@@ -115,8 +111,11 @@ def plate_thumbnail(items: Sequence[PlateItem], bed_mm: tuple[float, float] = (2
     step = RENDER_SIZE // size
     if step == 1:
         return png_bytes(image)
-    small = image.reshape(size, step, size, step, 4).astype(np.float64).mean(axis=(1, 3))
-    return png_bytes(np.round(small).astype(np.uint8))
+    total = image.reshape(size, step, size, step, 4).sum(axis=(1, 3), dtype=np.int64)
+    count = step * step  # the mean rounded half to even, as np.round does, in integers
+    whole, rest = np.divmod(total, count)
+    up = (2 * rest > count) | ((2 * rest == count) & (whole % 2 == 1))
+    return png_bytes((whole + up).astype(np.uint8))
 
 
 @lru_cache(maxsize=4)
@@ -126,10 +125,14 @@ def _render(items: tuple[PlateItem, ...], bed_mm: tuple[float, float]) -> np.nda
     scale = (size - 1) / float(bed.max())
     depth = np.full((size, size), -np.inf)
     owner = np.full((size, size), -1, dtype=np.int64)
-    for index, item in enumerate(items):
+    corners, index = [], []
+    for number, item in enumerate(items):
         placed = item.placed_vertices_mm()
         pixels = np.column_stack([placed[:, 0] * scale, (bed[1] - placed[:, 1]) * scale, placed[:, 2]])
-        _rasterise(depth, owner, pixels[np.asarray(item.faces)], index)
+        corners.append(pixels[np.asarray(item.faces)])
+        index.append(np.full(len(item.faces), number, dtype=np.int64))
+    if corners:
+        _rasterise(depth, owner, np.concatenate(corners), np.concatenate(index))
     image = np.empty((size, size, 4), dtype=np.uint8)
     image[:] = BACKGROUND
     ys, xs = np.mgrid[0:size, 0:size]
