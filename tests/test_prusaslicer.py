@@ -5,7 +5,7 @@ prusa-slicer``). Without it the tests skip, except under ``CI=true``, where
 they fail.
 
 The sparse infill is measured in each flexure's free length, between its
-tabs (which print solid when the plate gives them modifiers).
+tabs (which print solid: the built plate gives each a 100 % modifier).
 
 How agreement is judged: PrusaSlicer's sparse infill is affine in the
 density, not proportional (the slicer notes measured an offset of about
