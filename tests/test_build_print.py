@@ -29,11 +29,11 @@ from fidelity import built_parts, flexure_figures, free_fill_filament_mm, solid_
 from gcode import CURA_FEATURES, PRUSA_FEATURES, config_values, parse_toolpath
 from slicers import cura_engine, cura_resources, cura_slice, prusa_slicer, slice_file
 from test_curaengine import _region_fill as region_fill
+from test_curaengine import _stl as write_stl
 from test_multi_material import TWO_EXTRUDER_PRINTER
 from test_print_fidelity import AFFINE_OFFSET_PP, HOSTILE, SAME
 
 from fabgen.export.slicer_profile import cura_extruder_settings
-from fabgen.export.stl import export_stl
 from fabgen.export.threemf_read import read_3mf
 from fabgen.pipeline import build
 
@@ -73,7 +73,8 @@ def _by_infill(figures: dict) -> list:
 
 def test_the_hostile_profile_is_the_one_prusaslicer_used(tpu):
     config = config_values(tpu["texts"]["hostile"])
-    for key in ("perimeters", "top_solid_layers", "bottom_solid_layers", "fill_density", "fill_pattern", "layer_height"):
+    for key in ("perimeters", "top_solid_layers", "bottom_solid_layers", "fill_density", "fill_pattern",
+                "layer_height"):
         assert config[key] == HOSTILE[key], key
 
 
@@ -172,11 +173,6 @@ def test_the_flexures_on_the_multi_plate_keep_their_infill_and_solid_tabs(multi,
         assert row.tab_sparse == pytest.approx(solid_fill_filament_mm(part, WALL_MM), rel=0.10), row.name
 
 
-def _stl(path, vertices, faces):
-    path.write_bytes(export_stl(vertices, faces, header=f"fabgen {path.stem}"))
-    return path
-
-
 def test_curaengine_prints_the_built_orca_cura_plate_as_designed(built, tpu):
     """§4: each flexure of sixth-tpu-orca.3mf with its cura: settings and its tabs as infill meshes."""
     cura_engine()
@@ -188,11 +184,11 @@ def test_curaengine_prints_the_built_orca_cura_plate_as_designed(built, tpu):
     for obj in read_3mf((folder / "sixth-tpu-orca.3mf").read_bytes()):
         transform = np.asarray(obj.transform)
         place = lambda vertices: np.asarray(vertices) @ transform[:3, :3].T + transform[:3, 3]  # noqa: E731
-        body = _stl(work / f"cura-{obj.name}.stl", place(obj.vertices_mm), obj.faces)
+        body = write_stl(work / f"cura-{obj.name}.stl", place(obj.vertices_mm), obj.faces)
         meshes = [(body, obj.settings["cura"])]
         assert [r.settings["cura"]["infill_mesh"] for r in obj.modifiers] == ["True", "True"]
-        meshes += [(_stl(work / f"cura-{obj.name}-{r.name}.stl", place(r.vertices_mm), r.faces), r.settings["cura"])
-                   for r in obj.modifiers]
+        meshes += [(write_stl(work / f"cura-{obj.name}-{r.name}.stl", place(r.vertices_mm), r.faces),
+                    r.settings["cura"]) for r in obj.modifiers]
         text = cura_slice(definition, meshes, work / f"cura-{obj.name}.gcode", cura_extruder_settings())
         path = parse_toolpath(text, "cura")
         rows[obj.name] = flexure_figures(path, obj, built["parts"][obj.name], CURA_FEATURES, label=str(body),

@@ -17,8 +17,9 @@ def test_overlapping_objects_on_a_plate_fail_by_name(tmp_path):
     objects = {obj.name: obj for obj in read_3mf(files["sixth/sixth-tpu.3mf"])}
     moved = np.array(objects["flexure-02"].transform)  # onto flexure-01, 3 mm off; every setting kept
     moved[:3, 3] = np.array(objects["flexure-01"].transform)[:3, 3] + (3.0, 0.0, 0.0)
-    old = f'objectid="{objects["flexure-02"].object_id}" transform="{format_transform(objects["flexure-02"].transform)}"'
-    new = f'objectid="{objects["flexure-02"].object_id}" transform="{format_transform(moved)}"'
+    item = objects["flexure-02"]
+    old = f'objectid="{item.object_id}" transform="{format_transform(item.transform)}"'
+    new = f'objectid="{item.object_id}" transform="{format_transform(moved)}"'
     source = zipfile.ZipFile(io.BytesIO(files["sixth/sixth-tpu.3mf"]))
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w") as target:

@@ -229,7 +229,8 @@ def test_a_first_layer_thinner_than_the_flexure_layers_is_caught(good, tmp_path)
     _rewrite_entry(edited / "sixth" / "sixth-multi.3mf", "Metadata/Slic3r_PE.config",
                    lambda text: text.replace("; first_layer_height = 0.25", "; first_layer_height = 0.2"))
     _rewrite_entry(edited / "sixth" / "sixth-tpu-orca.3mf", "Metadata/project_settings.config",
-                   lambda text: text.replace('"initial_layer_print_height": "0.25"', '"initial_layer_print_height": "0.2"'))
+                   lambda text: text.replace('"initial_layer_print_height": "0.25"',
+                                             '"initial_layer_print_height": "0.2"'))
     failed = {(r.item, r.check): r.measured for r in validate(edited).failures}
     assert failed == {("sixth-multi.3mf", "plate.layers"): "plate config: first_layer_height = '0.2'",
                       ("sixth-tpu-orca.3mf", "plate.layers"): "plate config: initial_layer_print_height = '0.2'"}

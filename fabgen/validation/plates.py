@@ -205,11 +205,12 @@ def _tabs_row(plate: PlateRecord, objects, records: dict[str, PlateObject], part
             error = max(abs(low - x0), abs(high - x1), across)
             worst = max(worst, error)
             if error > TAB_TOLERANCE_MM:
-                wrong.append(f"{obj.name} tab {x0:g}-{x1:g} mm covered by {low:.3g}-{high:.3g} mm ({across:.3g} mm short "
-                             "across)")
+                wrong.append(f"{obj.name} tab {x0:g}-{x1:g} mm covered by {low:.3g}-{high:.3g} mm "
+                             f"({across:.3g} mm short across)")
     return ("plate.tabs", not wrong, "; ".join(wrong[:8]) if wrong else f"{tabs} tabs at 100 % for "
             f"{', '.join(plate.slicers)}, each covering its tab within {worst:.3g} mm",
-            f"each flexure: two modifiers at 100 % infill over its first and last tab_mm (within {TAB_TOLERANCE_MM:g} mm)",
+            "each flexure: two modifiers at 100 % infill over its first and last tab_mm "
+            f"(within {TAB_TOLERANCE_MM:g} mm)",
             {"tabs": tabs, "worst_coverage_error_mm": worst, "disagreements": len(wrong)})
 
 
