@@ -20,6 +20,11 @@ runner = CliRunner()
 FINGER = "fingers:\n  - name: sixth\n    modules: 7\n"
 
 
+def printer(fields: str) -> dict[str, str]:
+    """The template's text edit that gives it ``printer: {fields}``."""
+    return {"name: soft-sixthfinger": f"name: soft-sixthfinger\nprinter: {{{fields}}}"}
+
+
 def test_defaults_and_the_whole_layers_kept_on_the_finger():
     design = load_design(SIXTH)
     assert (design.printer.nozzle_mm, design.printer.layer_step_mm, design.printer.bed_mm) == (0.4, 0.05, (200, 200))
@@ -28,8 +33,7 @@ def test_defaults_and_the_whole_layers_kept_on_the_finger():
 
 
 def test_printer_fields_set_the_layer_height(design_copy):
-    path = design_copy(SIXTH, {"name: soft-sixthfinger": "name: soft-sixthfinger\n"
-                               "printer: {nozzle_mm: 0.8, layer_step_mm: 0.05, bed_mm: [250, 210]}"})
+    path = design_copy(SIXTH, printer("nozzle_mm: 0.8, layer_step_mm: 0.05, bed_mm: [250, 210]"))
     design = load_design(path)
     assert design.printer == design_printer.PrinterSpec(0.8, 0.05, (250.0, 210.0))
     layers = design.fingers[0].flexure_layers  # 0.2-0.6 mm layers: 0.5 mm is the largest that divides 2.5 mm
@@ -47,20 +51,20 @@ def test_printer_fields_set_the_layer_height(design_copy):
                     "{flexure: {thickness_mm: 2.57}}, {flexure: {thickness_mm: 2.57}}, "
                     "{flexure: {thickness_mm: 2.57}}]"},
      "fingers[0].modules[0].flexure.thickness_mm: 2.57 mm is not a whole number"),
-    ({"name: soft-sixthfinger": "name: soft-sixthfinger\nprinter: {nozzle_mm: 0.4, layer_step_mm: 0.35}"},
+    (printer("nozzle_mm: 0.4, layer_step_mm: 0.35"),
      "printer.layer_step_mm: 0.35 mm has no multiple between 0.1 and 0.3 mm"),
-    ({"name: soft-sixthfinger": "name: soft-sixthfinger\nprinter: {nozzle_mm: 0.6, layer_step_mm: 0.04}"},
+    (printer("nozzle_mm: 0.6, layer_step_mm: 0.04"),
      "module.flexure.thickness_mm: 2.5 mm is not a whole number of 0.16-0.44 mm layers (0.04 mm steps, 0.6 mm "
      "nozzle); nearest that are: 2.4 mm (6 x 0.4 mm), 2.52 mm (7 x 0.36 mm)"),
-    ({"name: soft-sixthfinger": "name: soft-sixthfinger\nprinter: {nozzle_mm: 7}"},
+    (printer("nozzle_mm: 7"),
      "printer.nozzle_mm: must be from 0.1 to 2 mm, got 7"),
-    ({"name: soft-sixthfinger": "name: soft-sixthfinger\nprinter: {layer_step_mm: 0.0001}"},
+    (printer("layer_step_mm: 0.0001"),
      "printer.layer_step_mm: must be from 0.001 to 1 mm, got 0.0001"),
-    ({"name: soft-sixthfinger": "name: soft-sixthfinger\nprinter: {bed_mm: 200}"},
+    (printer("bed_mm: 200"),
      "printer.bed_mm: must be [x, y] in mm, got 200"),
-    ({"name: soft-sixthfinger": "name: soft-sixthfinger\nprinter: {bed_mm: [200, -1]}"},
+    (printer("bed_mm: [200, -1]"),
      "printer.bed_mm[1]: must be from 10 to 2000 mm, got -1"),
-    ({"name: soft-sixthfinger": "name: soft-sixthfinger\nprinter: {colour: red}"},
+    (printer("colour: red"),
      "printer.colour: unknown field; expected one of nozzle_mm, layer_step_mm, bed_mm"),
 ])
 def test_a_print_the_printer_cannot_make_is_refused_naming_the_field(design_copy, replace, message):
