@@ -43,23 +43,23 @@ BATCH_PIXELS = 1 << 18
 """At most this many candidate pixels (triangles x span²) are tested in one numpy pass."""
 
 
-def _batches(chosen: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, int]]:
-    """Triangles in batches of one span each: their extent in pixels, rounded up to a power of two.
+def _batches(chosen: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, int, int]]:
+    """Triangles in batches of one box each: their extent in columns and rows, each rounded up to a power of two.
 
     One numpy pass per batch, over every part of the plate, rather than one
     per part and triangle: one pass per larger triangle of a part made the ABS
-    plate's view 28 ms (measured). A wider span than a triangle needs only
-    adds pixels outside its box, which are dropped.
+    plate's view 28 ms (measured), and square boxes test four times the pixels
+    of these (a link's faces are long thin triangles). A box wider than a
+    triangle needs only adds pixels outside it, which are dropped.
     """
     if len(chosen) == 0:
         return []
-    extent = np.max(hi[chosen] - lo[chosen], axis=1) + 1
-    spans = 1 << np.ceil(np.log2(extent)).astype(int)
+    spans = 1 << np.ceil(np.log2(hi[chosen] - lo[chosen] + 1)).astype(int)  # (n, 2): columns, rows
     batches = []
-    for span in np.unique(spans):
-        members = chosen[spans == span]
-        step = max(1, BATCH_PIXELS // int(span) ** 2)
-        batches += [(members[i:i + step], int(span)) for i in range(0, len(members), step)]
+    for span_x, span_y in np.unique(spans, axis=0):
+        members = chosen[(spans[:, 0] == span_x) & (spans[:, 1] == span_y)]
+        step = max(1, BATCH_PIXELS // int(span_x * span_y))
+        batches += [(members[i:i + step], int(span_x), int(span_y)) for i in range(0, len(members), step)]
     return batches
 
 
@@ -71,10 +71,9 @@ def _rasterise(depth: np.ndarray, owner: np.ndarray, corners: np.ndarray, index:
     upward = area < -1e-12  # rows grow downwards, so an upward face is clockwise here
     lo = np.floor(np.stack([x.min(axis=1), y.min(axis=1)], axis=1)).astype(int)
     hi = np.ceil(np.stack([x.max(axis=1), y.max(axis=1)], axis=1)).astype(int)
-    for chosen, span in _batches(np.flatnonzero(upward), lo, hi):
-        offsets = np.arange(span)
-        px = lo[chosen, 0, None, None] + offsets[None, None, :] + 0.5  # (n, 1, span): columns
-        py = lo[chosen, 1, None, None] + offsets[None, :, None] + 0.5  # (n, span, 1): rows
+    for chosen, span_x, span_y in _batches(np.flatnonzero(upward), lo, hi):
+        px = lo[chosen, 0, None, None] + np.arange(span_x)[None, None, :] + 0.5  # (n, 1, span_x): columns
+        py = lo[chosen, 1, None, None] + np.arange(span_y)[None, :, None] + 0.5  # (n, span_y, 1): rows
         cx, cy, cz, a = x[chosen, :, None, None], y[chosen, :, None, None], z[chosen, :, None, None], area[chosen]
         w0 = ((cx[:, 1] - px) * (cy[:, 2] - py) - (cx[:, 2] - px) * (cy[:, 1] - py)) / a[:, None, None]
         w1 = ((cx[:, 2] - px) * (cy[:, 0] - py) - (cx[:, 0] - px) * (cy[:, 2] - py)) / a[:, None, None]
