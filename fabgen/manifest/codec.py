@@ -42,6 +42,8 @@ def to_json(value: Any) -> Any:
     if isinstance(value, Enum):
         return value.value
     if isinstance(value, Mapping):
+        if all(type(k) is str and type(v) is str for k, v in value.items()):
+            return dict(value)  # slicer settings, the common case
         return {str(to_json(k)): to_json(v) for k, v in value.items()}
     if isinstance(value, (tuple, list)):
         return [to_json(v) for v in value]
