@@ -25,9 +25,11 @@ ALLOWED = {
     "drawing": LEAVES | {"mechanics", "export", "manifest"},
     "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
     "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest"},
+    "simulation": LEAVES | {"simulation", "design", "mechanics", "export", "manifest"},  # MuJoCo
     "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
-                          "manifest"},
-    "cli": LEAVES | {"pipeline"},
+                          "manifest", "simulation"},
+    "sweep": LEAVES | {"sweep", "pipeline", "design"},  # runs builds on an engine, rows to a table
+    "cli": LEAVES | {"pipeline", "sweep"},
     "__init__": LEAVES | {"design", "pipeline"},
     "__main__": {"cli"},
 }
@@ -35,7 +37,8 @@ ALLOWED = {
 ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"}}
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
                        "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(),
-                       "scipy": {"mechanics"}}
+                       "scipy": {"mechanics"}, "mujoco": {"simulation"},
+                       "dask": {"sweep"}, "distributed": {"sweep"}}
 
 
 def layer(path: Path) -> str:

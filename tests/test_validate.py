@@ -44,8 +44,9 @@ def test_every_part_of_every_template_passes(tmp_path, template):
             "wall.pocket", "wall.anchor", "tendon.path", "tendon.side", "fit.pocket",
             "motion.collision", "plate.objects", "plate.infill", "plate.settings", "plate.tabs",
             "plate.layers", "plate.layout"} <= checks
-    # 15 parts, 7 joints and 6 plate files: TPU, ABS and multi-material, each for PrusaSlicer and for Orca/Cura
-    assert len({r.item for r in report.results}) == 15 + 7 + 6
+    # 15 parts, 7 joints, 6 plate files (TPU, ABS and multi-material, each for PrusaSlicer and for Orca/Cura),
+    # the finger's MuJoCo file and the hand's
+    assert len({r.item for r in report.results}) == 15 + 7 + 6 + 2
     plates = {r.item for r in report.results if r.check == "plate.tabs"}
     finger = result.solutions[0].finger.name
     assert plates == {f"{finger}-{kind}{suffix}.3mf" for kind in ("tpu", "multi") for suffix in ("", "-orca")}

@@ -12,6 +12,7 @@ from ..enums import DesignMethod, InfillMapping, Match, Routing, ScaleMode, Tend
 from ..materials import MaterialTable
 from ..materials.process import WholeLayers
 from .printer import PrinterSpec
+from .simulation import MountSpec, SimulationSpec
 
 FORMAT_VERSION = 1
 #: how far the first fingertip sample may be from the straight finger's tip, mm
@@ -149,6 +150,7 @@ class FingerSpec:
     design_method: DesignMethod = DesignMethod.FIT  # fingertip targets: fit or paper
     match: Match = Match.POINTS  # fit: at the target's forces, or the path's shape only
     flexure_layers: WholeLayers | None = None  # the flexure thickness in whole layers of the printer's
+    mount: MountSpec | None = None  # in the hand file; None: beside the previous finger
 
     @property
     def n_joints(self) -> int:
@@ -178,3 +180,4 @@ class Design:
     fingers: tuple[FingerSpec, ...]
     min_wall_mm: float = 0.8  # printability: thinnest wall a part may have
     printer: PrinterSpec = PrinterSpec()  # nozzle, z step and bed
+    simulation: SimulationSpec = SimulationSpec()  # the MuJoCo files
