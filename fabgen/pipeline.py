@@ -21,12 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .design import FingertipTrajectory, load_design
+from .design import Design, FingertipTrajectory, load_design
 from .design.consistency import check_routed
 from .drawing import report_files
 from .enums import PartRole
 from .errors import ChecksFailed, DesignError, ExportError, ValidationInputError
 from .fabrication import Progress, finger_files, no_progress, plan_parts, print_files
+from .simulation import simulation_files
 from .solution import FingerSolution, solve_finger
 from .validation import ValidationReport, validate_files, validate_folder
 from .validation.files import open_build
@@ -47,7 +48,7 @@ def _solved(design, finger) -> FingerSolution:
     """
     solution = solve_finger(design, finger)
     check_routed(finger, solution.stiffness.sides, design.min_wall_mm)
-    _check_layout(solution)
+    _check_layout(design, solution)
     return solution
 
 
@@ -75,20 +76,24 @@ _BOX_FACES = np.array([[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1
                        [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]])
 
 
-def _check_layout(solution: FingerSolution) -> None:
+def _check_layout(design: Design, solution: FingerSolution) -> None:
     """Lay the finger's parts out for printing as their bounding boxes, before any mesh is made.
 
     The plates, STLs and profiles depend on the parts' sizes only, so
-    :func:`fabgen.fabrication.print_files` runs here on boxes: a part larger
-    than the bed, or more parts than the plates take, is refused now (exit 2)
-    instead of after every mesh is built.
+    :func:`fabgen.fabrication.print_files` runs here on boxes, with the
+    arguments :func:`~fabgen.fabrication.finger_files` gives it: whatever the
+    print stage would refuse (a part larger than the bed, a plate it cannot
+    write) is refused now (exit 2) instead of after every mesh is built.
     """
-    finger = solution.finger
+    finger, layers = solution.finger, solution.finger.flexure_layers
+    if layers is None:  # not loaded by load_design: finger_files says so
+        return
     parts = {plan.name: (plan, _Box.of(plan.name, plan.shape)) for plan in plan_parts(solution)}
     infill = {plan.name: float(solution.infill.infill_pct[plan.index - 1])
               for plan, _ in parts.values() if plan.role is PartRole.FLEXURE}
     try:
-        print_files(finger.name, parts, infill, finger.modules[0].flexure.thickness_mm)
+        print_files(finger.name, parts, infill, layer_height_mm=layers.layer_height_mm,
+                    nozzle_mm=design.printer.nozzle_mm, bed_mm=design.printer.bed_mm)
     except ExportError as error:
         raise DesignError(finger.field, f"its parts cannot be laid out for printing: {error}") from None
 
@@ -262,31 +267,51 @@ def build(design_path: str | Path, out_dir: str | Path = "out",
     """
     if Path(out_dir).is_dir():
         _recover(Path(out_dir))
-    design = load_design(design_path)
+    return build_design(load_design(design_path), out_dir, progress, report)
+
+
+def build_design(design: Design, out_dir: str | Path = "out", progress: Progress = no_progress,
+                 report: bool | None = None) -> BuildResult:
+    """:func:`build` of a design already loaded (a sweep's, with its overrides)."""
+    files, solutions = design_files(design, progress, report)
+    target = Path(out_dir) / design.name
+    _write_tree(target, files)
+    return BuildResult(out_dir=target, files=tuple(target / r for r in sorted(files)),
+                       solutions=tuple(solutions))
+
+
+def design_files(design: Design, progress: Progress = no_progress,
+                 report: bool | None = None) -> tuple[dict[str, bytes], tuple[FingerSolution, ...]]:
+    """Every file of a loaded design by relative path, checked, and the fingers' solutions.
+
+    Per finger its parts, plates, profiles, manifest, MuJoCo file
+    ``<finger>/<finger>.xml`` and (see :func:`build`) report; the hand
+    ``<design>.xml`` holds every finger. Raises :class:`ChecksFailed` when a
+    check fails. Writes nothing (:func:`build` does).
+    """
     files: dict[str, bytes] = {}
-    solutions = []
+    solutions, manifests = [], []
     for finger in design.fingers:
         progress(f"{finger.name}: solving", 0, 1)
         solution = _solved(design, finger)
         solutions.append(solution)
         with_report = report if report is not None else isinstance(finger.target, FingertipTrajectory)
         made = finger_files(design, solution, progress)
+        manifests.append(made.manifest)
         files.update({f"{finger.name}/{relative}": data for relative, data in made.files.items()})
         if with_report:
             progress(f"{finger.name}: report", 0, 1)
             drawn = report_files(made.manifest)  # as `fabgen report` redraws it
             files.update({f"{finger.name}/report/{name}": data for name, data in drawn.items()})
+    files.update(simulation_files(design, manifests))
     progress("checking parts", 0, 1)
-    report = validate_files(files, progress)
-    if not report.passed:
-        first = report.failures[0]
+    checked = validate_files(files, progress)
+    if not checked.passed:
+        first = checked.failures[0]
         raise ChecksFailed(
-            f"{len(report.failures)} check(s) failed, nothing written; first: {first.finger}/"
+            f"{len(checked.failures)} check(s) failed, nothing written; first: {first.finger}/"
             f"{first.item} {first.check}: {first.measured} (required {first.required})")
-    target = Path(out_dir) / design.name
-    _write_tree(target, files)
-    return BuildResult(out_dir=target, files=tuple(target / r for r in sorted(files)),
-                       solutions=tuple(solutions))
+    return files, tuple(solutions)
 
 
 def read_tree(folder: str | Path) -> dict[str, bytes]:
@@ -342,6 +367,35 @@ def _write_file(path: Path, data: bytes) -> None:
         raise
 
 
+def write_file(path: str | Path, data: bytes) -> None:
+    """Write one whole file atomically (a sweep's table, when it starts and ends)."""
+    _write_file(Path(path), data)
+
+
+def append_line(path: str | Path, line: str) -> None:
+    """Append one line (it must end in a newline) to an existing file in a single ``write``.
+
+    The file is opened with ``O_APPEND`` and the line written by one
+    ``os.write`` of all its bytes, then synced: a process killed with SIGKILL
+    either wrote the whole line or none of it (the kernel finishes a write to a
+    regular file before the signal is acted on); only a crash of the machine
+    can leave part of a line, which the reader then drops
+    (:func:`fabgen.sweep.rows.read_table`).
+    """
+    data = line.encode("utf-8")
+    if not data.endswith(b"\n"):
+        raise ValueError("a line must end in a newline")
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | getattr(os, "O_CLOEXEC", 0))
+    try:
+        written = os.write(fd, data)
+        if written != len(data):  # a full disk: take the part back out
+            os.ftruncate(fd, os.fstat(fd).st_size - written)
+            raise OSError(f"{path}: wrote {written} of {len(data)} bytes")
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 # helpers of _write_tree and _write_file
 
 def _make_folders(folder: Path) -> list[Path]:
@@ -381,4 +435,5 @@ def _fresh(folder: Path, prefix: str, make):
     raise FileExistsError(f"no free temporary name in {folder}")
 
 
-__all__ = ["BuildResult", "build", "read_tree", "report", "solve", "validate"]
+__all__ = ["BuildResult", "append_line", "build", "build_design", "design_files", "read_tree",
+           "report", "solve", "validate", "write_file"]

@@ -199,7 +199,8 @@ def test_an_infill_step_of_1e_5_prints_as_designed(design_copy, tmp_path):
     infill = result.solutions[0].infill.infill_pct.tolist()
     assert any(round(v, 4) != v for v in infill)  # more digits than a 1 % step has
     report = validate(result.out_dir)
-    assert [r.passed for r in report.results if r.check == "plate.infill"] == [True]
+    infill_checks = [r.passed for r in report.results if r.check == "plate.infill"]
+    assert infill_checks and all(infill_checks)  # every plate that holds flexures
 
 
 def test_an_empty_force_window_says_no_force_fits():
@@ -218,8 +219,31 @@ def test_an_empty_force_window_says_no_force_fits():
 
 def test_parts_larger_than_the_bed_are_refused_before_any_mesh(design_copy, no_mesh):
     error = refusal(design_copy(SIXTH, {"width_mm: 25": "width_mm: 195"}))
-    assert error.field == "fingers[0]"
-    assert "cannot be laid out for printing" in str(error) and "larger than the 200 x 200 mm bed" in str(error)
+    assert error.field == "printer.bed_mm" and "larger than the ABS plate takes" in str(error)
+
+
+def test_what_the_print_stage_refuses_is_refused_before_any_mesh(design_copy, no_mesh, monkeypatch):
+    """The print stage runs on the parts' bounding boxes first: its refusals come before the meshes."""
+    import fabgen.export.threemf as threemf
+    from fabgen.errors import ExportError
+
+    def refuse(*args, **kwargs):
+        raise ExportError("plate 'sixth-tpu': a refusal of the print stage")
+
+    monkeypatch.setattr(threemf, "export_3mf", refuse)
+    error = refusal(design_copy(SIXTH))
+    assert str(error) == ("fingers[0]: its parts cannot be laid out for printing: plate 'sixth-tpu': "
+                          "a refusal of the print stage")
+
+
+def test_the_tab_inset_is_the_plates(design_copy, no_mesh):
+    from fabgen.design import consistency
+    from fabgen.export import plate
+
+    assert consistency.TAB_INSET_MM == plate.TAB_INSET_MM
+    with pytest.raises(DesignError, match=r"^module.flexure.length_mm: must be more than 0.02 mm"):
+        load_design(design_copy(SIXTH, {"length_mm: 13": "length_mm: 0.02"}))
+    solve(design_copy(SIXTH, {"length_mm: 13": "length_mm: 0.021"}))
 
 
 def test_a_refusal_at_solve_is_one_line_with_exit_2(design_copy):

@@ -29,8 +29,8 @@ RUNS = {
                     "solve", 2),
     "huge tip force": (FINGERTIP, {"first-synergy-fingertip.csv": "[[0,189,0],[1.0e+300,180,10],[1.0e+308,60,40]]"},
                        "solve", 2),
-    "shortest flexure": (TEMPLATES / "soft-sixthfinger.yaml", {"length_mm: 13": "length_mm: 0.01"},
-                         "solve", 0),
+    "shortest flexure": (TEMPLATES / "soft-sixthfinger.yaml", {"length_mm: 13": "length_mm: 0.021"},
+                         "solve", 0),  # the shortest the TPU plate's tab modifiers take
 }
 
 

@@ -4,9 +4,9 @@ Issue 14 §3: a design either builds with every check passing, or is refused
 with one line naming the field. What the build and ``fabgen validate`` would
 find on the meshes is refused here from the same rules:
 
-- :func:`check_module`: the relations between one module's fields, the walls
-  of at least ``checks.min_wall_mm`` that the ``wall.*`` checks measure, and a
-  flexure thickness the TPU plate prints in whole layers;
+- :func:`check_module`: the relations between one module's fields and the
+  walls of at least ``checks.min_wall_mm`` that the ``wall.*`` checks measure
+  (the printer's rules, whole layers and the bed, are :mod:`.printer`'s);
 - :func:`check_finger` (at load): the values that must be the same along a
   finger, the channel clearance a tendon needs to pass its faceted bore (the
   ``tendon.path`` check), and every link's :class:`~fabgen.geometry.shapes.LinkShape`
@@ -26,8 +26,7 @@ import math
 from typing import Callable, Sequence
 
 from ..enums import ChannelKind
-from ..errors import DesignError, FieldError
-from ..materials.process import whole_layer_height_mm
+from ..errors import DesignError
 from ..geometry.shapes import (CIRCULAR_SEGMENTS, LinkShape, channel_bore_radius_mm,
                                channel_sides)
 from .records import LIMITS, NON_NEGATIVE, FingerSpec, ModuleSpec
@@ -50,6 +49,11 @@ SAME_ALONG_FINGER = {
 }
 
 
+#: how far the TPU plate's tab modifiers stay inside a flexure's faces (``fabgen.export.plate.TAB_INSET_MM``;
+#: design may not import export, so it is restated and tests/test_refusals.py keeps the two equal)
+TAB_INSET_MM = 0.01
+
+
 def check_module(m: ModuleSpec, where: str, min_wall_mm: float, tip: bool = True) -> None:
     """Relations between one module's fields that the geometry needs, walls of at least ``min_wall_mm``.
 
@@ -58,6 +62,11 @@ def check_module(m: ModuleSpec, where: str, min_wall_mm: float, tip: bool = True
     ``modules`` list only when it is the last).
     """
     f, k, t = m.flexure, m.link, m.tendon
+    for key in ("length_mm", "tab_mm", "thickness_mm", "width_mm"):
+        if getattr(f, key) <= 2 * TAB_INSET_MM:
+            raise DesignError(f"{where}.flexure.{key}", (
+                f"must be more than {2 * TAB_INSET_MM:g} mm (the TPU plate's tab modifiers stay "
+                f"{TAB_INSET_MM:g} mm inside the flexure's faces), got {getattr(f, key):g}"))
     if f.width_mm + 2 * k.pocket_clearance_mm >= k.width_mm:
         raise DesignError(f"{where}.link.width_mm", (
             f"must exceed the flexure pocket ({f.width_mm:g} + 2 × {k.pocket_clearance_mm:g} mm), "
@@ -74,10 +83,6 @@ def check_module(m: ModuleSpec, where: str, min_wall_mm: float, tip: bool = True
     if tip:
         _check_anchor(m, where)
     _check_clearance(m, where, ChannelKind.STRAIGHT)
-    try:  # the TPU plate prints the flexure in whole layers (the profiles' rule, default printer)
-        whole_layer_height_mm(f.thickness_mm)
-    except FieldError as error:
-        raise DesignError(f"{where}.flexure.thickness_mm", error.reason) from None
     if k.length_mm <= 2 * (f.tab_mm + k.pocket_clearance_mm):
         raise DesignError(f"{where}.link.length_mm", (
             f"must be longer than two flexure pockets (2 × {f.tab_mm + k.pocket_clearance_mm:g} mm),"

@@ -39,27 +39,41 @@ def png_bytes(rgba: np.ndarray) -> bytes:
     return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b"")
 
 
-BATCH_PX = 16
-"""Triangles whose bounding box fits this many pixels are rasterised together, one numpy pass for all."""
+BATCH_PIXELS = 1 << 18
+"""At most this many candidate pixels (triangles x span²) are tested in one numpy pass."""
 
 
-def _rasterise(depth: np.ndarray, owner: np.ndarray, corners: np.ndarray, index: int) -> None:
-    """Write the upward-facing triangles (image column, row and z) into the z-buffer."""
+def _batches(chosen: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, int, int]]:
+    """Triangles in batches of one box each: their extent in columns and rows, each rounded up to a power of two.
+
+    One numpy pass per batch, over every part of the plate, rather than one
+    per part and triangle: one pass per larger triangle of a part made the ABS
+    plate's view 28 ms (measured), and square boxes test four times the pixels
+    of these (a link's faces are long thin triangles). A box wider than a
+    triangle needs only adds pixels outside it, which are dropped.
+    """
+    if len(chosen) == 0:
+        return []
+    spans = 1 << np.ceil(np.log2(hi[chosen] - lo[chosen] + 1)).astype(int)  # (n, 2): columns, rows
+    batches = []
+    for span_x, span_y in np.unique(spans, axis=0):
+        members = chosen[(spans[:, 0] == span_x) & (spans[:, 1] == span_y)]
+        step = max(1, BATCH_PIXELS // int(span_x * span_y))
+        batches += [(members[i:i + step], int(span_x), int(span_y)) for i in range(0, len(members), step)]
+    return batches
+
+
+def _rasterise(depth: np.ndarray, owner: np.ndarray, corners: np.ndarray, index: np.ndarray) -> None:
+    """Write the upward-facing triangles (image column, row and z) into the z-buffer, each as its ``index``."""
     size = depth.shape[0]
     x, y, z = corners[:, :, 0], corners[:, :, 1], corners[:, :, 2]
     area = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
     upward = area < -1e-12  # rows grow downwards, so an upward face is clockwise here
     lo = np.floor(np.stack([x.min(axis=1), y.min(axis=1)], axis=1)).astype(int)
     hi = np.ceil(np.stack([x.max(axis=1), y.max(axis=1)], axis=1)).astype(int)
-    small = upward & np.all(hi - lo < BATCH_PX, axis=1)
-    for chosen, extent in ((np.flatnonzero(small), BATCH_PX), *(([i], None) for i in np.flatnonzero(upward & ~small))):
-        if len(chosen) == 0:
-            continue
-        chosen = np.asarray(chosen)
-        span = extent or int(np.max(hi[chosen] - lo[chosen])) + 1
-        offsets = np.arange(span)
-        px = lo[chosen, 0, None, None] + offsets[None, None, :] + 0.5  # (n, 1, span): columns
-        py = lo[chosen, 1, None, None] + offsets[None, :, None] + 0.5  # (n, span, 1): rows
+    for chosen, span_x, span_y in _batches(np.flatnonzero(upward), lo, hi):
+        px = lo[chosen, 0, None, None] + np.arange(span_x)[None, None, :] + 0.5  # (n, 1, span_x): columns
+        py = lo[chosen, 1, None, None] + np.arange(span_y)[None, :, None] + 0.5  # (n, span_y, 1): rows
         cx, cy, cz, a = x[chosen, :, None, None], y[chosen, :, None, None], z[chosen, :, None, None], area[chosen]
         w0 = ((cx[:, 1] - px) * (cy[:, 2] - py) - (cx[:, 2] - px) * (cy[:, 1] - py)) / a[:, None, None]
         w1 = ((cx[:, 2] - px) * (cy[:, 0] - py) - (cx[:, 0] - px) * (cy[:, 2] - py)) / a[:, None, None]
@@ -69,12 +83,13 @@ def _rasterise(depth: np.ndarray, owner: np.ndarray, corners: np.ndarray, index:
         inside = (w0 >= -1e-9) & (w1 >= -1e-9) & (w2 >= -1e-9) & (col >= 0) & (col < size) & (row >= 0) & (row < size)
         inside &= (col <= hi[chosen, 0, None, None]) & (row <= hi[chosen, 1, None, None])
         height = w0 * cz[:, 0] + w1 * cz[:, 1] + w2 * cz[:, 2]
-        r, c, h = row[inside], col[inside], height[inside]
+        which = np.broadcast_to(index[chosen][:, None, None], w0.shape)
+        r, c, h, k = row[inside], col[inside], height[inside], which[inside]
         order = np.argsort(h, kind="stable")  # the highest last, so it wins the assignment
-        r, c, h = r[order], c[order], h[order]
+        r, c, h, k = r[order], c[order], h[order], k[order]
         nearer = h > depth[r, c]
         depth[r[nearer], c[nearer]] = h[nearer]
-        owner[r[nearer], c[nearer]] = index
+        owner[r[nearer], c[nearer]] = k[nearer]
 
 
 RENDER_SIZE = 256
@@ -93,8 +108,13 @@ def plate_thumbnail(items: Sequence[PlateItem], bed_mm: tuple[float, float] = (2
         raise ValueError(f"thumbnail size {size} must divide {RENDER_SIZE}")
     image = _render(tuple(items), (float(bed_mm[0]), float(bed_mm[1])))
     step = RENDER_SIZE // size
-    small = image.reshape(size, step, size, step, 4).astype(np.float64).mean(axis=(1, 3))
-    return png_bytes(np.round(small).astype(np.uint8))
+    if step == 1:
+        return png_bytes(image)
+    total = image.reshape(size, step, size, step, 4).sum(axis=(1, 3), dtype=np.int64)
+    count = step * step  # the mean rounded half to even, as np.round does, in integers
+    whole, rest = np.divmod(total, count)
+    up = (2 * rest > count) | ((2 * rest == count) & (whole % 2 == 1))
+    return png_bytes((whole + up).astype(np.uint8))
 
 
 @lru_cache(maxsize=4)
@@ -104,10 +124,14 @@ def _render(items: tuple[PlateItem, ...], bed_mm: tuple[float, float]) -> np.nda
     scale = (size - 1) / float(bed.max())
     depth = np.full((size, size), -np.inf)
     owner = np.full((size, size), -1, dtype=np.int64)
-    for index, item in enumerate(items):
+    corners, index = [], []
+    for number, item in enumerate(items):
         placed = item.placed_vertices_mm()
         pixels = np.column_stack([placed[:, 0] * scale, (bed[1] - placed[:, 1]) * scale, placed[:, 2]])
-        _rasterise(depth, owner, pixels[np.asarray(item.faces)], index)
+        corners.append(pixels[np.asarray(item.faces)])
+        index.append(np.full(len(item.faces), number, dtype=np.int64))
+    if corners:
+        _rasterise(depth, owner, np.concatenate(corners), np.concatenate(index))
     image = np.empty((size, size, 4), dtype=np.uint8)
     image[:] = BACKGROUND
     ys, xs = np.mgrid[0:size, 0:size]
