@@ -206,9 +206,12 @@ def _check_clearance(m: ModuleSpec, where: str, kind: ChannelKind, stem: str = "
 def _link_failure(finger: FingerSpec, sides: Sequence[int], min_wall_mm: float):
     """The first (module check or link shape) problem of ``finger``, as (link index, problem), or None."""
     last = finger.n_joints - 1
-    for i, m in enumerate(finger.modules):
+    first = finger.modules[0]
+    base = dataclasses.replace(first, link=finger.base_link)  # the base: the finger's link, module 1's tendon
+    for i, m in [(0, base)] + list(enumerate(finger.modules)):
         try:
-            check_module(m, _location(finger, i), min_wall_mm, tip=i == last)
+            where = f"{finger.field}.module" if m is base else _location(finger, i)
+            check_module(m, where, min_wall_mm, tip=i == last and m is not base)
         except DesignError as error:
             return None, error
     for i, (stem, values) in enumerate(link_shape_fields(finger, sides)):
