@@ -118,9 +118,7 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
         finger=finger.name,
         modules=finger.n_joints,
         tendon_model=TendonModel(finger.tendon_model),
-        material=MaterialRecord(table=design.material.table.name, mapping=InfillMapping(plan.mapping),
-                                infill_step_pct=float(plan.step_pct),
-                                table_print_settings=design.material.table.print_settings),
+        material=_material_record(design, plan),
         actuation=ActuationRecord(
             scale=ScaleMode(act.scale),
             max_force_n=None if act.max_force_n is None else float(act.max_force_n),
@@ -139,6 +137,21 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
         profiles=printed.profiles,
         warnings=tuple(solution.warnings),
     )
+
+
+def _material_record(design: Design, plan) -> MaterialRecord:
+    """The table and mapping; the table's print settings "unknown" when it does not state them."""
+    table = design.material.table
+    stated = table.print_settings.strip()
+    unknown = not stated or stated.lower().startswith(("not stated", "unknown"))
+    return MaterialRecord(table=table.name, mapping=InfillMapping(plan.mapping),
+                          infill_step_pct=float(plan.step_pct),
+                          table_print_settings="unknown" if unknown else stated,
+                          table_sha256=table.sha256, table_method=", ".join(sorted(set(table.method or ()))))
+
+
+def _known(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
 
 
 def _links(parts: dict) -> dict[int, PartPlan]:
@@ -163,9 +176,9 @@ def _joint_records(solution: FingerSolution, parts: dict, printed: "PrintFiles")
             stiffness_quantised_nmm_per_rad=float(plan.stiffness_quantised_nmm_per_rad[i]),
             infill_exact_pct=float(plan.infill_exact_pct[i]),
             infill_pct=float(plan.infill_pct[i]),
-            young_modulus_mpa=float(plan.young_modulus_mpa[i]),
-            lateral_stiffness_nmm_per_rad=float(plan.lateral_stiffness_nmm_per_rad[i]),
-            torsional_stiffness_nmm_per_rad=float(plan.torsional_stiffness_nmm_per_rad[i]),
+            young_modulus_mpa=_known(plan.young_modulus_mpa[i]),
+            lateral_stiffness_nmm_per_rad=_known(plan.lateral_stiffness_nmm_per_rad[i]),
+            torsional_stiffness_nmm_per_rad=_known(plan.torsional_stiffness_nmm_per_rad[i]),
             stiffness_spread=StiffnessSpread(
                 min_nmm_per_rad=float(factor * spread.min_nmm_per_rad),
                 max_nmm_per_rad=float(factor * spread.max_nmm_per_rad),
@@ -282,8 +295,12 @@ class PrintFiles:
 
 
 def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
-                thickness_mm: float) -> PrintFiles:
-    """STLs in print orientation, the TPU and ABS 3MF plates and the slicer profiles of a finger."""
+                thickness_mm: float, abs_infill_by_part: Mapping[str, float] | None = None) -> PrintFiles:
+    """STLs in print orientation, the TPU and ABS 3MF plates and the slicer profiles of a finger.
+
+    ``abs_infill_by_part``: ABS parts that print at their own infill (the
+    calibration coupons' levers, solid so that their stated mass holds).
+    """
     from .export.plate import layout_plates
     from .export.slicer_profile import (export_orca_json, export_prusa_ini,
                                         flexure_print_settings, plate_print_config,
@@ -305,7 +322,8 @@ def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
         chosen = [(name, part.vertices_mm, part.faces) for name, (plan, part) in parts.items()
                   if plan.role in roles]
         stem = f"{finger_name}-{material}"
-        infill = {n: infill_by_part[n] for n, _, _ in chosen} if material == "tpu" else None
+        own = infill_by_part if material == "tpu" else (abs_infill_by_part or {})
+        infill = {n: own[n] for n, _, _ in chosen if n in own}
         laid = layout_plates(chosen, orientation, infill_pct=infill, bed_mm=BED_MM, plate_name=stem)
         for number, items in enumerate(laid, start=1):
             plate_name = stem if len(laid) == 1 else f"{stem}-{number}"  # numbered when split

@@ -22,7 +22,7 @@ from .design import Design, FingerSpec, FingertipTrajectory, JointTrajectory
 from .enums import DesignMethod, InfillMapping, ScaleMode
 from .errors import SolveError
 from .materials import (FlexureGeometry, InfillPlan, MaterialTable, plan_infill, scale_to_geometry,
-                        stiffness_range)
+                        stiffness_range, unknown_outputs)
 from .mechanics.chain import Chain
 from .mechanics.fit import WARN_RMS_FRACTION_OF_LENGTH, FitResult, fit_stiffness
 from .mechanics.ik import IKResult
@@ -92,6 +92,8 @@ class FingerSolution:
     def warnings(self) -> tuple[str, ...]:
         """What the user should know although the design went through."""
         out = [self.fit.warning] if self.fit is not None and self.fit.warning else []
+        unknown = unknown_outputs(self.tables[0])  # a calibrated table: no E, lateral, torsional
+        out += [unknown] if unknown else []
         length = self.chain.length_mm
         if self.method == DesignMethod.PAPER \
                 and self.designed.rms_error_mm > WARN_RMS_FRACTION_OF_LENGTH * length:

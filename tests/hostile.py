@@ -124,7 +124,7 @@ CASES.update({
         "line 3: geometry: unknown entry 'lenght_mm=13'; expected length_mm=<mm>"),
     "table: an unknown column": (
         lambda f: _table(f, TABLE.replace("young_modulus_mpa,", "young_modulus,")),
-        "line 5: header: lacks columns young_modulus_mpa"),
+        "line 5: header: unknown column 'young_modulus'"),
     "table: NaN values": (lambda f: _table(f, TABLE.replace("6.0526", "nan")),
                           "line 7: stiffness_nmm_per_rad must be a finite number > 0, got 'nan'"),
     "table: negative geometry": (lambda f: _table(f, TABLE.replace("width_mm=21", "width_mm=-21")),

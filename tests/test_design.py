@@ -260,8 +260,8 @@ def test_an_unrecognised_table_header_says_which_columns_are_accepted(design_cop
         load_design(design_copy(SIXTH, {"flexure: tpu-table1": "flexure: mine.csv"}))
     assert str(info.value) == (
         "material.flexure: table 'mine.csv' line 2: header: lacks columns infill_pct; the columns "
-        "are infill_pct, young_modulus_mpa, stiffness_nmm_per_rad, lateral_stiffness_nmm_per_rad, "
-        "torsional_stiffness_nmm_per_rad (in any order)")
+        "are infill_pct and stiffness_nmm_per_rad, and optionally young_modulus_mpa, "
+        "lateral_stiffness_nmm_per_rad, torsional_stiffness_nmm_per_rad, k_sd, n, method (in any order)")
 
 
 @pytest.mark.parametrize("target", ["{}", "{joint_trajectory: first-synergy.csv, "

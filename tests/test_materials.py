@@ -108,7 +108,9 @@ def test_custom_table_errors_name_the_problem():
         parse_table(good.replace("50,2,9", "50,2,3"), "mine")
     with pytest.raises(DesignError, match="geometry"):
         parse_table(good.split("\n", 1)[1], "mine")
-    with pytest.raises(DesignError, match="lacks columns"):
+    with pytest.raises(DesignError, match="lacks columns stiffness_nmm_per_rad"):
+        parse_table(good.replace(",stiffness_nmm_per_rad,", ",k,"), "mine")
+    with pytest.raises(DesignError, match="unknown column 'E'"):
         parse_table(good.replace("young_modulus_mpa", "E"), "mine")
 
 

@@ -47,7 +47,9 @@ class MaterialRecord:
     table: str
     mapping: InfillMapping
     infill_step_pct: float
-    table_print_settings: str  # what the table says it was printed with
+    table_print_settings: str  # what the table says it was printed with; "unknown" when it does not say
+    table_sha256: str = ""  # of the table's text (a built-in table's package data too)
+    table_method: str = ""  # how its k was measured (a calibrated table's method column), "" if not stated
 
 
 @dataclass(frozen=True)
@@ -100,9 +102,9 @@ class JointRecord:
     stiffness_quantised_nmm_per_rad: float  # what the printed infill gives
     infill_exact_pct: float
     infill_pct: float  # to print
-    young_modulus_mpa: float
-    lateral_stiffness_nmm_per_rad: float
-    torsional_stiffness_nmm_per_rad: float
+    young_modulus_mpa: float | None  # None: the table has no such column (a calibrated table)
+    lateral_stiffness_nmm_per_rad: float | None
+    torsional_stiffness_nmm_per_rad: float | None
     stiffness_spread: StiffnessSpread
     max_angle_rad: float
     flexure_part: str

@@ -100,7 +100,8 @@ def plan_infill(table: MaterialTable, stiffness_nmm_per_rad, mapping: InfillMapp
     exact = infill_for(table, stiffness_nmm_per_rad, mapping)
     lo, hi = infill_range_pct(table)
     quantised = quantise_pct(exact, step_pct, lo, hi)
-    at = {c: property_at(table, c, quantised, mapping) for c in COLUMNS[1:]}
+    at = {c: property_at(table, c, quantised, mapping) if table.has(c) else np.full(quantised.shape, np.nan)
+          for c in COLUMNS[1:]}  # NaN: a column the table does not give (unknown)
     return InfillPlan(
         mapping=InfillMapping(mapping),
         step_pct=step_pct,

@@ -18,10 +18,19 @@ flexure). What its rows say about themselves:
 
 A table is valid only for the print settings it was measured with (for Table I
 the paper does not state them), so the manifest records them.
+
+Only ``infill_pct`` and ``stiffness_nmm_per_rad`` are required. A table that
+``fabgen calibrate fit`` measured on bending coupons has no modulus, lateral or
+torsional column (:data:`PROPERTIES`: bending cannot measure them); a build
+with it says which of its outputs stay unknown (:func:`unknown_outputs`). Such
+a table adds :data:`CALIBRATION`: ``k_sd`` (standard deviation over the
+coupons), ``n`` (how many) and ``method`` (a word, how ``k`` was measured).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 from dataclasses import dataclass
 from importlib import resources
 
@@ -37,6 +46,13 @@ COLUMNS = (
     "lateral_stiffness_nmm_per_rad",
     "torsional_stiffness_nmm_per_rad",
 )
+"""Table I's columns, the ones an infill plan interpolates."""
+REQUIRED = ("infill_pct", "stiffness_nmm_per_rad")
+PROPERTIES = ("young_modulus_mpa", "lateral_stiffness_nmm_per_rad", "torsional_stiffness_nmm_per_rad")
+"""Optional: a table measured on bending coupons has none of them."""
+CALIBRATION = ("k_sd", "n", "method")
+"""Optional: what a measured table says about its own ``k``."""
+ACCEPTED = REQUIRED + PROPERTIES + CALIBRATION
 
 
 @dataclass(frozen=True)
@@ -56,13 +72,27 @@ class MaterialTable:
     geometry: FlexureGeometry
     print_settings: str
     infill_pct: tuple[float, ...]
-    young_modulus_mpa: tuple[float, ...]
+    young_modulus_mpa: tuple[float, ...] | None
     stiffness_nmm_per_rad: tuple[float, ...]
-    lateral_stiffness_nmm_per_rad: tuple[float, ...]
-    torsional_stiffness_nmm_per_rad: tuple[float, ...]
+    lateral_stiffness_nmm_per_rad: tuple[float, ...] | None
+    torsional_stiffness_nmm_per_rad: tuple[float, ...] | None
+    k_sd: tuple[float, ...] | None = None
+    n: tuple[int, ...] | None = None
+    method: tuple[str, ...] | None = None
+    sha256: str = ""  # of the table's text, so that a manifest pins the exact table
 
     def column(self, name: str) -> np.ndarray:
-        return np.asarray(getattr(self, name), dtype=float)
+        """A numeric column (NaN throughout for an optional column the table lacks)."""
+        values = getattr(self, name)
+        return np.full(len(self.infill_pct), np.nan) if values is None else np.asarray(values, dtype=float)
+
+    def has(self, name: str) -> bool:
+        return getattr(self, name) is not None
+
+    @property
+    def unknown_columns(self) -> tuple[str, ...]:
+        """The :data:`PROPERTIES` this table does not give."""
+        return tuple(c for c in PROPERTIES if not self.has(c))
 
 
 GEOMETRY_KEYS = ("length_mm", "thickness_mm", "width_mm")
@@ -98,20 +128,41 @@ def _geometry(body: str) -> dict[str, float]:
 
 
 def _header(cells: list[str]) -> list[str]:
-    unknown = [c for c in cells if c not in COLUMNS]
-    missing = [c for c in COLUMNS if c not in cells]
+    unknown = [c for c in cells if c not in ACCEPTED]
+    missing = [c for c in REQUIRED if c not in cells]
     if unknown or missing or len(set(cells)) != len(cells):
         problem = (f"lacks columns {', '.join(missing)}" if missing else
                    f"unknown column {_quoted(unknown[0])}" if unknown else "a column appears twice")
-        raise ValueError(f"header: {problem}; the columns are {', '.join(COLUMNS)} (in any order)")
+        raise ValueError(f"header: {problem}; the columns are {' and '.join(REQUIRED)}, and optionally "
+                         f"{', '.join(PROPERTIES + CALIBRATION)} (in any order)")
     return cells
 
 
-def _row(cells: list[str], header: list[str]) -> list[float]:
+def _cell(text: str, column: str) -> float | int | str:
+    """One value: ``method`` a word, ``n`` a count >= 1, ``k_sd`` >= 0, the others > 0."""
+    if column == "method":
+        if not text or not text.isprintable() or len(text) > 40:
+            raise ValueError(f"method must be a word of 1 to 40 printable characters, got {_quoted(text)}")
+        return text
+    if column == "n":
+        if not text.isdigit() or int(text) < 1 or len(text) > 6:
+            raise ValueError(f"n must be a whole number >= 1, got {_quoted(text)}")
+        return int(text)
+    if column == "k_sd":
+        try:
+            value = float(text)
+        except ValueError:
+            raise ValueError(f"k_sd: {_quoted(text)} is not a number") from None
+        if not 0 <= value < float("inf"):
+            raise ValueError(f"k_sd must be a finite number >= 0, got {_quoted(text)}")
+        return value
+    return _positive(text, column)
+
+
+def _row(cells: list[str], header: list[str]) -> dict:
     if len(cells) != len(header):
         raise ValueError(f"expected {len(header)} values ({', '.join(header)}), got {len(cells)}")
-    values = {column: _positive(cell, column) for cell, column in zip(cells, header)}
-    return [values[c] for c in COLUMNS]
+    return {column: _cell(cell, column) for cell, column in zip(cells, header)}
 
 
 def parse_table(text: str, name: str, field: str = "material.flexure",
@@ -126,7 +177,7 @@ def parse_table(text: str, name: str, field: str = "material.flexure",
     """
     geometry: dict[str, float] = {}
     print_settings = "not stated"
-    rows: list[list[float]] = []
+    rows: list[dict] = []
     header: list[str] | None = None
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
@@ -145,29 +196,35 @@ def parse_table(text: str, name: str, field: str = "material.flexure",
                 rows.append(_row([c.strip() for c in line.split(",")], header))
         except ValueError as problem:
             raise DesignError(field, f"table {name!r} line {number}: {problem}") from None
-    return _table(name, geometry, print_settings, rows, field)
+    table = _table(name, geometry, print_settings, header or [], rows, field)
+    return dataclasses.replace(table, sha256=hashlib.sha256(text.encode("utf-8")).hexdigest())
 
 
-def _table(name: str, geometry: dict[str, float], print_settings: str, rows: list[list[float]],
-           field: str) -> MaterialTable:
+def _table(name: str, geometry: dict[str, float], print_settings: str, header: list[str],
+           rows: list[dict], field: str) -> MaterialTable:
     """The checks on the whole table."""
     missing = [k for k in GEOMETRY_KEYS if k not in geometry]
     if missing:
         raise DesignError(field, f"table {name!r} lacks '# geometry:' values {', '.join(missing)}")
     if len(rows) < 2:
         raise DesignError(field, f"table {name!r} needs at least two rows")
-    data = np.array(rows)
-    for j, column in enumerate(COLUMNS[:3]):
-        if np.any(np.diff(data[:, j]) <= 0):
+    columns = {c: tuple(row[c] for row in rows) if c in header else None for c in ACCEPTED}
+    for column in ("infill_pct", "young_modulus_mpa", "stiffness_nmm_per_rad"):
+        if columns[column] is not None and np.any(np.diff(columns[column]) <= 0):
             raise DesignError(field, f"table {name!r}: {column} must increase strictly with infill")
-    if data[-1, 0] > 100:
+    if columns["infill_pct"][-1] > 100:
         raise DesignError(field, f"table {name!r}: infill above 100 %")
-    return MaterialTable(
-        name=name,
-        geometry=FlexureGeometry(**geometry),
-        print_settings=print_settings,
-        **{c: tuple(float(v) for v in data[:, j]) for j, c in enumerate(COLUMNS)},
-    )
+    return MaterialTable(name=name, geometry=FlexureGeometry(**geometry), print_settings=print_settings,
+                         **columns)
+
+
+def unknown_outputs(table: MaterialTable) -> str | None:
+    """What a build with ``table`` cannot say (its missing :data:`PROPERTIES`), or None."""
+    missing = table.unknown_columns
+    if not missing:
+        return None
+    return (f"the material table {table.name!r} has no {', '.join(missing)} column: "
+            f"joints[].{', joints[].'.join(missing)} are unknown (null) in the manifest")
 
 
 def builtin_table(name: str) -> MaterialTable:
@@ -188,13 +245,13 @@ def scale_to_geometry(table: MaterialTable, geometry: FlexureGeometry) -> Materi
                geometry.length_mm / g0.length_mm)
     bending = w * t**3 / l
     lateral = t * w**3 / l
-    return MaterialTable(
-        name=table.name,
-        geometry=geometry,
-        print_settings=table.print_settings,
-        infill_pct=table.infill_pct,
-        young_modulus_mpa=table.young_modulus_mpa,
-        stiffness_nmm_per_rad=tuple(v * bending for v in table.stiffness_nmm_per_rad),
-        lateral_stiffness_nmm_per_rad=tuple(v * lateral for v in table.lateral_stiffness_nmm_per_rad),
-        torsional_stiffness_nmm_per_rad=tuple(v * bending for v in table.torsional_stiffness_nmm_per_rad),
-    )
+
+    def scaled(values, factor):
+        return None if values is None else tuple(v * factor for v in values)
+
+    return dataclasses.replace(
+        table, geometry=geometry,
+        stiffness_nmm_per_rad=scaled(table.stiffness_nmm_per_rad, bending),
+        lateral_stiffness_nmm_per_rad=scaled(table.lateral_stiffness_nmm_per_rad, lateral),
+        torsional_stiffness_nmm_per_rad=scaled(table.torsional_stiffness_nmm_per_rad, bending),
+        k_sd=scaled(table.k_sd, bending))
