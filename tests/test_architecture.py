@@ -25,8 +25,11 @@ ALLOWED = {
     "drawing": LEAVES | {"mechanics", "export", "manifest"},
     "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
     "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest"},
+    # the calibration stage builds its coupons' plates with fabrication's own print_files
+    "calibration": LEAVES | {"calibration", "design", "materials", "mechanics", "solution", "fabrication",
+                             "geometry", "export", "manifest"},
     "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
-                          "manifest"},
+                          "manifest", "calibration"},
     "cli": LEAVES | {"pipeline"},
     "__init__": LEAVES | {"design", "pipeline"},
     "__main__": {"cli"},
@@ -35,7 +38,7 @@ ALLOWED = {
 ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"}}
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
                        "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(),
-                       "scipy": {"mechanics"}}
+                       "scipy": {"mechanics"}, "cv2": {"calibration"}}
 
 
 def layer(path: Path) -> str:
