@@ -356,7 +356,7 @@ def photo_cli(
     out: Path = typer.Option(Path("angles.csv"), "--out", "-o", help="the angles to write"),
     annotated: Path = typer.Option(None, "--annotated", help="folder of annotated photos (default <out>-annotated)"),
 ) -> None:
-    """Read each lever's angle from its two ArUco markers (needs fabgen[photo]); write annotated copies."""
+    """Read each lever's angle from its two ArUco markers (needs the optional photo extra, OpenCV)."""
     from .pipeline import calibrate_photo
 
     out_console = _console()

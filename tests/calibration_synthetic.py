@@ -17,6 +17,8 @@ it does to the table.)
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from fabgen.calibration.coupons import loading_of
@@ -78,4 +80,21 @@ def measurement_csv(manifest, k_true_by_infill, seed: int = 0, **noise) -> str:
     for coupon in manifest.stiffness:
         for row in coupon_readings(coupon, k_true_by_infill[coupon.infill_pct], rng, **noise):
             lines.append(",".join(f"{v:g}" if isinstance(v, float) else str(v) for v in row))
+    return "\n".join(lines) + "\n"
+
+
+TRUE_MU = {"drum": 0.12, "straight": 0.20, "switched": 0.25}
+
+
+def friction_csv(manifest, seed: int, mu=TRUE_MU, error_g: float = 1.0) -> str:
+    """Capstan readings: every planned wrap and mass, the pull from ``T2 = T1 exp(mu theta)``
+    (``theta``: the wrap plus the element's own turning), ±``error_g`` uniform on mass and pull."""
+    rng = np.random.default_rng(seed)
+    lines = ["channel,wrap_deg,mass_g,pull_g"]
+    for e in manifest.friction.elements:
+        for wrap in e.wraps_deg:
+            for mass in manifest.friction.masses_g:
+                pull = mass * math.exp(mu[e.channel] * math.radians(wrap + e.turning_deg))
+                lines.append(f"{e.channel},{wrap:g},{mass + rng.uniform(-error_g, error_g):.1f},"
+                             f"{pull + rng.uniform(-error_g, error_g):.1f}")
     return "\n".join(lines) + "\n"

@@ -12,7 +12,7 @@ from calibration_synthetic import measurement_csv
 from conftest import SIXTH, TEMPLATES
 from fabgen.cli import app
 from fabgen.materials import parse_table
-from fabgen.pipeline import build, calibrate_coupons, calibrate_fit
+from fabgen.pipeline import build, calibrate_coupons, calibrate_fit, validate
 
 runner = CliRunner()
 #: a printer unlike Table I's: softer at low infill, stiffer at 50 %, softer again above
@@ -127,6 +127,7 @@ def test_the_calibrated_table_builds_a_finger_whose_manifest_cites_it(tmp_path, 
     design = tmp_path / "design.yaml"
     design.write_text(SIXTH.read_text().replace("flexure: tpu-table1", "flexure: my-tpu.csv"))
     result = build(design, tmp_path / "out", report=False)
+    assert validate(result.out_dir).passed
     manifest = json.loads((result.out_dir / "sixth" / "manifest.json").read_text())
     material = manifest["material"]
     assert material["table"] == "my-tpu.csv" and material["table_method"] == "coupon-elastica"
@@ -235,3 +236,36 @@ def test_a_weighed_lever_replaces_the_stated_one(tmp_path, coupons):
     (tmp_path / "m.csv").write_text("\n".join(rows) + "\n")
     with pytest.raises(Exception, match="row 3, column lever_mass_g: coupon k20-1's lever weighs 5.2 g"):
         calibrate_fit(tmp_path / "m.csv", coupons[0], tmp_path / "t.csv", "x", "2026-03-01")
+
+
+@pytest.mark.parametrize("make,message", [
+    (lambda p: p.write_bytes(b"coupon_id" + b"," * (2 * 1024 * 1024)), "m.csv has 2097161 bytes, more than the 1048576"),
+    (lambda p: p.mkdir(), "m.csv: a folder, not a regular file"),
+    (lambda p: p.write_bytes(b"\xff\xfe" + GOOD.encode()), "error: measurements:"),
+    (lambda p: p.write_text(GOOD.replace("k20-1,20,2.075,30", "k20-1,20,2.075,30\0")), "error: m.csv row 3"),
+])
+def test_measurement_files_are_read_bounded_and_refused_in_one_line(tmp_path, coupons, make, message):
+    path = tmp_path / "m.csv"
+    make(path)
+    done = runner.invoke(app, ["calibrate", "fit", str(path), "--coupons", str(coupons[0]), "--out",
+                               str(tmp_path / "t.csv"), "--filament", "x", "--date", "2026-03-01"])
+    assert done.exit_code == 2 and done.stderr.startswith("error: ") and message in done.stderr, done.stderr
+    assert done.stderr.count("\n") == 1 and "Traceback" not in done.output
+
+
+@pytest.mark.parametrize("edit,message", [
+    (lambda d: d.update(fabgen_coupons=2), "fabgen_coupons: this fabgen reads version 1, got 2"),
+    (lambda d: d["stiffness"][0].update(lever_mass_g="heavy"), "stiffness[0].lever_mass_g: must be a number"),
+    (lambda d: d["stiffness"][1].update(id=d["stiffness"][0]["id"]), "stiffness[1].id: 'k20-1' appears twice"),
+    (lambda d: d.pop("fabgen_coupons"), "not a fabgen coupon manifest (no fabgen_coupons version)"),
+])
+def test_a_tampered_coupon_manifest_is_one_line_naming_the_field(tmp_path, coupons, edit, message):
+    folder = tmp_path / "coupons"
+    folder.mkdir()
+    document = json.loads((coupons[0] / "coupons.json").read_text())
+    edit(document)
+    (folder / "coupons.json").write_text(json.dumps(document))
+    (tmp_path / "m.csv").write_text(GOOD)
+    done = runner.invoke(app, ["calibrate", "fit", str(tmp_path / "m.csv"), "--coupons", str(folder), "--out",
+                               str(tmp_path / "t.csv"), "--filament", "x", "--date", "2026-03-01"])
+    assert done.exit_code == 2 and message in done.stderr and done.stderr.count("\n") == 1, done.stderr

@@ -1,36 +1,21 @@
 """``fabgen calibrate friction``: mu by the capstan equation over the wraps, per channel type."""
 
-import math
-
-import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from calibration_synthetic import TRUE_MU
+from calibration_synthetic import friction_csv as readings
 from conftest import SIXTH
 from fabgen.cli import app
 from fabgen.pipeline import calibrate_coupons, calibrate_friction
 
 runner = CliRunner()
-TRUE_MU = {"drum": 0.12, "straight": 0.20, "switched": 0.25}
 
 
 @pytest.fixture(scope="module")
 def coupons(tmp_path_factory):
     folder = tmp_path_factory.mktemp("friction") / "coupons"
     return folder, calibrate_coupons(SIXTH, folder, infill_pct=(20, 50), repeats=1).result.manifest
-
-
-def readings(manifest, seed: int, mu=TRUE_MU, error_g: float = 1.0) -> str:
-    """Every planned wrap and mass, the pull from T2 = T1 exp(mu theta), ±error_g on mass and pull."""
-    rng = np.random.default_rng(seed)
-    lines = ["channel,wrap_deg,mass_g,pull_g"]
-    for e in manifest.friction.elements:
-        for wrap in e.wraps_deg:
-            for mass in manifest.friction.masses_g:
-                pull = mass * math.exp(mu[e.channel] * math.radians(wrap + e.turning_deg))
-                lines.append(f"{e.channel},{wrap:g},{mass + rng.uniform(-error_g, error_g):.1f},"
-                             f"{pull + rng.uniform(-error_g, error_g):.1f}")
-    return "\n".join(lines) + "\n"
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

@@ -64,9 +64,11 @@ def _friction_section(m: CouponManifest) -> SheetSection:
         "Hang a known mass from one end; pull the other end with a spring scale so that the mass rises "
         "slowly and steadily, and read the scale while it moves. Then mu = ln(pull / mass) / wrap, fitted "
         "over the wraps: fabgen calibrate friction friction.csv --coupons <this folder>."),
-        steps=("Drum, 90 degrees: the mass hangs from the drum's side, you pull horizontally from its top.",
+        steps=("Drum, 90 degrees: the mass hangs from the drum's side, you pull horizontally from its top, "
+               "away from the mass's side.",
                "Drum, 180 degrees: over the top, you pull straight down on the other side.",
-               "Drum, 360 degrees: one full turn more than 0, you pull down beside the mass.",
+               "Drum, 360 degrees: one full turn: over the top, down the other side, under the drum and "
+               "up again; you pull straight up beside the mass.",
                "Straight channel: channel vertical, the mass below it; the wrap is the angle between the "
                "channel's axis and the pulled end above the upper mouth.",
                "Switched channel: as the straight one; the tendon already turns inside it (the second "
@@ -95,8 +97,8 @@ def instruction_sheet(m: CouponManifest) -> Sheet:
             "Push the flexure's labelled tab fully into the clamp block's pocket, the other tab into the "
             "lever's pocket. The label is the infill and the repeat (35-1: 35 %, first coupon).",
             "Clamp the block by its grip end (away from the pad), top and bottom faces, to a table edge "
-            "or in a vice: the flexure horizontal with its wide faces up and down, the lever pointing "
-            "away from you to the right, free to swing down, the pads facing you.",
+            "or in a vice: the flexure horizontal with its wide faces up and down, the pads facing you and "
+            "the lever pointing to your right, free to swing down.",
             "Hang a thread loop through the hole the table below gives (0 mm from the face is not a "
             "hole: the nearest, a little over 2 mm out, is in the head above the pocket), with a light "
             "hanger (a clip or a small bag). mass_g is everything that hangs from the loop: weigh it "
