@@ -269,3 +269,12 @@ def test_a_tampered_coupon_manifest_is_one_line_naming_the_field(tmp_path, coupo
     done = runner.invoke(app, ["calibrate", "fit", str(tmp_path / "m.csv"), "--coupons", str(folder), "--out",
                                str(tmp_path / "t.csv"), "--filament", "x", "--date", "2026-03-01"])
     assert done.exit_code == 2 and message in done.stderr and done.stderr.count("\n") == 1, done.stderr
+
+
+def test_a_level_whose_spread_is_unknown_is_refused(tmp_path, coupons):
+    two = HEADER + "k20-1,20,2.075,0,9.5,load,40\nk20-1,20,2.075,30,35,load,40\n"
+    two += two.split("\n", 1)[1].replace("k20-1,20", "k35-1,35").replace(",35,load", ",25,load")
+    (tmp_path / "m.csv").write_text(two)
+    with pytest.raises(Exception, match="m.csv: the one coupon at 20 % has two readings"):
+        calibrate_fit(tmp_path / "m.csv", coupons[0], tmp_path / "t.csv", "x", "2026-03-01")
+    assert not (tmp_path / "t.csv").exists()

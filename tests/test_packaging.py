@@ -32,5 +32,6 @@ def test_wheel_ships_the_material_table_and_the_base_profiles(tmp_path):
     for name in ("fabgen/materials/data/tpu-table1.csv", "fabgen/profiles/prusaslicer-tpu-flexure.ini",
                  "fabgen/profiles/prusaslicer-abs-link.ini", "fabgen/profiles/orcaslicer-tpu-flexure.json",
                  "fabgen/profiles/orcaslicer-abs-link.json", "fabgen/cli.py", "fabgen/export/threemf.py",
-                 "fabgen/design/__init__.py", "fabgen/design/reading.py"):
+                 "fabgen/design/__init__.py", "fabgen/design/reading.py", "fabgen/calibration/fit.py",
+                 "fabgen/manifest/coupons.py", "fabgen/manifest/codec.py", "fabgen/validation/__init__.py"):
         assert name in names, name

@@ -132,6 +132,11 @@ def _level(infill: float, results: list[CouponResult], table1) -> LevelResult:
 
 
 def _checked(levels: list[LevelResult], source: str) -> None:
+    unknown = [lv for lv in levels if math.isnan(lv.k_sd_nmm_per_rad)]
+    if unknown:
+        raise FieldError(source, f"the one coupon at {unknown[0].infill_pct:g} % has two readings, which fit "
+                                 "k exactly and leave no spread to state as k_sd: read more masses, or more "
+                                 "coupons of that level")
     if len(levels) < 2:
         raise FieldError(source, f"the readings cover {len(levels)} infill level(s); a table needs two or more")
     for low, high in zip(levels, levels[1:]):
