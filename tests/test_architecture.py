@@ -28,9 +28,11 @@ ALLOWED = {
     # the calibration stage builds its coupons' plates with fabrication's own print_files
     "calibration": LEAVES | {"calibration", "design", "materials", "mechanics", "solution", "fabrication",
                              "geometry", "export", "manifest"},
+    "simulation": LEAVES | {"simulation", "design", "mechanics", "export", "manifest"},  # MuJoCo
     "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
-                          "manifest", "calibration"},
-    "cli": LEAVES | {"pipeline"},
+                          "manifest", "simulation", "calibration"},
+    "sweep": LEAVES | {"sweep", "pipeline", "design"},  # runs builds on an engine, rows to a table
+    "cli": LEAVES | {"pipeline", "sweep"},
     "__init__": LEAVES | {"design", "pipeline"},
     "__main__": {"cli"},
 }
@@ -38,7 +40,8 @@ ALLOWED = {
 ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"}}
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
                        "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(),
-                       "scipy": {"mechanics"}, "cv2": {"calibration"}}
+                       "scipy": {"mechanics"}, "mujoco": {"simulation"},
+                       "dask": {"sweep"}, "distributed": {"sweep"}, "cv2": {"calibration"}}
 
 
 def layer(path: Path) -> str:
