@@ -191,3 +191,20 @@ def test_bad_coupon_requests_are_one_line_and_exit_2(args, message, tmp_path):
 
 def test_checked_request_sorts_the_levels():
     assert CouponRequest((80.0, 20.0), 1).checked().infill_pct == (20.0, 80.0)
+
+
+def test_a_label_goes_on_a_tab_when_it_fits_and_its_strokes_are_exact():
+    from fabgen.geometry.coupons import build_coupon_flexure, flexure_label
+    from fabgen.geometry.shapes import FlexureShape
+
+    shape = FlexureShape(length_mm=13, tab_mm=4, thickness_mm=2.5, width_mm=21)
+    label = flexure_label(shape, "100-1")
+    assert label is not None and label.stroke_mm >= 0.7 and label.width_mm < 21
+    part = build_coupon_flexure(shape, "100-1", "f")  # its check: the mesh volume within 1 % of the plate
+    plate = shape.total_length_mm * 2.5 * 21  # less the strokes' exact union area x depth
+    assert part.volume_mm3 == pytest.approx(plate - label.area_mm2() * label.depth_mm, rel=1e-9)
+    floor = part.vertices_mm[np.isclose(part.vertices_mm[:, 1], 1.25 - label.depth_mm)]
+    assert len(floor) and floor[:, 0].min() > 0 and floor[:, 0].max() < shape.tab_mm  # on the tab only
+    short = FlexureShape(length_mm=13, tab_mm=2.5, thickness_mm=2.5, width_mm=21)
+    assert flexure_label(short, "100-1") is None
+    assert build_coupon_flexure(short, "100-1", "f").volume_mm3 == pytest.approx(18 * 2.5 * 21)

@@ -21,7 +21,7 @@ from ..design import Design
 from ..enums import PartRole, PrintMaterial, Slicer
 from ..fabrication import PartPlan, Progress, no_progress, print_files
 from ..geometry.coupons import (build_clamp, build_coupon_flexure, build_friction_block, build_lever,
-                                mass_properties, route_turning_rad)
+                                flexure_label, mass_properties, route_turning_rad)
 from ..geometry.shapes import tendon_route_mm
 from ..manifest import DesignRecord, frozen
 from ..manifest.coupons import (CouponManifest, CouponPartRecord, CouponParts, CouponPrinting,
@@ -156,6 +156,9 @@ def coupon_files(design: Design, request: CouponRequest, progress: Progress = no
     working = working_range_rad(design)
     shapes = coupon_shapes(design)
     coupons, parts, warnings = _stiffness_parts(design, request, shapes, target_angle_rad(working), progress)
+    if flexure_label(shapes.flexure, "100-1") is None:
+        warnings += ("the flexure's tabs are too small for a label: keep each flexure with its clamp block, "
+                     "which is labelled",)
     parts["friction-block"] = (PartPlan("friction-block", PartRole.LINK, 0, shapes.friction),
                                build_friction_block(shapes.friction, "friction-block"))
     progress("plates and profiles", 1, 1)

@@ -281,23 +281,31 @@ def build_lever(shape: LeverShape, name: str) -> Part:
     return _to_part(solid, name, expected)
 
 
-def flexure_label(shape: FlexureShape, text: str) -> Label:
-    """The label on the flexure's clamp-side tab (x in [0, tab], top face +y), along its width."""
+def flexure_label(shape: FlexureShape, text: str) -> Label | None:
+    """The label on the flexure's clamp-side tab (x in [0, tab], top face +y), along its width.
+
+    None when it does not fit: a tab under about 3 mm, a plate too narrow or too thin for 0.5 mm deep
+    strokes.
+    """
     height = min(shape.tab_mm - 0.8, 4.0)
     stroke = max(0.7, height / 5)
+    if height < 3 * stroke + 0.4:
+        return None
     probe = Label(text, (0, 0, 0), (0, 0, 1), (1, 0, 0), (0, 1, 0), height, stroke)
+    if probe.width_mm > shape.width_mm - 1.0 or probe.depth_mm > shape.thickness_mm / 3:
+        return None
     x0 = (shape.tab_mm - height) / 2
     return Label(text, (x0, shape.thickness_mm / 2, -probe.width_mm / 2), (0.0, 0.0, 1.0),
                  (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), height, stroke)
 
 
 def build_coupon_flexure(shape: FlexureShape, label: str, name: str) -> Part:
-    """A flexure plate (:func:`~fabgen.geometry.parts.build_flexure`) with its label on a tab."""
+    """A flexure plate (:func:`~fabgen.geometry.parts.build_flexure`) with its label on a tab, if it fits."""
     t, w = shape.thickness_mm, shape.width_mm
     body = _box((0.0, -t / 2, -w / 2), (shape.total_length_mm, t / 2, w / 2))
     mark = flexure_label(shape, label)
-    if mark.width_mm > w - 1.0 or mark.depth_mm > t / 3:
-        raise GeometryError(f"label {label!r} does not fit the {w:g} mm flexure tab")
+    if mark is None:
+        return _to_part(body, name, shape.total_length_mm * t * w)
     solid = Manifold.batch_boolean([body, *mark.cutters()], OpType.Subtract)
     return _to_part(solid, name, shape.total_length_mm * t * w - mark.area_mm2() * mark.depth_mm)
 
