@@ -133,6 +133,9 @@ def test_the_calibrated_table_builds_a_finger_whose_manifest_cites_it(tmp_path, 
     assert material["table"] == "my-tpu.csv" and material["table_method"] == "coupon-elastica"
     assert material["table_sha256"] == hashlib.sha256((tmp_path / "my-tpu.csv").read_bytes()).hexdigest()
     assert material["table_print_settings"].startswith("printer Test MK1; nozzle 0.4 mm; layer height 0.25 mm")
+    provenance = material["table_provenance"]
+    assert provenance["measured_with_print_settings"] == material["table_print_settings"]  # known, not "unknown"
+    assert "fabgen calibrate" in provenance["calibration"]
     assert all(j["young_modulus_mpa"] is None and j["torsional_stiffness_nmm_per_rad"] is None
                for j in manifest["joints"])
     assert any("joints[].young_modulus_mpa" in w for w in manifest["warnings"])
@@ -146,7 +149,8 @@ def test_the_calibrated_table_builds_a_finger_whose_manifest_cites_it(tmp_path, 
 def test_table_i_builds_say_its_print_settings_are_unknown(tmp_path):
     result = build(SIXTH, tmp_path, report=False)
     material = json.loads((result.out_dir / "sixth" / "manifest.json").read_text())["material"]
-    assert material["table_print_settings"] == "unknown" and material["table_method"] == ""
+    assert material["table_provenance"]["measured_with_print_settings"] == "unknown"
+    assert material["table_method"] == ""
     data = (SIXTH.parents[1] / "fabgen" / "materials" / "data" / "tpu-table1.csv").read_bytes()
     assert material["table_sha256"] == hashlib.sha256(data).hexdigest()
 

@@ -34,6 +34,8 @@ def test_wheel_ships_the_material_table_and_the_base_profiles(tmp_path):
                  "fabgen/profiles/orcaslicer-abs-link.json", "fabgen/cli.py", "fabgen/export/threemf.py",
                  "fabgen/design/__init__.py", "fabgen/design/reading.py", "fabgen/manifest/codec.py",
                  "fabgen/validation/__init__.py", "fabgen/simulation/model.py",
-                 "fabgen/export/mjcf.py", "fabgen/sweep/engines.py", "fabgen/calibration/fit.py",
-                 "fabgen/manifest/coupons.py"):
+                 "fabgen/export/mjcf.py", "fabgen/sweep/engines.py", "fabgen/design/printer.py",
+                 "fabgen/export/data/orca_project_settings.json", "fabgen/profiles/cura-tpu-flexure.def.json",
+                 "fabgen/profiles/prusaslicer-multi-material.ini", "fabgen/manifest/records.py",
+                 "fabgen/validation/plates.py", "fabgen/calibration/fit.py", "fabgen/manifest/coupons.py"):
         assert name in names, name

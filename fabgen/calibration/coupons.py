@@ -35,8 +35,6 @@ from .plan import (ABS_DENSITY_G_PER_CM3, DRUM_WRAPS_DEG, FRICTION_MASSES_G, MAR
 
 MANIFEST_NAME = "coupons.json"
 PLATE_STEM = "coupons"
-NOZZLE_MM = 0.4
-"""The nozzle fabgen's profiles are written for."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,9 +136,9 @@ def _stiffness_parts(design: Design, request: CouponRequest, shapes: CouponShape
     return tuple(coupons), parts, tuple(warnings)
 
 
-def _printing(request: CouponRequest, flexure_settings) -> CouponPrinting:
+def _printing(request: CouponRequest, nozzle_mm: float, flexure_settings) -> CouponPrinting:
     prusa = flexure_settings[Slicer.PRUSASLICER]
-    return CouponPrinting(printer=request.printer, nozzle_mm=NOZZLE_MM,
+    return CouponPrinting(printer=request.printer, nozzle_mm=float(nozzle_mm),
                           layer_height_mm=float(prusa["layer_height"]), pattern=prusa["fill_pattern"],
                           walls=int(prusa["perimeters"]), flexure_settings=flexure_settings)
 
@@ -164,12 +162,13 @@ def coupon_files(design: Design, request: CouponRequest, progress: Progress = no
     progress("plates and profiles", 1, 1)
     infill = {c.parts.flexure[len("parts/"):-len(".stl")]: c.infill_pct for c in coupons}
     solid = {name: 100.0 for name in parts if name.startswith("lever-")}
-    printed = print_files(PLATE_STEM, parts, infill, shapes.flexure.thickness_mm, solid)
-    finger = design.fingers[0]
+    finger, printer = design.fingers[0], design.printer
+    printed = print_files(PLATE_STEM, parts, infill, layer_height_mm=finger.flexure_layers.layer_height_mm,
+                          nozzle_mm=printer.nozzle_mm, bed_mm=printer.bed_mm, abs_infill_by_part=solid)
     manifest = CouponManifest(
         design=DesignRecord(name=design.name, file=design.path.name, sha256=design.sha256,
                             target_file=finger.target.source, target_sha256=finger.target.sha256),
-        printing=_printing(request, printed.flexure_settings),
+        printing=_printing(request, printer.nozzle_mm, printed.flexure_settings),
         abs_density_g_per_cm3=ABS_DENSITY_G_PER_CM3, tpu_density_g_per_cm3=TPU_DENSITY_G_PER_CM3,
         planning_table=design.material.table.name, working_range_rad=working,
         marker_dictionary="DICT_4X4_50", marker_mm=MARKER_MM, stiffness=coupons,

@@ -80,10 +80,16 @@ def _friction_section(m: CouponManifest) -> SheetSection:
 def instruction_sheet(m: CouponManifest) -> Sheet:
     """The sheet's content: print, stick the markers, clamp, load and unload, friction."""
     p = m.printing
-    plates = ", ".join(plate.file for plate in m.plates)
+
+    def files(material: str, layout: str) -> str:
+        return ", ".join(plate.file for plate in m.plates if plate.material == material and plate.layout == layout)
+
     sections = (
         SheetSection("Print", paragraphs=(
-            f"Print {plates} with fabgen's profiles (folder profiles/), as you will print the finger: "
+            f"Print {files('TPU', 'prusaslicer')} and {files('ABS', 'prusaslicer')} in PrusaSlicer "
+            f"({files('TPU', 'components')} and {files('ABS', 'components')} in OrcaSlicer, Bambu Studio or "
+            f"Cura; on a multi-material printer {files('TPU+ABS', 'prusaslicer')}) with fabgen's profiles "
+            "(folder profiles/), as you will print the finger: "
             f"{p.layer_height_mm:g} mm layers, {p.walls} wall(s), {p.pattern} infill, a {p.nozzle_mm:g} mm "
             "nozzle. Keep the per-object settings: they set each flexure's infill, and print the levers "
             f"solid, which their stated masses assume ({m.abs_density_g_per_cm3:g} g/cm3 ABS).",
