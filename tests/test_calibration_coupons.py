@@ -96,6 +96,10 @@ def test_the_plates_and_profiles_are_the_fingers(made, finger):
     abs_ = {o.name: o for o in read_3mf((folder / "coupons-abs.3mf").read_bytes())}
     assert all(abs_[c.parts.lever[6:-4]].infill["prusaslicer"] == "100%" for c in m.stiffness)
     assert abs_[m.stiffness[0].parts.clamp[6:-4]].infill["prusaslicer"] is None  # the ABS profile's
+    multi = {o.name: o for plate in sorted(folder.glob("coupons-multi*.3mf")) if "orca" not in plate.name
+             for o in read_3mf(plate.read_bytes())}
+    assert all(multi[c.parts.lever[6:-4]].infill["prusaslicer"] == "100%" for c in m.stiffness)
+    assert all(multi[c.parts.flexure[6:-4]].infill["prusaslicer"] == f"{c.infill_pct:g}%" for c in m.stiffness)
 
     def plate_config(path):
         with zipfile.ZipFile(path) as archive:
