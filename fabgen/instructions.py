@@ -37,7 +37,13 @@ def _printed(part: PartRecord, plates: dict[str, str]) -> BomItem:
 def bill_of_materials(parts: tuple[PartRecord, ...], plates: tuple[PlateRecord, ...], tendon: TendonRecord,
                       assembly: AssemblySpec) -> tuple[BomItem, ...]:
     """Every printed part (with its plate), the pins, the screws and nuts, the tendon (and its sleeve)."""
-    on_plate = {o.name: p.file for p in plates for o in p.objects}
+    # its own material's plate, PrusaSlicer's file (the first that holds it): the multi-material
+    # plate and the Orca/Cura files hold the same parts
+    ordered = sorted(plates, key=lambda p: ("+" in p.material, p.layout != "prusaslicer"))
+    on_plate: dict[str, str] = {}
+    for plate in ordered:
+        for o in plate.objects:
+            on_plate.setdefault(o.name, plate.file)
     items = [_printed(p, on_plate) for p in parts]
     links = [p.shape for p in parts if p.role in (PartRole.BASE, PartRole.LINK, PartRole.TIP)]
     pins = Counter(round(s.height_mm, 3) for s in links if s.pins is not None for _ in range(s.pocket_count))

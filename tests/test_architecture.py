@@ -20,7 +20,7 @@ ALLOWED = {
     "geometry": LEAVES | {"geometry"},
     "export": LEAVES | {"export", "materials"},  # the whole-layer rule of materials/process.py
     "manifest": LEAVES | {"manifest", "geometry"},  # the shape records only: see ONLY_SUBMODULES
-    "design": LEAVES | {"design", "materials"},
+    "design": LEAVES | {"design", "materials", "geometry"},  # shapes only: see ONLY_SUBMODULES
     "solution": LEAVES | {"design", "materials", "mechanics"},
     "drawing": LEAVES | {"mechanics", "export", "manifest"},
     "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
@@ -28,21 +28,25 @@ ALLOWED = {
     "instructions": LEAVES | {"design", "geometry", "manifest"},
     "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest",
                              "assembly", "instructions"},
+    # the calibration stage builds its coupons' plates with fabrication's own print_files
+    "calibration": LEAVES | {"calibration", "design", "materials", "mechanics", "solution", "fabrication",
+                             "geometry", "export", "manifest"},
     "sheet": LEAVES | {"geometry", "export", "manifest", "mechanics"},
     "simulation": LEAVES | {"simulation", "design", "mechanics", "export", "manifest"},  # MuJoCo
     "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
-                          "manifest", "simulation", "sheet"},
+                          "manifest", "simulation", "calibration", "sheet"},
     "sweep": LEAVES | {"sweep", "pipeline", "design"},  # runs builds on an engine, rows to a table
     "cli": LEAVES | {"pipeline", "sweep"},
     "__init__": LEAVES | {"design", "pipeline"},
     "__main__": {"cli"},
 }
 # where a layer may reach into a package only for some of its modules
-ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"}}
+ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"},
+                   ("design", "geometry"): {"fabgen.geometry.shapes"}}  # what a link can be, at load
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
                        "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": {"export"},
                        "scipy": {"mechanics"}, "mujoco": {"simulation"},
-                       "dask": {"sweep"}, "distributed": {"sweep"}}
+                       "dask": {"sweep"}, "distributed": {"sweep"}, "cv2": {"calibration"}}
 
 
 def layer(path: Path) -> str:

@@ -77,7 +77,9 @@ def second(tmp_path_factory):
     from fabgen.validation.model import load_finger
     from fabgen.pipeline import read_tree
 
-    _, parts = load_finger("", read_tree(folder))
+    from fabgen.manifest import read_manifest
+
+    parts = load_finger("", read_tree(folder), read_manifest((folder / "manifest.json").read_bytes(), "manifest"))
     return folder, manifest, parts
 
 

@@ -124,7 +124,10 @@ def parts(tmp_path_factory):
     prusa_slicer()
     work = tmp_path_factory.mktemp("assembly-print")
     folder = build(SECOND, work / "out", report=False).out_dir / "sixth"
-    manifest, loaded = load_finger("", read_tree(folder))
+    from fabgen.manifest import read_manifest
+
+    manifest = read_manifest((folder / "manifest.json").read_bytes(), "manifest.json")
+    loaded = load_finger("", read_tree(folder), manifest)
     return work, folder, loaded
 
 

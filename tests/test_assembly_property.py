@@ -5,13 +5,13 @@ two-module finger whose middle link crosses."""
 from __future__ import annotations
 
 import os
+import tempfile
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fabgen.errors import DesignError
-from fabgen.pipeline import build_design
 
 DESIGN = """fabgen: 1
 name: two
@@ -66,29 +66,25 @@ OUTCOMES: list[str] = []
 
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("property")
-    (folder / "q.csv").write_text(TARGET)
-    return folder
+    return tmp_path_factory.mktemp("property")
 
 
 @settings(max_examples=EXAMPLES, deadline=None, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(block=blocks)
 def test_every_assembly_either_builds_passing_or_is_refused_naming_its_field(folder, block):
-    from fabgen.design import load_design
+    """tests/property_designs.outcome builds it: a refusal after any mesh, or a failed check, is a crash."""
+    from property_designs import DesignCase, outcome
 
-    path = folder / "design.yaml"
-    path.write_text(DESIGN % _yaml(block))
-    out = folder / "out"
-    try:
-        design = load_design(path)
-        build_design(design, out)  # writes only when every check passes (it raises ChecksFailed otherwise)
-        OUTCOMES.append("built")
-    except DesignError as error:
-        OUTCOMES.append(error.field)
-        assert error.exit_code == 2 and error.field, error
-        assert "\n" not in str(error)
-        assert error.field.startswith(("assembly.", "fingers[0]", "module.")), error
+    with tempfile.TemporaryDirectory(dir=folder) as work:
+        result = outcome(DesignCase(DESIGN % _yaml(block), {"q.csv": TARGET}), Path(work))
+        assert result.kind in ("built", "refused"), f"{result.detail}\n{block}"
+        if result.kind == "refused":
+            field = result.detail.split(": ", 1)[0]
+            assert "\n" not in result.detail and field.startswith(("assembly.", "fingers[0]", "module.")), \
+                result.detail
+            assert not (Path(work) / "out").exists()  # nothing written
+        OUTCOMES.append("built" if result.kind == "built" else field)
 
 
 def test_the_sample_builds_some_designs(folder):

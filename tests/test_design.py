@@ -260,8 +260,8 @@ def test_an_unrecognised_table_header_says_which_columns_are_accepted(design_cop
         load_design(design_copy(SIXTH, {"flexure: tpu-table1": "flexure: mine.csv"}))
     assert str(info.value) == (
         "material.flexure: table 'mine.csv' line 2: header: lacks columns infill_pct; the columns "
-        "are infill_pct, young_modulus_mpa, stiffness_nmm_per_rad, lateral_stiffness_nmm_per_rad, "
-        "torsional_stiffness_nmm_per_rad (in any order)")
+        "are infill_pct and stiffness_nmm_per_rad, and optionally young_modulus_mpa, "
+        "lateral_stiffness_nmm_per_rad, torsional_stiffness_nmm_per_rad, k_sd, n, method (in any order)")
 
 
 @pytest.mark.parametrize("target", ["{}", "{joint_trajectory: first-synergy.csv, "
@@ -379,8 +379,8 @@ TWO = "fabgen: 1\nname: x\nfingers: [{name: f, modules: 2, target: {TARGET}}]\n"
      "fingers[0].target.fingertip_trajectory: inline: needs the rest pose and at least two more"),
     (TWO.replace("TARGET", 'joint_trajectory: "\\0"'), {},
      "fingers[0].target.joint_trajectory: cannot read"),
-    ("[]", {}, "design.yaml: must be a mapping of fabgen, name, checks, module, material, assembly, fingers, "
-     "simulation, got a list of 0"),
+    ("[]", {}, "design.yaml: must be a mapping of fabgen, name, checks, printer, module, material, assembly, "
+     "fingers, simulation, got a list of 0"),
     ("fabgen: 1\nname: x\n? [a, b]\n: 1\n", {}, "design.yaml: not valid YAML at line 3, column 3: found unhashable key"),
     ("fabgen: 1\nname: !!python/object:os.system x\n", {}, "design.yaml: not valid YAML at line 2"),
     ("fabgen: 1\nname: 2001-13-45\n", {}, "design.yaml: a value cannot be read: month must be in 1..12"),

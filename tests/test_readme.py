@@ -74,3 +74,21 @@ def test_the_limits_section_states_the_limits_the_code_enforces():
     assert row("`f_n` of a trajectory").startswith(f"{low:g} to {high:g}")
     assert row("joint angles `q1..qn`").startswith(f"{-LIMITS.joint_angle_rad:g} to {LIMITS.joint_angle_rad:g}")
     assert f"at most {LIMITS.quoted_chars} characters" in row("a bad value quoted in a message")
+
+
+def test_the_assembly_section_shows_the_sheet_and_its_defaults():
+    """Issue 10: the README shows the assembly sheet (a screenshot in the repository) and explains the fit."""
+    from fabgen.design.assembly import FitSpec
+
+    text = section("Assembly")
+    images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
+    assert images == ["docs/assembly-sheet.png"]
+    data = (ROOT / images[0]).read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+    assert width >= 800 and height > 2 * width  # the whole page, not a thumbnail
+    fit = FitSpec()
+    assert (f"thickness_clearance_mm: {fit.thickness_clearance_mm:g}, width_clearance_mm: "
+            f"{fit.width_clearance_mm:g}, depth_clearance_mm: {fit.depth_clearance_mm:g}") in text
+    for reason in ("slip fit", "zero fit", "ABS shrinks"):
+        assert reason in text

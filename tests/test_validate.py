@@ -11,7 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from fabgen.cli import app
-from fabgen.errors import GeometryError
+from fabgen.errors import GeometryError, ValidationInputError
 from fabgen.pipeline import build, read_tree, validate
 
 from conftest import ROOT, SECOND, SIXTH
@@ -48,12 +48,15 @@ def test_every_part_of_every_template_passes(tmp_path, template):
     checks = {r.check for r in report.results}
     assert {"mesh.closed", "mesh.self_intersection", "dimensions.bounds", "wall.channel",
             "wall.pocket", "wall.anchor", "tendon.path", "tendon.side", "fit.pocket",
-            "motion.collision", "plate.objects", "plate.infill", "plate.layout", "fit.pin", "wall.pin",
-            "label.text", "label.deboss", "mount.screws", "mount.nuts", "wall.mount",
-            "tip.termination"} <= checks
-    # 15 parts, 7 joints, 2 plates, the finger's MuJoCo file and the hand's, and the fit coupon's
-    # two parts and their fit
-    assert len({r.item for r in report.results}) == 15 + 7 + 2 + 2 + 3
+            "motion.collision", "plate.objects", "plate.infill", "plate.settings", "plate.tabs",
+            "plate.layers", "plate.layout", "fit.pin", "wall.pin", "label.text", "label.deboss", "mount.screws",
+            "mount.nuts", "wall.mount", "tip.termination"} <= checks
+    # 15 parts, 7 joints, 6 plate files (TPU, ABS and multi-material, each for PrusaSlicer and for Orca/Cura),
+    # the finger's MuJoCo file and the hand's, and the fit coupon's two parts and their fit
+    assert len({r.item for r in report.results}) == 15 + 7 + 6 + 2 + 3
+    plates = {r.item for r in report.results if r.check == "plate.tabs"}
+    finger = result.solutions[0].finger.name
+    assert plates == {f"{finger}-{kind}{suffix}.3mf" for kind in ("tpu", "multi") for suffix in ("", "-orca")}
 
 
 def test_measured_figures_match_the_geometry(good):
@@ -77,12 +80,15 @@ def test_measured_figures_match_the_geometry(good):
 
 
 def overlay(good, case, tmp_path):
+    """A copy of the good build with the case's files laid over it (and its ``remove`` list gone)."""
     target = tmp_path / "design"
     shutil.copytree(good, target)
     for path in (CORPUS / case).rglob("*"):
         if path.is_file() and path.name != "expect.json":
             destination = target / path.relative_to(CORPUS / case)
             destination.write_bytes(path.read_bytes())
+    for name in json.loads((CORPUS / case / "expect.json").read_text()).get("remove", []):
+        (target / name).unlink()
     return target
 
 
@@ -90,12 +96,19 @@ def overlay(good, case, tmp_path):
 def test_broken_case_is_caught_by_its_own_check(good, good_second, tmp_path, case):
     expect = json.loads((CORPUS / case / "expect.json").read_text())
     base = {"soft-sixthfinger": good, "second-synergy": good_second}[expect["template"]]
-    report = validate(overlay(base, case, tmp_path))
+    folder = overlay(base, case, tmp_path)
+    if expect["exit"] == 2:
+        with pytest.raises(ValidationInputError) as info:
+            validate(folder)
+        assert expect["message"] in str(info.value)
+        return
+    report = validate(folder)
+    assert report.passed == (expect["exit"] == 0), report.failures
     failed = {(r.item, r.check) for r in report.failures}
     for item, check in expect["fails"]:
         assert (item, check) in failed, (case, sorted(failed))
     messages = " ".join(r.measured for r in report.failures if [r.item, r.check] in expect["fails"])
-    assert expect["message"] in messages
+    assert expect["message"] in (messages if expect["fails"] else f"{len(report.results)} checks, 0 failed")
 
 
 def test_corpus_is_what_the_script_makes(good, good_second):
@@ -203,3 +216,99 @@ def test_report_figures_are_finite_or_reported_as_none(good):
     for r in report.results:
         for value in r.figures.values():
             assert math.isfinite(value) or value == math.inf
+
+
+def test_the_readme_states_what_validate_reads():
+    """The README's "What validate reads" table gives the caps the code enforces."""
+    import re
+
+    from fabgen.export.zipread import ZIP_LIMITS
+    from fabgen.validation.files import READ_LIMITS
+
+    text = (ROOT / "README.md").read_text()
+    table = text.split("### What validate reads\n", 1)[1].split("\n## ", 1)[0]
+    rows = dict(re.findall(r"^\| (.+?) \| (.+?) \|$", table, re.M))
+    assert f"at most {READ_LIMITS.entries}, nested at most {READ_LIMITS.depth} deep" in \
+        rows["files and folders below the folder"]
+    assert f"at most {READ_LIMITS.manifest_bytes} bytes" in rows["`manifest.json`"]
+    assert f"at most {READ_LIMITS.stl_bytes} bytes" in rows["a part's STL"]
+    assert f"at most {READ_LIMITS.plate_bytes} bytes" in rows["a plate's 3MF"]
+    assert f"at most {READ_LIMITS.other_bytes} bytes" in rows["a file fabgen writes after the manifest"]
+    assert f"at most {READ_LIMITS.finger_bytes} bytes" in rows["one finger's files together"]
+    zipped = rows["a 3MF's zip entries"]
+    assert f"at most {ZIP_LIMITS.entries} entries" in zipped
+    assert f"at most {ZIP_LIMITS.entry_bytes} bytes" in zipped
+    assert f"together at most {ZIP_LIMITS.total_bytes} bytes" in zipped
+    assert f"at most {ZIP_LIMITS.ratio:g}:1" in zipped
+
+
+def test_files_fabgen_writes_after_the_manifest_are_never_unlisted(tmp_path):
+    """A build with its report and `fabgen report` again: no warning; an extra file is one."""
+    from fabgen.pipeline import report
+
+    built = build(SIXTH, tmp_path, report=True).out_dir
+    report(built)
+    assert validate(built).warnings == ()
+    (built / "sixth" / "report" / "notes.txt").write_text("mine")
+    (built / "notes.txt").write_text("mine")
+    warnings = validate(built).warnings
+    assert [w.split(":")[0] for w in warnings] == ["notes.txt", "sixth/report/notes.txt"]
+    strict = validate(built, strict=True)
+    assert {(r.item, r.check) for r in strict.failures} == {("notes.txt", "files.unlisted"),
+                                                           ("report/notes.txt", "files.unlisted")}
+
+
+def test_a_link_inside_the_folder_is_followed(good, tmp_path):
+    linked = tmp_path / "linked"
+    shutil.copytree(good, linked)
+    part = linked / "sixth" / "parts" / "flexure-01.stl"
+    (linked / "sixth" / "kept.stl").write_bytes(part.read_bytes())
+    part.unlink()
+    part.symlink_to("../kept.stl")
+    report = validate(linked)
+    assert report.passed and [w.split(":")[0] for w in report.warnings] == ["sixth/kept.stl"]
+
+
+def _rewrite_entry(plate, entry: str, edit) -> None:
+    """Rewrite one entry of a 3MF package in place, keeping the others."""
+    import io
+    import zipfile
+
+    source = zipfile.ZipFile(io.BytesIO(plate.read_bytes()))
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as target:
+        for info in source.infolist():
+            data = source.read(info)
+            target.writestr(info, edit(data.decode()).encode() if info.filename == entry else data,
+                            compress_type=zipfile.ZIP_DEFLATED)
+    plate.write_bytes(buffer.getvalue())
+
+
+def test_settings_edited_in_the_file_and_the_manifest_alike_are_still_caught(good, tmp_path):
+    """Issue 9: a flexure's settings are judged against what its stiffness needs, not only against the manifest."""
+    edited = tmp_path / "edited"
+    shutil.copytree(good, edited)
+    folder = edited / "sixth"
+    _rewrite_entry(folder / "sixth-tpu.3mf", "Metadata/Slic3r_PE_model.config",
+                   lambda text: text.replace('key="perimeters" value="1"', 'key="perimeters" value="3"'))
+    document = json.loads((folder / "manifest.json").read_text())
+    for obj in document["plates"][0]["objects"]:
+        obj["settings"]["prusaslicer"]["perimeters"] = "3"
+    (folder / "manifest.json").write_text(json.dumps(document))
+    report = validate(edited)
+    failed = {(r.item, r.check): r.measured for r in report.failures}
+    assert set(failed) == {("sixth-tpu.3mf", "plate.settings")}, sorted(failed)
+    assert "flexure-01 prusaslicer (manifest) perimeters = '3', not '1'" in failed["sixth-tpu.3mf", "plate.settings"]
+
+
+def test_a_first_layer_thinner_than_the_flexure_layers_is_caught(good, tmp_path):
+    edited = tmp_path / "edited"
+    shutil.copytree(good, edited)
+    _rewrite_entry(edited / "sixth" / "sixth-multi.3mf", "Metadata/Slic3r_PE.config",
+                   lambda text: text.replace("; first_layer_height = 0.25", "; first_layer_height = 0.2"))
+    _rewrite_entry(edited / "sixth" / "sixth-tpu-orca.3mf", "Metadata/project_settings.config",
+                   lambda text: text.replace('"initial_layer_print_height": "0.25"',
+                                             '"initial_layer_print_height": "0.2"'))
+    failed = {(r.item, r.check): r.measured for r in validate(edited).failures}
+    assert failed == {("sixth-multi.3mf", "plate.layers"): "plate config: first_layer_height = '0.2'",
+                      ("sixth-tpu-orca.3mf", "plate.layers"): "plate config: initial_layer_print_height = '0.2'"}

@@ -13,6 +13,7 @@ The file (lengths in mm, forces in N, angles in rad)::
     fabgen: 1
     name: soft-sixthfinger
     checks: {min_wall_mm: 0.8}     # printability limits that build and validate enforce
+    printer: {nozzle_mm: 0.4, layer_step_mm: 0.05, bed_mm: [200, 200]}   # see .printer
     module:                        # defaults for every module
       flexure: {length_mm: 13, thickness_mm: 2.5, width_mm: 21, tab_mm: 4}
       link:    {length_mm: 14, height_mm: 16, width_mm: 25}
@@ -48,7 +49,9 @@ from ..enums import DesignMethod, InfillMapping, Match, Routing, ScaleMode, Tend
 from ..errors import DesignError
 from ..materials import BUILTIN_TABLES, builtin_table, parse_table
 from .assembly import AssemblySpec, FitSpec, parse_assembly, refuse_moved
+from .consistency import check_finger, check_module
 from .fields import choice, count, mapping, name, number, quoted, record, shown
+from .printer import PrinterSpec, check_bed, flexure_layers, parse_printer, thickness_field
 from .reading import load_yaml, read_text
 from .simulation import (MountSpec, SimulationSpec, check_nesting, hinges_for, mount_of,
                          parse_mount, parse_simulation)
@@ -66,44 +69,8 @@ def _module(raw: Any, base: ModuleSpec, where: str, min_wall_mm: float, fit: Fit
         link=record(LinkSpec, base.link, raw.get("link"), f"{where}.link"),
         tendon=record(TendonSpec, base.tendon, raw.get("tendon"), f"{where}.tendon"),
     )
-    _check_module(module, where, min_wall_mm, fit)
+    check_module(module, where, min_wall_mm, fit)
     return module
-
-
-def _check_module(m: ModuleSpec, where: str, min_wall_mm: float, fit: FitSpec) -> None:
-    """Relations between fields that the geometry needs, walls of at least ``min_wall_mm``."""
-    f, k, t = m.flexure, m.link, m.tendon
-    side, across, deeper = fit.width_clearance_mm, fit.thickness_clearance_mm, fit.depth_clearance_mm
-    if f.width_mm + 2 * side >= k.width_mm:
-        raise DesignError(f"{where}.link.width_mm", (
-            f"must exceed the flexure pocket ({f.width_mm:g} + 2 × {side:g} mm), "
-            f"got {k.width_mm:g}"))
-    if f.thickness_mm / 2 + across >= t.offset_mm - t.channel_diameter_mm / 2:
-        raise DesignError(f"{where}.tendon.offset_mm", (
-            f"the tendon channel must clear the flexure pocket: need > "
-            f"{f.thickness_mm / 2 + across + t.channel_diameter_mm / 2:g}, "
-            f"got {t.offset_mm:g}"))
-    if t.offset_mm + t.channel_diameter_mm / 2 + t.chamfer_mm >= k.height_mm / 2:
-        raise DesignError(f"{where}.link.height_mm", (
-            f"must leave a wall outside the tendon channel: need > "
-            f"{2 * (t.offset_mm + t.channel_diameter_mm / 2 + t.chamfer_mm):g}, got {k.height_mm:g}"))
-    if k.length_mm <= 2 * (f.tab_mm + deeper):
-        raise DesignError(f"{where}.link.length_mm", (
-            f"must be longer than two flexure pockets (2 × {f.tab_mm + deeper:g} mm),"
-            f" got {k.length_mm:g}"))
-    walls = (
-        ("link.width_mm", (k.width_mm - f.width_mm) / 2 - side,
-         "the wall beside the flexure pocket"),
-        ("link.height_mm", k.height_mm / 2 - t.offset_mm - t.channel_diameter_mm / 2,
-         "the wall outside the tendon channel"),
-        ("tendon.offset_mm", t.offset_mm - t.channel_diameter_mm / 2 - t.chamfer_mm
-         - f.thickness_mm / 2 - across,
-         "the wall between the tendon channel's mouth and the flexure pocket"),
-    )
-    for field, wall, what in walls:
-        if wall < min_wall_mm:
-            raise DesignError(f"{where}.{field}", (
-                f"{what} is {wall:.3g} mm, thinner than checks.min_wall_mm = {min_wall_mm:g}"))
 
 
 def _material(raw: Any, base_dir: Path) -> MaterialSpec:
@@ -166,7 +133,7 @@ def _actuation(raw: Any, where: str) -> ActuationSpec:
 
 
 def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
-            min_wall_mm: float, fit: FitSpec) -> FingerSpec:
+            min_wall_mm: float, fit: FitSpec, printer: PrinterSpec) -> FingerSpec:
     where = f"fingers[{index}]"
     raw = mapping(raw, where, ("name", "modules", "module", "routing", "tendon_model",
                                "actuation", "target", "design_method", "match", "mount"))
@@ -176,13 +143,18 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
     target_raw = mapping(raw.get("target"), f"{where}.target", ("joint_trajectory", "fingertip_trajectory"))
     if len(target_raw) != 1:
         raise DesignError(f"{where}.target", "must give exactly one of joint_trajectory or fingertip_trajectory")
+    listed = isinstance(raw.get("modules"), list)
     spec = FingerSpec(
         name=finger_name, field=where, modules=modules, base_link=finger_module.link,
+        module_fields=tuple(f"{where}.modules[{i}]" if listed else f"{where}.module"
+                            for i in range(len(modules))),
         routing=_routing(raw.get("routing", Routing.AUTO.value), f"{where}.routing", len(modules)),
         tendon_model=choice(raw.get("tendon_model", TendonModel.EXACT.value), f"{where}.tendon_model",
                             TendonModel),
         actuation=_actuation(raw.get("actuation"), f"{where}.actuation"), target=None,
+        flexure_layers=flexure_layers(printer, modules[0].flexure.thickness_mm, thickness_field(raw, where)),
         mount=parse_mount(raw.get("mount"), f"{where}.mount"))
+    check_bed(printer, spec)
     if "joint_trajectory" in target_raw:
         for key in ("design_method", "match"):
             if key in raw:
@@ -206,7 +178,7 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
 def parse_design(text: str, path: Path) -> Design:
     """Validate the text of a design file; relative paths resolve against ``path``'s folder."""
     raw = load_yaml(text, path.name)
-    top = ("fabgen", "name", "checks", "module", "material", "assembly", "fingers", "simulation")
+    top = ("fabgen", "name", "checks", "printer", "module", "material", "assembly", "fingers", "simulation")
     if raw is not None and not isinstance(raw, dict):
         raise DesignError("", f"{path.name}: must be a mapping of {', '.join(top)}, got {shown(raw)}")
     raw = mapping(raw, "", top)
@@ -217,6 +189,7 @@ def parse_design(text: str, path: Path) -> Design:
     design_name = name(raw.get("name"), "name")
     checks = mapping(raw.get("checks"), "checks", ("min_wall_mm",))
     min_wall = number(checks.get("min_wall_mm", 0.8), "checks.min_wall_mm", *LIMITS.length_mm, unit=" mm")
+    printer = parse_printer(raw.get("printer"))
     assembly = parse_assembly(raw.get("assembly"))
     defaults = _module(raw.get("module"), ModuleSpec(), "module", min_wall, assembly.fit)
     material = _material(raw.get("material"), path.parent)
@@ -224,8 +197,10 @@ def parse_design(text: str, path: Path) -> Design:
     if not isinstance(fingers_raw, list):
         raise DesignError("fingers", f"must be a list of fingers, got {shown(fingers_raw)}")
     count(len(fingers_raw), "fingers", 1, LIMITS.fingers, "fingers")
-    fingers = tuple(_finger(f, i, defaults, path.parent, min_wall, assembly.fit)
+    fingers = tuple(_finger(f, i, defaults, path.parent, min_wall, assembly.fit, printer)
                     for i, f in enumerate(fingers_raw))
+    for finger in fingers:
+        check_finger(finger, min_wall, assembly)
     seen: set[str] = set()
     for i, finger in enumerate(fingers):
         if finger.name in seen:
@@ -234,7 +209,8 @@ def parse_design(text: str, path: Path) -> Design:
     simulation = parse_simulation(raw.get("simulation"))
     check_nesting(fingers, simulation)
     return Design(name=design_name, path=path, sha256=sha256(text), material=material,
-                  fingers=fingers, min_wall_mm=min_wall, simulation=simulation, assembly=assembly)
+                  fingers=fingers, min_wall_mm=min_wall, simulation=simulation, assembly=assembly,
+                  printer=printer)
 
 
 def load_design(path: str | Path) -> Design:
@@ -245,6 +221,6 @@ def load_design(path: str | Path) -> Design:
 
 __all__ = ["ActuationSpec", "AssemblySpec", "Design", "FORMAT_VERSION", "FingerSpec", "FingertipTrajectory",
            "FlexureSpec", "JointTrajectory", "LIMITS", "Limits", "LinkSpec", "MaterialSpec",
-           "ModuleSpec", "MountSpec", "REST_TIP_TOLERANCE_MM", "SimulationSpec", "TendonSpec",
+           "ModuleSpec", "MountSpec", "PrinterSpec", "REST_TIP_TOLERANCE_MM", "SimulationSpec", "TendonSpec",
            "hinges_for", "mount_of", "load_design", "parse_design",
            "parse_fingertip_trajectory", "parse_joint_trajectory", "straight_length_mm"]

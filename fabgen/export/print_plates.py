@@ -31,6 +31,7 @@ from fabgen.errors import ExportError
 from fabgen.export.plate import PlateItem, layout_plates, tab_modifiers
 from fabgen.export.print_intent import PrintIntent, flexure_intent, tab_intent
 from fabgen.export.print_process import ABS_BRIM_MM, MULTI_EXTRUDERS, plate_gap_mm
+from fabgen.export.zipread import ZIP_LIMITS
 
 WIPE_TOWER_DEPTH_MM = 40.0
 """Strip along the back of the bed kept free for the wipe tower on a multi-material plate."""
@@ -47,9 +48,12 @@ class PlatePart:
         name: File stem, e.g. ``"flexure-03"``.
         vertices_mm, faces: The mesh.
         material: ``"TPU"`` (a flexure) or ``"ABS"`` (a link).
-        infill_pct: A flexure's designed infill.
+        infill_pct: A flexure's designed infill; an ABS part's own, when it
+            must not take the plate's (a calibration lever prints solid).
         shape: A flexure's ``length_mm``, ``tab_mm``, ``thickness_mm`` and
             ``width_mm`` (``FlexureShape`` as a dict), for its tabs.
+        orientation: How it lies (:func:`fabgen.export.plate.layout_plates`);
+            None: its material's :data:`ORIENTATION` (a crossing link lies on its side).
     """
 
     name: str
@@ -58,6 +62,11 @@ class PlatePart:
     material: str
     infill_pct: float | None = None
     shape: Mapping[str, float] | None = None
+    orientation: str | None = None
+
+    @property
+    def lies(self) -> str:
+        return self.orientation or ORIENTATION["TPU" if self.material == "TPU" else "ABS"]
 
 
 def abs_intent(layer_height_mm: float | None = None, extruder: int | None = None) -> PrintIntent:
@@ -91,19 +100,27 @@ def tpu_plates(parts: Sequence[PlatePart], *, layer_height_mm: float, nozzle_mm:
     """The flexures flat, each with its whole intent and solid tabs, on numbered plates."""
     _check_materials(parts, {"TPU"}, plate_name)
     settings = {p.name: _flexure(p, layer_height_mm, nozzle_mm, None, tabs) for p in parts}
-    return layout_plates([(p.name, p.vertices_mm, p.faces) for p in parts], ORIENTATION["TPU"],
+    laid = layout_plates([(p.name, p.vertices_mm, p.faces) for p in parts], ORIENTATION["TPU"],
                          infill_pct={p.name: p.infill_pct for p in parts},
                          intent={n: s[0] for n, s in settings.items()},
                          modifiers={n: s[1] for n, s in settings.items()}, bed_mm=bed_mm, gap_mm=gap_mm,
                          plate_name=plate_name)
+    return readable_plates(laid)
 
 
 def abs_plates(parts: Sequence[PlatePart], *, bed_mm: tuple[float, float] = (200.0, 200.0),
                gap_mm: float | None = None, plate_name: str = "abs") -> tuple[tuple[PlateItem, ...], ...]:
-    """The links upright (channels vertical), brims apart, on numbered plates (settings: the plate's)."""
+    """The links upright (channels vertical) or as each part says, brims apart, on numbered plates.
+
+    Their settings are the plate's; a part with its own ``infill_pct`` gets
+    the ABS intent at that infill.
+    """
     _check_materials(parts, {"ABS"}, plate_name)
-    return layout_plates([(p.name, p.vertices_mm, p.faces) for p in parts], ORIENTATION["ABS"], bed_mm=bed_mm,
-                         gap_mm=plate_gap_mm(ABS_BRIM_MM) if gap_mm is None else gap_mm, plate_name=plate_name)
+    own = {p.name: abs_intent().with_(infill_pct=p.infill_pct) for p in parts if p.infill_pct is not None}
+    laid = layout_plates([(p.name, p.vertices_mm, p.faces) for p in parts], {p.name: p.lies for p in parts},
+                         bed_mm=bed_mm, gap_mm=plate_gap_mm(ABS_BRIM_MM) if gap_mm is None else gap_mm,
+                         plate_name=plate_name, intent=own or None)
+    return readable_plates(laid)
 
 
 def multi_material_plates(parts: Sequence[PlatePart], *, layer_height_mm: float, nozzle_mm: float = 0.4,
@@ -130,10 +147,49 @@ def multi_material_plates(parts: Sequence[PlatePart], *, layer_height_mm: float,
                                                                 extruders["TPU"], tabs)
         else:
             intents[part.name] = abs_intent(layer_height_mm, extruders[part.material])
-    return layout_plates([(p.name, p.vertices_mm, p.faces) for p in ordered],
-                         {p.name: ORIENTATION["TPU" if p.material == "TPU" else "ABS"] for p in ordered},
+            if part.infill_pct is not None:
+                intents[part.name] = intents[part.name].with_(infill_pct=part.infill_pct)
+    laid = layout_plates([(p.name, p.vertices_mm, p.faces) for p in ordered], {p.name: p.lies for p in ordered},
                          intent=intents, modifiers=modifiers, bed_mm=(bed[0], bed[1] - WIPE_TOWER_DEPTH_MM),
                          gap_mm=plate_gap_mm(ABS_BRIM_MM) if gap_mm is None else gap_mm, plate_name=plate_name)
+    return readable_plates(laid)
+
+
+#: the most bytes fabgen's 3MF writer spends on one vertex, one triangle and one object besides its mesh
+#: (its metadata); measured on fabgen's plates: 70 and 44 bytes on average (tests/test_plates.py)
+MODEL_BYTES_PER_VERTEX, MODEL_BYTES_PER_TRIANGLE, MODEL_BYTES_PER_OBJECT = 80, 60, 8192
+#: the share of what ``fabgen validate`` reads of one 3MF entry (ZIP_LIMITS.entry_bytes) a plate's model may fill
+MODEL_SHARE = 0.75
+
+
+def model_bytes(item: PlateItem) -> int:
+    """At most how many bytes ``item`` takes in a plate's ``3D/3dmodel.model`` (its modifiers too)."""
+    meshes = [(item.vertices_mm, item.faces)] + [(m.vertices_mm, m.faces) for m in item.modifiers]
+    return MODEL_BYTES_PER_OBJECT * len(meshes) + sum(
+        MODEL_BYTES_PER_VERTEX * len(v) + MODEL_BYTES_PER_TRIANGLE * len(f) for v, f in meshes)
+
+
+def readable_plates(plates: Sequence[Sequence[PlateItem]], entry_bytes: int = ZIP_LIMITS.entry_bytes
+                    ) -> tuple[tuple[PlateItem, ...], ...]:
+    """Each plate split, in order, where its model would pass :data:`MODEL_SHARE` of ``entry_bytes``.
+
+    Labels and pin holes make a flexure about 1850 triangles: a bed of 64
+    would write an 8 MB model, which ``fabgen validate`` refuses to inflate
+    (its cap on one zip entry). The parts keep their places on the bed.
+    """
+    out: list[tuple[PlateItem, ...]] = []
+    for items in plates:
+        chunk: list[PlateItem] = []
+        size = 0
+        for item in items:
+            bytes_ = model_bytes(item)
+            if chunk and size + bytes_ > MODEL_SHARE * entry_bytes:
+                out.append(tuple(chunk))
+                chunk, size = [], 0
+            chunk.append(item)
+            size += bytes_
+        out.append(tuple(chunk))
+    return tuple(out)
 
 
 def wipe_tower_position_mm(bed_mm: tuple[float, float] = (200.0, 200.0)) -> dict[str, str]:

@@ -28,15 +28,7 @@ import numpy as np
 from manifold3d import Manifold
 
 from .measure import transform_points
-
-#: how much wider than the tendon the printed bore must stay clear. A braided 1 mm line varies by
-#: about ±5 % (0.05 mm), and on a tuned FDM printer a perimeter's outer edge lands within about
-#: 0.05 mm of its sliced contour on each side (0.1 mm on a diameter): 0.15 mm in all. The kinked
-#: channel printed upright (1.11 mm clear for a 1 mm line, field facts) fails it; the smooth,
-#: layer-stretched teardrop passes with its design clearance to spare.
-BORE_MARGIN_MM = 0.15
-#: spacing of the route's samples in :func:`clear_bore_mm` (its figure is this much on the safe side)
-BORE_SPACING_MM = 0.02
+from .shapes import BORE_MARGIN_MM, BORE_SPACING_MM  # noqa: F401  (kept in shapes: the design stage reads them)
 
 
 @dataclass(frozen=True, eq=False)

@@ -78,8 +78,13 @@ def _label_em(text: str, width_mm: float, height_mm: float, arrow_mm: float, whe
 
 
 def infill_text(infill_pct: float) -> str:
-    """A flexure's infill as its label says it: ``35%``, ``35.5%``."""
-    return f"{infill_pct:g}%"
+    """A flexure's infill as its label says it, to 0.1 %: ``35%``, ``35.5%``.
+
+    A label tells the flexures apart (with the joint number); the exact value
+    is the plate's and the manifest's. A step of 0.00001 % would otherwise
+    print ``35.46291%``, which no 4 mm tab holds legibly.
+    """
+    return f"{round(infill_pct, 1):g}%"
 
 
 def flexure_labels(joint: int, infill_pct: float, length_mm: float, tab_mm: float, thickness_mm: float,

@@ -16,20 +16,28 @@ from .mesh import MeshTopology, mesh_topology
 from .parts import tube
 
 _RAY_EPS = 1e-9
+#: ray-face pairs tested in one batch by :func:`ray_hits` (about 6 MB per R × F × 3 array)
+RAY_FACE_PAIRS = 1 << 18
 
 
 def ray_hits(vertices: np.ndarray, faces: np.ndarray, origins, directions) -> list[np.ndarray]:
     """Per ray, the sorted distances at which it crosses the surface (Möller–Trumbore).
 
-    ``origins`` and ``directions`` are (R, 3) (or one ray, (3,)); all rays are
-    tested against all faces at once (an R × F array), so a part's wall and fit
-    probes cost one call. Hits closer than 1e-6 mm to each other (a ray
+    ``origins`` and ``directions`` are (R, 3) (or one ray, (3,)); rays are
+    tested against all faces at once (an R × F array, in batches of
+    :data:`RAY_FACE_PAIRS`), so a part's wall and fit probes cost one call. Hits closer than 1e-6 mm to each other (a ray
     through a shared edge) count once.
     """
     o = np.atleast_2d(np.asarray(origins, dtype=float))
     d = np.atleast_2d(np.asarray(directions, dtype=float))
     o, d = np.broadcast_arrays(o, d)
     d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    # rays in batches of at most RAY_FACE_PAIRS ray-face pairs: a few R × F × 3 arrays at a time
+    # (a dense 1 MiB STL has 20 000 faces; all probes of one part at once took over 300 MB)
+    step = max(1, RAY_FACE_PAIRS // max(len(faces), 1))
+    if len(o) > step:
+        return [hits for start in range(0, len(o), step)
+                for hits in ray_hits(vertices, faces, o[start:start + step], d[start:start + step])]
     v0 = vertices[faces[:, 0]]
     e1, e2 = vertices[faces[:, 1]] - v0, vertices[faces[:, 2]] - v0
     p = np.cross(d[:, None, :], e2[None, :, :])  # R × F × 3

@@ -14,11 +14,8 @@ from fabgen.errors import GeometryError
 from fabgen.geometry.channel import channel_path_mm, channel_section, section_polygon, trumpet_profile_mm
 from fabgen.geometry.features import PIN_FLANK_DEG, Label, pin_positions_mm
 from fabgen.geometry.mesh import Part, canonical_order, check_part, make_part
-from fabgen.geometry.shapes import (FlexureShape, LinkShape, flexure_expected_volume_mm3,
+from fabgen.geometry.shapes import (CIRCULAR_SEGMENTS, FlexureShape, LinkShape, flexure_expected_volume_mm3,
                                     link_expected_volume_mm3)
-
-CIRCULAR_SEGMENTS = 32
-"""Facets per circle; fixed so that output is deterministic."""
 
 OVERSHOOT_MM = 0.5
 """How far every cutter reaches past the face it opens on, so no cut is coplanar with a face."""

@@ -30,6 +30,7 @@ from fabgen.manifest.records import (FRAME, ActuationRecord, AssemblyStep, BomIt
                                     PlateObject, PlateRecord, PlateRef, PlayRecord, PredictionRecord,
                                     RulerCheck, RulerPoint, StiffnessSpread, TendonRecord,
                                     coupon_parts, frozen)
+from fabgen.manifest.records import PlateModifier, PrinterRecord, TableProvenance  # issue 9: print fidelity
 
 __all__ = ["ActuationRecord", "AssemblyStep", "BomItem", "ChecksRecord", "LengthTerm", "PlayRecord",
            "RulerCheck", "RulerPoint", "coupon_parts", "DesignMethodRecord", "DesignRecord", "ErrorMetrics",
@@ -38,3 +39,4 @@ __all__ = ["ActuationRecord", "AssemblyStep", "BomItem", "ChecksRecord", "Length
            "MaterialRecord", "Matrix4", "MetricsRecord", "PartRecord", "PlateObject", "PlateRecord",
            "PlateRef", "PredictionRecord", "SHAPE_KINDS", "StiffnessSpread", "TendonRecord", "frozen",
            "manifest_json", "read_manifest", "record_fields", "to_json"]
+__all__ += ["PlateModifier", "PrinterRecord", "TableProvenance"]

@@ -14,18 +14,22 @@ validate`` runs them on a folder.
 - :mod:`.plates`: per 3MF plate (``plate.*``);
 - :mod:`.assembly`: that the parts go together (``fit.pin``, ``wall.pin``,
   ``label.*``, ``mount.*``, ``tip.termination``, and ``tendon.path``'s bore as printed);
-- :mod:`.simulation`: the MuJoCo files (``simulation.*``).
+- :mod:`.simulation`: the MuJoCo files (``simulation.*``);
+- :mod:`.files`: what validate reads of a folder, within which caps, and the
+  files no manifest lists (a warning; ``files.unlisted`` with ``strict``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, Mapping
+from typing import Callable, Iterable, Mapping
 
 import numpy as np
 
 from ..errors import FabgenError, ValidationInputError
 from .assembly import coupon_checks, part_checks, pin_fit_check
+from ..manifest import read_manifest
+from .files import READ_LIMITS, known_files, open_build, unlisted, written_beside
 from .joints import fit_check, motion_check
 from .model import CONTACT_VOLUME_MM3, DIMENSION_TOLERANCE_FRAC, FIT_TOLERANCE_MM, load_finger
 from .parts import dimension_checks, mesh_checks, tendon_checks, wall_checks
@@ -54,6 +58,7 @@ class CheckResult:
 @dataclass(frozen=True)
 class ValidationReport:
     results: tuple[CheckResult, ...]
+    warnings: tuple[str, ...] = ()  # e.g. a file in a finger's folder that its manifest does not list
 
     @property
     def failures(self) -> tuple[CheckResult, ...]:
@@ -69,7 +74,8 @@ class ValidationReport:
 
     def as_dict(self) -> dict:
         return {"passed": self.passed, "checks": len(self.results),
-                "failures": len(self.failures), "results": [r.as_dict() for r in self.ordered()]}
+                "failures": len(self.failures), "warnings": list(self.warnings),
+                "results": [r.as_dict() for r in self.ordered()]}
 
 
 def _result(finger: str, item: str, row: tuple) -> CheckResult:
@@ -85,24 +91,62 @@ def finger_prefixes(files: Mapping[str, bytes]) -> tuple[str, ...]:
 
 
 def validate_files(files: Mapping[str, bytes],
-                   progress: Callable[[str, int, int], None] | None = None) -> ValidationReport:
-    """Run every check on a build's files (paths relative to the design's output folder)."""
+                   progress: Callable[[str, int, int], None] | None = None, *,
+                   listing: Iterable[str] | None = None, strict: bool = False) -> ValidationReport:
+    """Run every check on a build's files (paths relative to the design's output folder).
+
+    ``listing``: every file found in the folder (read or not); one that no
+    manifest lists and fabgen does not write (:mod:`.files`) is a warning, or
+    with ``strict`` a failed ``files.unlisted`` check.
+    """
     prefixes = finger_prefixes(files)
     if not prefixes:
         raise ValidationInputError("no manifest.json found: not a fabgen build output")
+    manifests = {p: read_manifest(files[f"{p}manifest.json"], f"{p}manifest.json") for p in prefixes}
     results: list[CheckResult] = []
     for prefix in prefixes:
-        results += _finger_results(prefix, files, progress)
-    return ValidationReport(tuple(results))
+        results += _finger_results(prefix, manifests[prefix], files, progress)
+    return _with_unlisted(results, listing or (), manifests, strict)
 
 
-def _finger_results(prefix: str, files: Mapping[str, bytes],
+def validate_folder(folder, progress: Callable[[str, int, int], None] | None = None,
+                    strict: bool = False) -> ValidationReport:
+    """:func:`validate_files` on a folder on disk, reading one finger at a time (:mod:`.files`)."""
+    build = open_build(folder)
+    if not build.prefixes:
+        raise ValidationInputError(f"{build.root}: no manifest.json found: not a fabgen build output")
+    results: list[CheckResult] = []
+    manifests = {}
+    for finger in build.fingers():
+        results += _finger_results(finger.prefix, finger.manifest, finger.files, progress)
+        manifests[finger.prefix] = finger.manifest
+    return _with_unlisted(results, build.listing, manifests, strict)
+
+
+def _with_unlisted(results: list[CheckResult], listing: Iterable[str], manifests: Mapping,
+                   strict: bool) -> ValidationReport:
+    """The report, with a warning (or with ``strict`` a failed check) per unlisted file."""
+    known = {prefix: known_files(m) for prefix, m in manifests.items()}
+    warnings = []
+    for prefix, name in unlisted(listing, known, written_beside(manifests.values())):
+        finger = manifests[prefix].finger if prefix in manifests else ""
+        where = "its manifest does not list it" if prefix in manifests else \
+            "it is in no finger's folder and not a file fabgen writes"
+        if strict:
+            results.append(CheckResult(finger, name[len(prefix):], "files.unlisted", False, where,
+                                       "every file listed by its finger's manifest or written by fabgen"))
+        else:
+            warnings.append(f"{name}: {where} (not checked; --strict makes this a failure)")
+    return ValidationReport(tuple(results), tuple(warnings))
+
+
+def _finger_results(prefix: str, manifest, files: Mapping[str, bytes],
                     progress: Callable[[str, int, int], None] | None) -> list[CheckResult]:
     """Every check of one finger: its parts, its joints and its plates."""
     from ..geometry.shapes import LinkShape, channel_sides
     from ..manifest import coupon_parts
 
-    manifest, parts = load_finger(prefix, files)
+    parts = load_finger(prefix, files, manifest)
     finger, sides, n = manifest.finger, manifest.sides, manifest.modules
     links = [parts[p.stem] for p in manifest.link_parts]
     flexures = [parts[p.stem] for p in manifest.flexure_parts]
@@ -132,13 +176,15 @@ def _finger_results(prefix: str, files: Mapping[str, bytes],
     if coupon:
         results += [_result(finger, "fit-coupon", row)
                     for row in coupon_checks(parts[coupon[0].stem], parts[coupon[1].stem])]
+    for part in parts.values():  # the plates compare meshes, not solids: free manifold3d's copies first
+        part.__dict__.pop("solid", None)
     infill = {j.plate.object: j.infill_pct for j in manifest.joints}
     for plate in manifest.plates:
         path = f"{prefix}{plate.file}"
         if path not in files:
             raise ValidationInputError(f"{path}: listed in the manifest but missing")
         try:
-            rows = list(plate_checks(plate, files[path], parts, infill))
+            rows = list(plate_checks(plate, files[path], parts, infill, manifest.printer))
         except FabgenError as error:
             rows = [("plate.objects", False, str(error), "a readable 3MF package", {})]
         results += [_result(finger, plate.file, row) for row in rows]
@@ -149,5 +195,5 @@ def _finger_results(prefix: str, files: Mapping[str, bytes],
     return results
 
 
-__all__ = ["CONTACT_VOLUME_MM3", "DIMENSION_TOLERANCE_FRAC", "FIT_TOLERANCE_MM", "CheckResult",
-           "ValidationReport", "finger_prefixes", "validate_files"]
+__all__ = ["CONTACT_VOLUME_MM3", "DIMENSION_TOLERANCE_FRAC", "FIT_TOLERANCE_MM", "READ_LIMITS",
+           "CheckResult", "ValidationReport", "finger_prefixes", "validate_files", "validate_folder"]

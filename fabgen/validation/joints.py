@@ -20,10 +20,11 @@ def _pocket_size(part: FingerPart, proximal: bool) -> tuple[float, float, float]
 
     x_face = 0.0 if proximal else part.shape.length_mm
     inward = 1.0 if proximal else -1.0
-    centre = (x_face + inward * 0.5, 0.0, 0.0)
+    into = min(0.5, part.shape.pocket_depth_mm / 2)  # inside even the shallowest pocket
+    centre = (x_face + inward * into, 0.0, 0.0)
     rays = ((0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1), (inward, 0, 0))
     up, down, left, right, ahead = free_distances_mm(part.vertices, part.faces, centre, rays)
-    return up + down, left + right, 0.5 + ahead
+    return up + down, left + right, into + ahead
 
 
 def fit_check(flexure: FingerPart, links: tuple[FingerPart, ...]) -> tuple:
@@ -34,17 +35,19 @@ def fit_check(flexure: FingerPart, links: tuple[FingerPart, ...]) -> tuple:
     lo, hi = flexure.vertices.min(axis=0), flexure.vertices.max(axis=0)
     thickness, width = hi[1] - lo[1], hi[2] - lo[2]
     tab = ((hi[0] - lo[0]) - flexure.shape.length_mm) / 2
-    s = links[-1].shape
-    clearance = (s.thickness_fit_mm, s.pocket_clearance_mm, s.depth_fit_mm)  # thickness, width, depth
     worst, measured = 0.0, []
     for link, proximal in zip(links, (False, True) if len(links) == 2 else (True,)):
         pt, pw, pd = _pocket_size(link, proximal)
+        s = link.shape  # each link's pockets follow its own module: thickness, width, depth
+        clearance = (s.thickness_fit_mm, s.pocket_clearance_mm, s.depth_fit_mm)
         gaps = ((pt - thickness) / 2, (pw - width) / 2, pd - tab)
         measured.append(f"{link.stem}: " + "/".join(f"{g:.3f}" for g in gaps))
         worst = max(worst, max(abs(g - c) for g, c in zip(gaps, clearance)))
     return ("fit.pocket", worst <= FIT_TOLERANCE_MM,
             "clearance thickness/width/depth " + "; ".join(measured) + " mm",
-            "/".join(f"{c:g}" for c in clearance) + f" ± {FIT_TOLERANCE_MM:g} mm",
+            " and ".join(sorted({"/".join(f"{c:g}" for c in (link.shape.thickness_fit_mm,
+                                link.shape.pocket_clearance_mm, link.shape.depth_fit_mm)) for link in links}))
+            + f" ± {FIT_TOLERANCE_MM:g} mm",
             {"worst_deviation_mm": worst})
 
 
