@@ -77,6 +77,13 @@ class TendonModel(TextEnum):
     LINEAR = "linear"
 
 
+class Branch(TextEnum):
+    """Which way the tendon slides in its channels (the capstan friction's sign)."""
+
+    FLEXING = "flexing"  # pulled: friction lowers the tension toward the tip
+    EXTENDING = "extending"  # let out: friction raises it
+
+
 class ScaleMode(TextEnum):
     """How Remark 1's free scale is fixed."""
 
@@ -131,5 +138,5 @@ class PrintMaterial(TextEnum):
     ABS = "ABS"
 
 
-__all__ = ["ChannelKind", "DesignMethod", "InfillMapping", "Match", "PartRole", "PrintMaterial",
+__all__ = ["Branch", "ChannelKind", "DesignMethod", "InfillMapping", "Match", "PartRole", "PrintMaterial",
            "Routing", "ScaleMode", "Side", "Slicer", "TendonModel", "TextEnum"]

@@ -180,7 +180,7 @@ def test_material_range_error_names_the_joints(design_copy, tmp_path):
     force = np.linspace(0, 1, 5)
     from fabgen.mechanics.chain import Chain
     from fabgen.mechanics.statics import solve_joint_angles_rad
-    q = solve_joint_angles_rad(Chain.of(13.0, 6.0, 14.0, n_joints=2), np.array([2.0, 40.0]), np.ones(2), force)
+    q = solve_joint_angles_rad(Chain.of(13.0, 6.0, 14.0, n_joints=2), np.array([3.0, 60.0]), np.ones(2), force)
     rows = ["f_n,q1,q2"] + [f"{f},{a},{b}" for f, (a, b) in zip(force, q)]
     (tmp_path / "wide.csv").write_text("\n".join(rows) + "\n")
     with pytest.raises(SolveError, match=r"fingers\[0\]: stiffness ratios span 20x \(joint 1 to joint 2\)"):

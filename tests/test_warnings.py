@@ -29,8 +29,9 @@ RUNS = {
                     "solve", 2),
     "huge tip force": (FINGERTIP, {"first-synergy-fingertip.csv": "[[0,189,0],[1.0e+300,180,10],[1.0e+308,60,40]]"},
                        "solve", 2),
+    # a 0.01 mm flexure bent as the target asks has a radius far below h: eq. (10) fails (exit 2)
     "shortest flexure": (TEMPLATES / "soft-sixthfinger.yaml", {"length_mm: 13": "length_mm: 0.01"},
-                         "solve", 0),
+                         "solve", 2),
 }
 
 

@@ -21,10 +21,18 @@ end of arc ``j``; everything distal of ``E_j`` turns rigidly with ``q_j``, so::
 
 ``c`` and ``c'`` are 0/0 at ``q = 0``: ``c`` is written with ``sinc``, which is
 exact there, and ``c'`` uses its Taylor series below ``|q| < TOLERANCES.series_rad``.
+
+The chain also carries what the statics need beyond the kinematics: the range in
+which the model holds (:attr:`Chain.angle_limit_rad`: eq. 10's geometry needs the
+flexure's radius ``l / q`` above ``h``, and the links first touch at
+``touch_angle_rad``), and the tendon's friction in its channels (the capstan
+model of :mod:`.friction`: ``friction_mu`` and each link's channel turning when
+it crosses the mid-plane, ``crossing_turn_rad``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,12 +86,13 @@ def _joint_count(values, n_joints: int | None) -> int:
     return sizes.pop()
 
 
-def _read_only(value, name: str, n: int, minimum: float, strict: bool) -> np.ndarray:
+def _read_only(value, name: str, n: int, minimum: float, strict: bool,
+               finite: bool = True) -> np.ndarray:
     array = np.array(np.broadcast_to(np.asarray(value, dtype=float), (n,)) if np.ndim(value) == 0
                      else np.asarray(value, dtype=float))
     if array.shape != (n,):
         raise SolveError("", f"{name} has {array.size} values for {n} joints")
-    if not np.all(np.isfinite(array)):
+    if np.any(np.isnan(array)) or (finite and not np.all(np.isfinite(array))):
         raise SolveError("", f"{name} has non-finite values")
     low = array <= minimum if strict else array < minimum
     if np.any(low):
@@ -96,20 +105,42 @@ def _read_only(value, name: str, n: int, minimum: float, strict: bool) -> np.nda
 
 @dataclass(frozen=True, eq=False)
 class Chain:
-    """Planar finger chain: flexure i is a circular arc of length l_i turning by q_i, link i rigid."""
+    """Planar finger chain: flexure i is a circular arc of length l_i turning by q_i, link i rigid.
+
+    ``touch_angle_rad`` (per joint, the links being symmetric about the mid-plane:
+    the same for both directions; ``inf`` when unknown) and ``friction_mu`` with
+    ``crossing_turn_rad`` (per link 0 to n - 1, the turning of its channel's centre
+    line were it to cross the mid-plane; the base never crosses) default to a
+    frictionless chain whose links never touch.
+    """
 
     flexure_length_mm: np.ndarray  # (n,) read-only
     offset_mm: np.ndarray  # (n,) tendon offset h_i of eq. (10)
     link_length_mm: np.ndarray  # (n,)
     model: TendonModel = TendonModel.EXACT
+    touch_angle_rad: np.ndarray | None = None  # (n,) where links i - 1 and i first touch
+    friction_mu: float = 0.0  # capstan friction of the tendon in its channels (:mod:`.friction`)
+    crossing_turn_rad: np.ndarray | None = None  # (n,) link j's channel turning if it crosses
 
     def __post_init__(self) -> None:
         n = np.asarray(self.flexure_length_mm).size
+        if self.touch_angle_rad is None:
+            object.__setattr__(self, "touch_angle_rad", np.full(n, np.inf))
+        if self.crossing_turn_rad is None:
+            object.__setattr__(self, "crossing_turn_rad", np.zeros(n))
         for name, minimum, strict in (("flexure_length_mm", 0.0, True), ("offset_mm", 0.0, False),
                                       ("link_length_mm", 0.0, False)):
             object.__setattr__(self, name, _read_only(getattr(self, name), name, n, minimum, strict))
+        for name, minimum, strict, finite in (("touch_angle_rad", 0.0, True, False),
+                                              ("crossing_turn_rad", 0.0, False, True)):
+            object.__setattr__(self, name, _read_only(getattr(self, name), name, n, minimum, strict,
+                                                      finite))
         if n < 1:
             raise SolveError("", "a finger needs at least one joint")
+        mu = self.friction_mu
+        if isinstance(mu, bool) or not isinstance(mu, (int, float)) or not 0 <= mu < np.inf:
+            raise SolveError("", f"friction coefficient must be a finite number >= 0, got {mu!r}")
+        object.__setattr__(self, "friction_mu", float(mu))
         try:
             object.__setattr__(self, "model", TendonModel(self.model))
         except ValueError:
@@ -118,12 +149,42 @@ class Chain:
 
     @classmethod
     def of(cls, flexure_length_mm, offset_mm, link_length_mm, model=TendonModel.EXACT,
-           n_joints: int | None = None) -> "Chain":
+           n_joints: int | None = None, touch_angle_rad=None, friction_mu: float = 0.0,
+           crossing_turn_rad=None) -> "Chain":
         """The chain; scalars broadcast to the length of the array arguments (or ``n_joints``)."""
         values = (flexure_length_mm, offset_mm, link_length_mm)
         n = _joint_count(values, n_joints)
         l, h, link = (v if np.ndim(v) else np.full(n, float(v)) for v in values)
-        return cls(l, h, link, model)
+        extra = [None if v is None else v if np.ndim(v) else np.full(n, float(v))
+                 for v in (touch_angle_rad, crossing_turn_rad)]
+        return cls(l, h, link, model, extra[0], friction_mu, extra[1])
+
+    def replaced(self, **changes) -> "Chain":
+        """The same chain with some fields changed (checked again)."""
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def angle_limit_rad(self) -> np.ndarray:
+        """Per joint, the largest ``|q|`` the statics may return (:mod:`.statics`).
+
+        The smaller of ``l / h`` (bent further, the tendon on the concave side would
+        sit beyond the arc's centre and eq. 10's geometry no longer holds) and the
+        angle at which the links first touch.
+        """
+        with np.errstate(divide="ignore"):
+            radius = np.where(self.offset_mm > 0, self.flexure_length_mm / self.offset_mm, np.inf)
+        return np.minimum(radius, self.touch_angle_rad)
+
+    def turning_before_rad(self, sides) -> np.ndarray:
+        """Per joint i, the total turning of the channels in links 0 to i - 1 (1-based joints).
+
+        Link j (1 <= j <= n - 1) crosses the mid-plane when joints j and j + 1 have
+        different routing; it then turns the tendon by ``crossing_turn_rad[j]``,
+        otherwise not at all. The base (link 0) never crosses.
+        """
+        s = np.asarray(sides, dtype=float).reshape(-1)
+        crossing = np.concatenate([[False], s[:-1] != s[1:]])
+        return np.cumsum(np.where(crossing, self.crossing_turn_rad, 0.0))
 
     @property
     def n_joints(self) -> int:

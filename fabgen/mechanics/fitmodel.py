@@ -22,8 +22,9 @@ Two parametrisations:
   exactly (Remark 1: only ratios shape the path); the flat gauge direction is
   harmless to the trust-region steps.
 
-Both are bounded so that every joint stays stable (``k > 2 f dJ/dq``) and turns
-less than half a turn (``k > f h / pi``) at the largest force.
+Both are bounded so that every joint stays stable (``k > 2 f dJ/dq``) and stays
+inside the statics' range (:func:`.statics.limits_rad`: the root of ``k u = f T(u)``
+lies below the limit ``u_max`` when ``k > f T(u_max) / u_max``) at the largest force.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from ..enums import Match, Side
 from ..errors import SolveError
 from .chain import Chain
 from .path import FingertipTarget
-from .statics import solve_joint_angles_rad
+from .statics import limits_rad, solve_joint_angles_rad
 
 #: the final polish stops below this RMS (mm): an exact fit (``points``), or one as good as
 #: the spline a ``path`` target is matched to (:func:`.path.densify`)
@@ -45,11 +46,16 @@ EXACT_RMS_MM, PATH_EXACT_RMS_MM = 1e-9, 1e-5
 RIGID_COMPLIANCE = 1e-9
 
 
-def _max_tendon_slope_mm(chain: Chain) -> np.ndarray:
-    """Largest ``dT/du`` over ``0 <= u <= 2 pi`` per joint (the stability margin's scale)."""
-    u = np.linspace(0.0, 2.0 * np.pi, 257)[:, None]
-    return np.max(chain.tendon_slope_mm(np.broadcast_to(u, (u.size, chain.n_joints)),
-                                        np.ones(chain.n_joints)), axis=0)
+def stiffness_floor(chain: Chain, force_n: float) -> np.ndarray:
+    """Per joint, the least stiffness that keeps its equilibrium at ``force_n`` (frictionless, the
+    largest tension) stable with a margin of 2 (``k > 2 f max dT/du``) and inside the statics'
+    range with 1 % to spare (``k > 1.01 f T(u_max) / u_max``)."""
+    limit, _ = limits_rad(chain)
+    u = np.linspace(0.0, 1.0, 257)[:, None] * limit[None, :]
+    ones = np.ones(chain.n_joints)
+    slope = np.max(chain.tendon_slope_mm(u, ones), axis=0)
+    reach = chain.tendon_jacobian_mm(limit[None, :], ones)[0] / limit
+    return force_n * np.maximum(2.0 * slope, 1.01 * reach)
 
 
 def sides_of(compliance: np.ndarray, default) -> tuple[Side, ...]:
@@ -71,8 +77,7 @@ class FitModel:
     @classmethod
     def of(cls, chain: Chain, target: FingertipTarget, k_lo: float, k_hi: float) -> "FitModel":
         f_max = float(np.max(target.force_n))
-        k_floor = np.max(np.maximum(2.0 * f_max * _max_tendon_slope_mm(chain),
-                                    f_max * chain.offset_mm / np.pi))
+        k_floor = np.max(stiffness_floor(chain, f_max))
         return cls(chain=chain, target=target, log_lo=float(np.log(k_lo)),
                    log_hi=float(np.log(k_hi)), k_floor=float(k_floor))
 

@@ -1,59 +1,208 @@
-"""Forward statics of a single-tendon finger.
+"""Forward statics of a single-tendon finger, inside the model's range, with tendon friction.
 
-With one tendon the joints decouple: each joint satisfies (eq. 6 with
+With one tendon each joint balances its own span's tension (eq. 6 with
 ``tau_a = T^T f``, eq. 3, and ``tau_p = -k q``)::
 
-    k_i q_i = f J_i(q_i),    J_i(q) = s_i T(s_i q)
+    k_i u_i = f_i T(u_i),    u_i = s_i q_i,    J_i(q) = s_i T(s_i q)
 
-solved here by a safeguarded Newton iteration vectorised over samples and
-joints. The geometry (flexure lengths, tendon offsets, tendon model) is the
-:class:`~.chain.Chain`'s; its kinematics turn the angles into poses.
+where ``f_i`` is the tension of joint i's free span: the actuator's force
+``f0`` without friction, the capstan model of :mod:`.friction` with it (joint i
+then depends on joints 1..i, and the joints are solved in order). In ``u`` the
+equation does not depend on the routing: ``F(u) = k u - f_i T(u)`` has
+``F(0) = -f_i h < 0``, so ``u > 0`` and ``|q_i| = u_i``.
+
+**The model's range.** A root is returned only where the model holds: below
+the joint's :attr:`~.chain.Chain.angle_limit_rad`, the smaller of ``l / h``
+(eq. 10's geometry: the tendon on the concave side stays outside the arc's
+centre while the radius ``l / q`` exceeds ``h``) and the angle at which the
+links first touch (box links of heights ``H_a, H_b``:
+:func:`fabgen.geometry.contact.first_touch_angle_rad`, ``2 l / H`` for equal
+boxes), and never more than half a turn. ``F(limit) <= 0`` means the
+equilibrium lies past the limit: it is reported, naming the joint, the force
+and the limit, never returned as a number.
+
+**The root.** ``T`` is concave on ``0 <= u <= min(l / h, pi)`` for every
+ratio ``l / h`` (tested; its first inflection, at ``l / h -> inf``, is at
+``u = 3.144``), so ``F`` is convex there and its root in ``(0, limit)`` is unique: a Newton iteration
+from the linear model's guess ``u = f h / k`` inside the bracket
+``[0, limit]``, falling back to bisection whenever a step would leave the
+bracket (the bracket shrinks at every step). It converges to
+:attr:`~fabgen.units.Tolerances.equilibrium_rad`. A root with ``F'(u) <= 0``
+would snap (tendon stiffening exceeds the joint stiffness) and is reported too.
+
+Everything is vectorised: stiffness ``(..., n)`` (a batch of designs) against
+forces ``(S,)`` or ``(..., S)`` gives angles ``(..., S, n)``.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from ..enums import Branch, Side
 from ..errors import SolveError
 from ..units import TOLERANCES
 from .chain import Chain
+from .friction import friction_sign
+from .tendon import jacobian_mm, jacobian_slope_mm
+
+#: status of an equilibrium: found, or why not
+OK, PAST_RADIUS, PAST_CONTACT, PAST_TURN, UNSTABLE, NOT_CONVERGED = range(6)
+#: no equilibrium may turn a joint by more than half a turn (rad)
+HALF_TURN_RAD = np.pi
 
 
-def solve_joint_angles_rad(
-    chain: Chain,
-    stiffness_nmm_per_rad: np.ndarray,
-    sides: np.ndarray,
-    force_n: np.ndarray,
-    max_iter: int = 60,
-) -> np.ndarray:
-    """Joint angles (samples × joints) that balance tendon force ``force_n`` (samples,).
+@dataclass(frozen=True, eq=False)
+class Equilibrium:
+    """Joint angles at each force, the span tensions, stability margins and a status per joint.
+
+    Where ``status`` is not :data:`OK` the angle, tension and margin are NaN.
+    """
+
+    angle_rad: np.ndarray  # (..., S, n): q = s u
+    tension_n: np.ndarray  # (..., S, n): tension of each joint's free span
+    margin: np.ndarray  # (..., S, n): 1 - (f_i / k_i)(T' + sigma T / 2), the diagonal of A
+    status: np.ndarray  # (..., S, n) int: OK, PAST_RADIUS, ...
+    sigma: float  # -mu flexing, +mu extending
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.status == OK
+
+
+def limits_rad(chain: Chain) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint, the largest bend the statics return and which limit it is."""
+    with np.errstate(divide="ignore"):
+        radius = np.where(chain.offset_mm > 0, chain.flexure_length_mm / chain.offset_mm, np.inf)
+    limit = np.minimum(np.minimum(radius, chain.touch_angle_rad), HALF_TURN_RAD)
+    kind = np.where(limit == radius, PAST_RADIUS,
+                    np.where(limit == chain.touch_angle_rad, PAST_CONTACT, PAST_TURN))
+    return limit, kind
+
+
+def _joint_roots(k, pull, l, h, model, limit, sigma, max_iter):
+    """Roots of ``k u = pull exp(sigma u / 2) T(u)`` in ``[0, limit]`` (broadcast arrays).
+
+    Returns ``u``, the margin ``1 - pull e^(sigma u/2) (T' + sigma T / 2) / k`` and
+    status (OK, -1 past the limit, UNSTABLE or NOT_CONVERGED).
+    """
+    def force_and_slope(u):
+        grow = pull * np.exp(0.5 * sigma * u)
+        t = jacobian_mm(u, l, h, model)
+        return k * u - grow * t, k - grow * (jacobian_slope_mm(u, l, h, model) + 0.5 * sigma * t)
+
+    top, _ = force_and_slope(limit)
+    low = np.zeros(np.broadcast(k, pull, limit).shape)
+    high = np.broadcast_to(limit, low.shape).copy()
+    past = top <= 0.0
+    u = np.clip(pull * h / k, 0.0, high)
+    converged = False
+    for _ in range(max_iter):
+        value, slope = force_and_slope(u)
+        above = value > 0.0
+        high = np.where(above, u, high)
+        low = np.where(above, low, u)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = u - value / slope
+        inside = (slope > 0.0) & (newton > low) & (newton < high)
+        new = np.where(inside, newton, 0.5 * (low + high))
+        new = np.where(value == 0.0, u, new)
+        step = np.where(past, 0.0, np.abs(new - u))
+        u = new
+        if np.max(step, initial=0.0) < TOLERANCES.equilibrium_rad:
+            converged = True
+            break
+    value, slope = force_and_slope(u)
+    margin = slope / k
+    status = np.where(past, -1, np.where(margin <= 0.0, UNSTABLE, OK if converged else NOT_CONVERGED))
+    if not converged:
+        status = np.where((status == NOT_CONVERGED) & (step < TOLERANCES.equilibrium_rad), OK, status)
+    return u, margin, status
+
+
+def equilibrium(chain: Chain, stiffness_nmm_per_rad, sides, force_n,
+                branch: Branch | str = Branch.FLEXING, max_iter: int = 60) -> Equilibrium:
+    """Forward statics of designs ``stiffness_nmm_per_rad`` (..., n) at ``force_n`` (S,) or (..., S).
+
+    ``sides`` per joint (:class:`~fabgen.enums.Side`), (n,) or (..., n).
+    """
+    k = np.asarray(stiffness_nmm_per_rad, dtype=float)
+    s = np.asarray(sides, dtype=float)
+    n = chain.n_joints
+    if k.shape[-1:] != (n,) or s.shape[-1:] != (n,):
+        raise SolveError("", f"{k.shape[-1] if k.ndim else 1} stiffness values and "
+                         f"{s.shape[-1] if s.ndim else 1} sides for a chain of {n} joints")
+    f = np.asarray(force_n, dtype=float)[..., :, None]
+    kk = np.abs(k)[..., None, :]
+    sigma = friction_sign(chain.friction_mu, branch)
+    limit, kind = limits_rad(chain)
+    l, h, model = chain.flexure_length_mm, chain.offset_mm, chain.model
+    if sigma == 0.0:
+        pull = np.broadcast_to(f, np.broadcast(f, kk).shape)
+        u, margin, status = _joint_roots(kk, pull, l, h, model, limit, 0.0, max_iter)
+        tension = pull
+    else:
+        before = (chain.turning_before_rad(s) if s.ndim == 1 else np.stack(
+            [chain.turning_before_rad(row) for row in s.reshape(-1, n)]).reshape(s.shape)[..., None, :])
+        shape = np.broadcast(f, kk).shape
+        u, margin, status, tension = (np.empty(shape), np.empty(shape),
+                                      np.empty(shape, dtype=int), np.empty(shape))
+        wrapped = np.zeros(shape[:-1])
+        for i in range(n):
+            turn = before[..., i]
+            pull = f[..., 0] * np.exp(sigma * (wrapped + turn))
+            u[..., i], margin[..., i], status[..., i] = _joint_roots(
+                kk[..., i], pull, l[i], h[i], model, limit[i], sigma, max_iter)
+            tension[..., i] = pull * np.exp(0.5 * sigma * u[..., i])
+            wrapped = wrapped + u[..., i]
+    status = np.where(status == -1, kind, status)
+    bad = status != OK
+    nan = np.where(bad, np.nan, 1.0)
+    return Equilibrium(angle_rad=np.sign(s)[..., None, :] * u * nan,
+                       tension_n=np.broadcast_to(tension, u.shape) * nan, margin=margin * nan,
+                       status=status, sigma=sigma)
+
+
+_REASONS = {
+    PAST_RADIUS: "the equilibrium would bend the flexure past {limit:.4g} rad, where its radius "
+                 "l/q falls below the tendon offset h and eq. (10) no longer holds",
+    PAST_CONTACT: "the equilibrium would bend the joint past {limit:.4g} rad, where its links touch",
+    PAST_TURN: "the equilibrium would turn the joint by more than half a turn",
+    UNSTABLE: "no stable equilibrium (tendon stiffening exceeds the joint stiffness)",
+    NOT_CONVERGED: "the equilibrium did not converge",
+}
+
+
+def raise_first_problem(chain: Chain, eq: Equilibrium, force_n, branch: Branch | str) -> None:
+    """A :class:`SolveError` naming the first joint (then force) whose equilibrium was not found."""
+    status = eq.status.reshape(-1, *eq.status.shape[-2:])
+    bad = status != OK
+    if not np.any(bad):
+        return
+    joint = int(np.argmax(np.any(bad, axis=(0, 1))))
+    design = int(np.argmax(np.any(bad[..., joint], axis=1)))
+    sample = int(np.argmax(bad[design, :, joint]))
+    force = np.broadcast_to(np.asarray(force_n, dtype=float), eq.status.shape[:-1]).reshape(
+        -1, status.shape[1])[design, sample]
+    limit = limits_rad(chain)[0][joint]
+    branch_text = "" if Branch(branch) is Branch.FLEXING else " while extending"
+    reason = _REASONS[int(status[design, sample, joint])].format(limit=limit)
+    raise SolveError("", f"at a tendon force of {force:.4g} N{branch_text}: {reason}", joint=joint + 1)
+
+
+def solve_joint_angles_rad(chain: Chain, stiffness_nmm_per_rad, sides, force_n,
+                           branch: Branch | str = Branch.FLEXING, max_iter: int = 60) -> np.ndarray:
+    """Joint angles (samples × joints, or (..., S, n) for a batch) that balance ``force_n``.
 
     ``sides`` per joint: +1 straight, -1 switched (:class:`~fabgen.enums.Side`).
-    Per joint ``i`` and force ``f``: the root of ``k_i q - f J_i(q)`` that
-    continues from ``q = 0`` at ``f = 0``. Raises :class:`SolveError` naming the
-    joint that has no stable equilibrium (``k_i <= f dJ_i/dq``: it would snap).
+    Raises :class:`SolveError` naming the first joint (and force) whose equilibrium
+    would leave the model's range or snap (module docstring).
     """
-    k = np.asarray(stiffness_nmm_per_rad, dtype=float)[None, :]
-    s = np.asarray(sides, dtype=float)
-    f = np.asarray(force_n, dtype=float)[:, None]
-    if k.shape[1] != chain.n_joints or s.shape != (chain.n_joints,):
-        raise SolveError("", f"{k.shape[1]} stiffness values and {s.size} sides for a chain of "
-                         f"{chain.n_joints} joints")
-    q = f * s[None, :] * chain.offset_mm[None, :] / k  # linear model as the first guess
-    step = np.zeros_like(q)
-    for _ in range(max_iter):
-        residual = k * q - f * chain.tendon_jacobian_mm(q, s)
-        slope = k - f * chain.tendon_slope_mm(q, s)
-        unstable = slope <= 0.0
-        if np.any(unstable):
-            joint = int(np.argmax(np.any(unstable, axis=0)))
-            sample = int(np.argmax(unstable[:, joint]))
-            raise SolveError(
-                "", f"no stable equilibrium at a tendon force of {f[sample, 0]:.4g} N (tendon "
-                "stiffening exceeds the joint stiffness)", joint=joint + 1)
-        step = residual / slope
-        q = q - step
-        if np.max(np.abs(step), initial=0.0) < TOLERANCES.equilibrium_rad:
-            return q
-    joint = int(np.argmax(np.max(np.abs(step), axis=0))) + 1
-    raise SolveError("", f"equilibrium did not converge in {max_iter} Newton steps", joint=joint)
+    eq = equilibrium(chain, stiffness_nmm_per_rad, sides, force_n, branch, max_iter)
+    raise_first_problem(chain, eq, force_n, branch)
+    return eq.angle_rad
+
+
+__all__ = ["Equilibrium", "OK", "PAST_CONTACT", "PAST_RADIUS", "PAST_TURN", "Side", "UNSTABLE",
+           "equilibrium", "limits_rad", "raise_first_problem", "solve_joint_angles_rad"]
