@@ -79,13 +79,13 @@ def use_method(method: str) -> None:
 
 def count_evaluations() -> None:
     """Count the fit's forward-model evaluations (each one solves the statics once)."""
-    solve = fitmodel.solve_joint_angles_rad
+    solve = fitmodel.equilibrium
 
     def counted(*args, **kwargs):
         EVALUATIONS[0] += 1
         return solve(*args, **kwargs)
 
-    fitmodel.solve_joint_angles_rad = counted
+    fitmodel.equilibrium = counted
 
 
 def main() -> None:

@@ -18,12 +18,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .design import Design, FingerSpec, FingertipTrajectory, JointTrajectory
+from .design import Design, FingerSpec, FingertipTrajectory, JointTrajectory, LinkSpec
 from .enums import DesignMethod, InfillMapping, ScaleMode
 from .errors import SolveError
 from .materials import (FlexureGeometry, InfillPlan, MaterialTable, plan_infill, scale_to_geometry,
                         stiffness_range)
-from .mechanics.chain import Chain
+from .geometry.shapes import crossing_turning_rad
+from .mechanics.chain import Chain, flexure_pose
 from .mechanics.fit import WARN_RMS_FRACTION_OF_LENGTH, FitResult, fit_stiffness
 from .mechanics.ik import IKResult
 from .mechanics.paper import paper_method
@@ -108,11 +109,38 @@ class FingerSolution:
         return tuple(out)
 
 
+def touch_angle_rad(proximal: LinkSpec, distal: LinkSpec, flexure_length_mm: float) -> float:
+    """Where two box links on a flexure first touch: their outlines' hulls
+    (:func:`fabgen.geometry.contact.first_touch_angle_rad`; ``2 l / H`` for equal heights)."""
+    from .geometry.contact import first_touch_angle_rad
+
+    def box(link: LinkSpec) -> np.ndarray:
+        x, y = link.length_mm, link.height_mm / 2
+        return np.array([[0.0, -y], [x, -y], [x, y], [0.0, y]])
+
+    return first_touch_angle_rad(box(proximal), box(distal),
+                                 lambda q: flexure_pose(proximal.length_mm, flexure_length_mm, q), 1)
+
+
 def finger_chain(finger: FingerSpec) -> Chain:
-    """The finger's planar chain: flexure lengths, tendon offsets, link lengths, tendon model."""
-    return Chain.of([m.flexure.length_mm for m in finger.modules],
-                    [m.tendon.offset_mm for m in finger.modules],
-                    [m.link.length_mm for m in finger.modules], finger.tendon_model)
+    """The finger's planar chain: flexure lengths, tendon offsets, link lengths, tendon model,
+    where the links touch (their box outlines), the tendon's friction and each link's channel
+    turning were it to cross (:func:`fabgen.geometry.shapes.crossing_turning_rad`)."""
+    modules = finger.modules
+    links = (finger.base_link,) + tuple(m.link for m in modules)
+    touch, seen = [], {}
+    for i, m in enumerate(modules):
+        key = (links[i], links[i + 1], m.flexure.length_mm)
+        if key not in seen:
+            seen[key] = touch_angle_rad(*key)
+        touch.append(seen[key])
+    turn = [0.0] + [crossing_turning_rad(m.link.length_mm, m.tendon.offset_mm,
+                                         m.flexure.tab_mm + m.link.pocket_clearance_mm)
+                    for m in modules[:-1]]
+    return Chain.of([m.flexure.length_mm for m in modules], [m.tendon.offset_mm for m in modules],
+                    [m.link.length_mm for m in modules], finger.tendon_model,
+                    touch_angle_rad=np.array(touch), friction_mu=finger.friction_mu,
+                    crossing_turn_rad=np.array(turn))
 
 
 @contextmanager
@@ -137,9 +165,11 @@ def _design_from_target(finger: FingerSpec, chain: Chain, ranges: np.ndarray):
     target = finger.target
     if isinstance(target, FingertipTrajectory) \
             and DesignMethod(finger.design_method) is DesignMethod.FIT:
+        fixed = ScaleMode(finger.actuation.scale) is ScaleMode.FIXED_FORCE
         fit = fit_stiffness(chain, target.xy_mm, target.force_n, finger.match, target.phi_rad,
                             k_range_nmm_per_rad=(ranges[:, 0], ranges[:, 1]),
-                            routing=finger.routing)
+                            routing=finger.routing,
+                            max_force_n=finger.actuation.max_force_n if fixed else None)
         return fit.design, fit.window, None, fit
     ik = None
     if isinstance(target, JointTrajectory):

@@ -21,7 +21,7 @@ ALLOWED = {
     "export": LEAVES | {"export"},
     "manifest": LEAVES | {"manifest", "geometry"},  # the shape records only: see ONLY_SUBMODULES
     "design": LEAVES | {"design", "materials"},
-    "solution": LEAVES | {"design", "materials", "mechanics"},
+    "solution": LEAVES | {"design", "materials", "mechanics", "geometry"},  # pure shapes only
     "drawing": LEAVES | {"mechanics", "export", "manifest"},
     "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
     "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest"},
@@ -32,7 +32,8 @@ ALLOWED = {
     "__main__": {"cli"},
 }
 # where a layer may reach into a package only for some of its modules
-ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"}}
+ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"},
+                   ("solution", "geometry"): {"fabgen.geometry.shapes", "fabgen.geometry.contact"}}
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
                        "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(),
                        "scipy": {"mechanics"}}

@@ -31,12 +31,13 @@ def finite_difference(residual, x, step=1e-7):
 @pytest.mark.parametrize("match, phi", [("points", False), ("points", True), ("path", False)])
 def test_gauge_jacobian_matches_finite_differences(match, phi):
     fit = model(match, phi)
-    x = np.append(np.log(K) + 0.4, 0.4)  # log k_mat and log alpha
+    x = np.append(1.0 / (1.5 * K), 1.5)  # material compliance and force factor
     r, jac = fit.gauge(SIDES, x)
-    assert np.array_equal(fit.stiffness_of(x), np.exp(np.log(K) + 0.4 - 0.4))
-    numeric = finite_difference(lambda v: fit.gauge(SIDES, v, jacobian=False)[0], x)
-    assert np.allclose(jac, numeric, rtol=1e-5, atol=1e-6)
-    assert np.allclose(jac[:, -1], -jac[:, :-1].sum(axis=1))  # the flat gauge direction
+    assert np.allclose(fit.stiffness_of(x), K, rtol=1e-15)
+    numeric = finite_difference(lambda v: fit.gauge(SIDES, v, jacobian=False)[0], x, step=1e-9)
+    assert np.allclose(jac, numeric, rtol=1e-5, atol=1e-3)
+    # the flat gauge direction: w -> w t, alpha -> alpha / t changes nothing
+    assert np.allclose(jac[:, :-1] @ x[:-1], jac[:, -1] * x[-1], rtol=1e-9)
 
 
 @pytest.mark.parametrize("match", ["points", "path"])
@@ -58,12 +59,12 @@ def test_compliance_jacobian_matches_finite_differences_and_passes_through_rigid
 def test_bounds_keep_every_joint_stable_and_under_half_a_turn():
     fit = model()
     lower, upper = fit.gauge_bounds()
-    softest = fit.stiffness_of(np.append(lower[:-1], upper[-1]))  # every joint at its softest
+    softest = fit.stiffness_of(upper)  # every joint at its softest, the largest force factor
     assert np.allclose(softest, fit.k_floor)
     q = solve_joint_angles_rad(CHAIN, softest, SIDES, FORCE)  # raises if one would snap
     margin = softest - FORCE[-1] * routed_jacobian_slope_mm(q[-1], SIDES, 13.0, 6.0)
-    assert np.all(margin > 0) and np.all(np.abs(q[-1]) < np.pi)
-    assert np.exp(upper[0] - lower[0]) == pytest.approx(46.052 / 4.693)  # the ratio span
+    assert np.all(margin > 0) and np.all(np.abs(q[-1]) < CHAIN.angle_limit_rad)
+    assert upper[0] / lower[0] == pytest.approx(46.052 / 4.693)  # the ratio span
     c_lower, c_upper = fit.compliance_bounds(SIDES, np.array([True, False, False, True, True]))
     assert c_lower[1] == -1 / fit.k_floor and c_upper[1] == 0.0  # forced switched keeps its sign
     assert c_lower[2] == 0.0 and c_upper[0] == 1 / fit.k_floor

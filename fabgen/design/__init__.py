@@ -47,17 +47,21 @@ from ..materials import BUILTIN_TABLES, builtin_table, parse_table
 from .fields import choice, count, mapping, name, number, quoted, record, shown
 from .reading import load_yaml, read_text
 from .records import (FORMAT_VERSION, LIMITS, REST_TIP_TOLERANCE_MM, ActuationSpec, Design,
-                      FingerSpec, FingertipTrajectory, FlexureSpec, JointTrajectory, Limits,
-                      LinkSpec, MaterialSpec, ModuleSpec, TendonSpec, straight_length_mm)
+                      FingerSpec, FingertipTrajectory, FlexureSpec, FrictionSpec, JointTrajectory,
+                      Limits, LinkSpec, MaterialSpec, ModuleSpec, TendonSpec, ToleranceSpec,
+                      straight_length_mm)
+from .tolerances import check_same_friction, parse_tolerances, split_friction, target_tolerance
 from .trajectory import parse_fingertip_trajectory, parse_joint_trajectory, sha256
 
 
 def _module(raw: Any, base: ModuleSpec, where: str, min_wall_mm: float) -> ModuleSpec:
     raw = mapping(raw, where, ("flexure", "link", "tendon"))
+    tendon, friction = split_friction(raw.get("tendon"), base.friction, f"{where}.tendon")
     module = ModuleSpec(
         flexure=record(FlexureSpec, base.flexure, raw.get("flexure"), f"{where}.flexure"),
         link=record(LinkSpec, base.link, raw.get("link"), f"{where}.link"),
-        tendon=record(TendonSpec, base.tendon, raw.get("tendon"), f"{where}.tendon"),
+        tendon=record(TendonSpec, base.tendon, tendon, f"{where}.tendon"),
+        friction=friction,
     )
     _check_module(module, where, min_wall_mm)
     return module
@@ -146,6 +150,7 @@ def _modules(raw: Any, finger_module: ModuleSpec, where: str, min_wall_mm: float
                 raise DesignError(f"{where}.modules[{i}].flexure.{key}", (
                     "must be the same in every module of a finger (the links' pockets take one "
                     "flexure section); the flexure length may differ"))
+    check_same_friction(modules, where)
     return modules
 
 
@@ -177,15 +182,17 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
     finger_name = name(raw.get("name"), f"{where}.name")
     finger_module = _module(raw.get("module"), defaults, f"{where}.module", min_wall_mm)
     modules = _modules(raw.get("modules"), finger_module, where, min_wall_mm)
-    target_raw = mapping(raw.get("target"), f"{where}.target", ("joint_trajectory", "fingertip_trajectory"))
-    if len(target_raw) != 1:
+    target_raw = mapping(raw.get("target"), f"{where}.target",
+                         ("joint_trajectory", "fingertip_trajectory", "tolerance_mm"))
+    if len(set(target_raw) - {"tolerance_mm"}) != 1:
         raise DesignError(f"{where}.target", "must give exactly one of joint_trajectory or fingertip_trajectory")
     spec = FingerSpec(
         name=finger_name, field=where, modules=modules, base_link=finger_module.link,
         routing=_routing(raw.get("routing", Routing.AUTO.value), f"{where}.routing", len(modules)),
         tendon_model=choice(raw.get("tendon_model", TendonModel.EXACT.value), f"{where}.tendon_model",
                             TendonModel),
-        actuation=_actuation(raw.get("actuation"), f"{where}.actuation"), target=None)
+        actuation=_actuation(raw.get("actuation"), f"{where}.actuation"), target=None,
+        tolerance_mm=target_tolerance(target_raw, f"{where}.target"))
     if "joint_trajectory" in target_raw:
         for key in ("design_method", "match"):
             if key in raw:
@@ -209,7 +216,7 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
 def parse_design(text: str, path: Path) -> Design:
     """Validate the text of a design file; relative paths resolve against ``path``'s folder."""
     raw = load_yaml(text, path.name)
-    top = ("fabgen", "name", "checks", "module", "material", "fingers")
+    top = ("fabgen", "name", "checks", "module", "material", "fingers", "tolerances")
     if raw is not None and not isinstance(raw, dict):
         raise DesignError("", f"{path.name}: must be a mapping of {', '.join(top)}, got {shown(raw)}")
     raw = mapping(raw, "", top)
@@ -232,8 +239,8 @@ def parse_design(text: str, path: Path) -> Design:
         if finger.name in seen:
             raise DesignError(f"fingers[{i}].name", f"duplicate finger name {finger.name!r}")
         seen.add(finger.name)
-    return Design(name=design_name, path=path, sha256=sha256(text),
-                  material=material, fingers=fingers, min_wall_mm=min_wall)
+    return Design(name=design_name, path=path, sha256=sha256(text), material=material,
+                  fingers=fingers, min_wall_mm=min_wall, tolerances=parse_tolerances(raw.get("tolerances")))
 
 
 def load_design(path: str | Path) -> Design:
@@ -243,6 +250,6 @@ def load_design(path: str | Path) -> Design:
 
 
 __all__ = ["ActuationSpec", "Design", "FORMAT_VERSION", "FingerSpec", "FingertipTrajectory",
-           "FlexureSpec", "JointTrajectory", "LIMITS", "Limits", "LinkSpec", "MaterialSpec",
+           "FlexureSpec", "FrictionSpec", "JointTrajectory", "ToleranceSpec", "LIMITS", "Limits", "LinkSpec", "MaterialSpec",
            "ModuleSpec", "REST_TIP_TOLERANCE_MM", "TendonSpec", "load_design", "parse_design",
            "parse_fingertip_trajectory", "parse_joint_trajectory", "straight_length_mm"]

@@ -38,6 +38,8 @@ class Limits:
     force_n: tuple[float, float] = (1e-6, 1e4)  # actuation.max_force_n
     sample_force: tuple[float, float] = (0.0, 1e6)  # f_n of a trajectory (its shape is what counts)
     joint_angle_rad: float = math.pi  # |q| of a joint trajectory
+    friction_mu: float = 1.0  # module.tendon.friction.mu and tolerances.mu_range
+    tolerance_samples: int = 100_000  # tolerances.samples and fabgen tolerance --samples
     quoted_chars: int = 60  # of a bad value in a message
 
 
@@ -85,10 +87,30 @@ NON_NEGATIVE = frozenset({"pocket_clearance_mm", "clearance_mm", "chamfer_mm"})
 
 
 @dataclass(frozen=True)
+class FrictionSpec:
+    """``module.tendon.friction``: the capstan coefficient of the tendon in its channels."""
+
+    mu: float = 0.0
+
+
+@dataclass(frozen=True)
 class ModuleSpec:
     flexure: FlexureSpec = FlexureSpec()
     link: LinkSpec = LinkSpec()
     tendon: TendonSpec = TendonSpec()
+    friction: FrictionSpec = FrictionSpec()  # read from module.tendon.friction (design/tolerances.py)
+
+
+@dataclass(frozen=True)
+class ToleranceSpec:
+    """``tolerances:``: the fabrication errors ``fabgen tolerance`` samples (README, Tolerances)."""
+
+    infill_sd_pct: float = 1.0  # achieved infill against the request, percentage points
+    thickness_sd_mm: float = 0.05  # flexure thickness
+    joint_play_rad: float | None = None  # per pocket, +-; None: from the pockets' geometry
+    mu_range: tuple[float, float] = (0.04, 0.13)  # the tendon's friction coefficient, uniform
+    samples: int = 200  # the build's own run
+    seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -143,6 +165,12 @@ class FingerSpec:
     target: JointTrajectory | FingertipTrajectory
     design_method: DesignMethod = DesignMethod.FIT  # fingertip targets: fit or paper
     match: Match = Match.POINTS  # fit: at the target's forces, or the path's shape only
+    tolerance_mm: float | None = None  # target.tolerance_mm: the printed finger's RMS error allowed
+
+    @property
+    def friction_mu(self) -> float:
+        """The tendon's friction coefficient (the same in every module, checked on load)."""
+        return self.modules[0].friction.mu
 
     @property
     def n_joints(self) -> int:
@@ -171,3 +199,4 @@ class Design:
     material: MaterialSpec
     fingers: tuple[FingerSpec, ...]
     min_wall_mm: float = 0.8  # printability: thinnest wall a part may have
+    tolerances: ToleranceSpec = ToleranceSpec()

@@ -226,22 +226,63 @@ def channel_sides(sides: Sequence[int], module: int) -> tuple[int, int]:
     return sides[max(module - 1, 0)], sides[min(module, n - 1)]
 
 
+def _route_points(length_mm: float, end_mm: float, pocket_depth_mm: float, y0: float, y1: float):
+    """The channel axis in the link's x-y plane: straight, or across between the pockets."""
+    if y0 == y1:
+        return [(0.0, y0), (end_mm, y0)]
+    a = pocket_depth_mm
+    return [(0.0, y0), (a, y0), (length_mm - a, y1), (end_mm, y1)]
+
+
 def tendon_route_mm(s: LinkShape) -> np.ndarray:
     """The tendon's axis through the link at rest, (K, 3) points in the link's frame.
 
     From the proximal face (x = 0) to the distal face, or to the bottom of the
     tip's anchor pocket; a crossing route crosses between the pockets.
     """
-    y0, y1 = s.entry_side * s.tendon_offset_mm, s.exit_side * s.tendon_offset_mm
-    end = s.channel_end_x_mm
-    if s.channel_kind is ChannelKind.STRAIGHT:
-        points = [(0.0, y0), (end, y0)]
-    else:
-        a = s.pocket_depth_mm
-        points = [(0.0, y0), (a, y0), (s.length_mm - a, y1), (end, y1)]
+    points = _route_points(s.length_mm, s.channel_end_x_mm, s.pocket_depth_mm,
+                           s.entry_side * s.tendon_offset_mm, s.exit_side * s.tendon_offset_mm)
     route = np.array([(x, y, 0.0) for x, y in points])
     route.setflags(write=False)
     return route
+
+
+def route_turning_rad(route_mm) -> float:
+    """Total turning of a polyline: the sum of the angles between its consecutive segments."""
+    steps = np.diff(np.asarray(route_mm, dtype=float), axis=0)
+    steps = steps[np.linalg.norm(steps, axis=1) > 0]
+    unit = steps / np.linalg.norm(steps, axis=1, keepdims=True)
+    cosines = np.clip(np.sum(unit[:-1] * unit[1:], axis=1), -1.0, 1.0)
+    return float(np.sum(np.arccos(cosines)))
+
+
+def channel_turning_rad(s: LinkShape) -> float:
+    """beta of the capstan model: the total turning of the link's channel centre line (rad).
+
+    0 for a straight channel; a crossing channel's two kinks each turn the tendon
+    by ``atan(2 h / (L - 2 a))`` (``a`` the pocket depth).
+    """
+    return route_turning_rad(tendon_route_mm(s))
+
+
+def crossing_turning_rad(length_mm: float, offset_mm: float, pocket_depth_mm: float) -> float:
+    """The turning a link's channel would have if it crossed the mid-plane (before the routing is
+    known; :func:`channel_turning_rad` of such a link, whose channel ends at its distal face)."""
+    points = _route_points(length_mm, length_mm, pocket_depth_mm, offset_mm, -offset_mm)
+    return route_turning_rad([(x, y, 0.0) for x, y in points])
+
+
+def pocket_play_rad(s: LinkShape) -> float:
+    """How far a flexure's tab can rock in one of the link's pockets (rad).
+
+    The tab (thickness ``t``, length ``tab``) sits in a pocket ``2 c`` taller than
+    it; it turns until its diagonal corners touch the pocket's walls:
+    ``tab sin(theta) + t cos(theta) = t + 2 c``, about ``2 c / tab`` (0.077 rad on
+    the template: 0.15 mm clearance, 4 mm tab, 2.5 mm flexure). This is the play the
+    fit of today's pockets leaves; a flexure has a tab in two pockets.
+    """
+    t, tab, c = s.flexure_thickness_mm, s.tab_mm, s.pocket_clearance_mm
+    return float(math.asin(min((t + 2 * c) / math.hypot(tab, t), 1.0)) - math.atan2(t, tab))
 
 
 def link_channel_length_mm(s: LinkShape) -> float:

@@ -76,6 +76,18 @@ def arc_chord_slope_mm(angle_rad, length_mm) -> tuple[np.ndarray, np.ndarray]:
             length_mm * np.where(small, series_y, dy))
 
 
+def flexure_pose(proximal_length_mm: float, flexure_length_mm: float, angle_rad) -> np.ndarray:
+    """Planar pose(s) (..., 3, 3) of the distal link in the proximal link's frame (x from its
+    proximal face): the flexure an arc of the angle from the proximal link's distal face."""
+    q = np.asarray(angle_rad, dtype=float)
+    dx, dy = arc_chord_mm(q, flexure_length_mm)
+    c, s = np.cos(q), np.sin(q)
+    pose = np.zeros(q.shape + (3, 3))
+    pose[..., 0, 0], pose[..., 0, 1], pose[..., 1, 0], pose[..., 1, 1] = c, -s, s, c
+    pose[..., 0, 2], pose[..., 1, 2], pose[..., 2, 2] = proximal_length_mm + dx, dy, 1.0
+    return pose
+
+
 def _joint_count(values, n_joints: int | None) -> int:
     sizes = {np.asarray(v).size for v in values if np.ndim(v) > 0}
     if n_joints is not None:

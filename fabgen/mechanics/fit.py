@@ -9,45 +9,33 @@ or ``path``), in the parametrisations of :class:`.fitmodel.FitModel`.
 The driver, :func:`fit_stiffness`, is a sequence of named steps that pass one
 record, :class:`Candidate` (RMS, parameters, routing):
 
-1. :func:`_starts`: the paper's design and routing, equal stiffness, then
-   ``seed``-ed log-uniform random vectors, each scaled so that the linear
-   model turns the finger as much as the inverse kinematics does.
-2. :func:`_explore_routing`, *signed compliance*: every start is fitted in
-   ``c_i = s_i / k_i``, which passes through a rigid joint to the other
-   routing, so the routing is found by the same least squares as the
-   stiffness (no span constraint yet).
-3. :func:`_refine_span`: the best few distinct stage-2 fits, refined in the
-   gauge parameters inside the material's span, with the routing their signs give.
-4. :func:`_flip_routing`: if the best still misses the target (RMS above
-   :data:`SETTLED_RMS_MM`), greedy single flips of free joints, warm-started,
-   keep the flip that helps most, until none helps.
-5. :func:`_polish` the best, and :func:`_result`: its motion, eq. (9) along
-   it, the material's window of scales (Remark 1) and what the path determines.
+1. :func:`_starts`: the paper's design and routing, and equal stiffness, each
+   scaled so that the linear model turns the finger as much as the inverse
+   kinematics does.
+2. :func:`_global_routing`: the global search of :mod:`.routing`: those starts and
+   ``seed``-ed random ones fitted at once in *signed compliance* (``c_i = s_i /
+   k_i``, which passes through a rigid joint to the other routing, the material's
+   span not yet imposed), then the best routings they reach refined inside the
+   material's bounds from their own basins. The best is the design; the best of the
+   other routings is the runner-up (:class:`RunnerUp`), and a warning says so when it
+   tracks the path within :data:`ROUTING_WARN_FACTOR` of the design (the path does
+   not determine the routing).
+3. :func:`_polish` the best with SciPy's trf on the whole target, and
+   :func:`_result`: its motion, eq. (9) along it, the material's window of scales
+   (Remark 1) and what the path determines.
 
-The solver, measured (``bench/bench_fit.py --method M``, the three targets of
-``tests/data``, 41 samples, 7 joints; median of 5 (3 for dogbox and lm) on a
-2-core machine; ``ev`` counts forward-model evaluations; RMS in mm). The
-hand-written Levenberg-Marquardt with geodesic acceleration is fabgen's
-former solver (d262f86), run with the same starts and budgets:
+The bounds (:class:`.fitmodel.FitModel`): with ``max_force_n`` (``scale:
+fixed-force``) every joint's own material range at that force, so that the
+scale step never refuses a design the fit returns when a feasible one exists;
+without it (``fit-material``) the ratio span the joints share.
 
-=============  ===========================  ===========================  ==========================
-points         (a) first synergy            (b) proximal switched        (c) log spiral
-=============  ===========================  ===========================  ==========================
-hand LM        0.048 s,   55 ev, 5.7e-10    0.152 s,  246 ev, 6.7e-7     0.818 s, 1373 ev, 3.08
-scipy trf      0.169 s,  155 ev, 6.2e-10    0.092 s,  102 ev, 4.0e-13    0.597 s,  686 ev, 3.08
-scipy dogbox   0.051 s,   34 ev, 4.0e-13    0.173 s,  186 ev, 4.0e-13    3.95 s,  4289 ev, 3.13
-scipy lm       0.078 s,   64 ev, 3.9e-13    0.149 s,  199 ev, 6.7e-7     fails: ratios 9.97x > 9.81x
-=============  ===========================  ===========================  ==========================
-
-In path mode trf took 0.03 s (a, 4.2e-6 mm), 0.24 s (b, 8.0e-6 mm; the hand LM
-0.17 s and 2.5e-4 mm with a wrong distal routing) and 0.97 s (c, 0.942 mm; hand
-LM 1.11 s, the same). ``trf`` (``x_scale="jac"``, the caller's stopping rules,
-:mod:`.lsq`) meets the targets (first synergy <= 0.3 s, spiral <= 1.5 s, the
-exact paths to below 1e-9 mm, the spiral's 3.08 mm) and keeps the material range
-as a real bound, so the fit uses it. ``dogbox`` is 6x too slow on the spiral;
-``lm`` has no bounds and leaves the material's range. The budgets below are in
-evaluations. (dogbox found a better path-mode spiral, 0.243 mm with routing
-``+--++++``: the routing search is local, see issue 11.)
+The solvers. The final polish is ``scipy.optimize.least_squares(method="trf",
+x_scale="jac")`` with the caller's stopping rules (:mod:`.lsq`): issue 8 measured it
+against SciPy's dogbox and lm and fabgen's former hand-written Levenberg-Marquardt
+(dogbox was 6x slower on the spiral; lm has no bounds and left the material's range).
+The search runs many independent fits at once, which one SciPy call cannot: the
+batched projected Levenberg-Marquardt of :func:`.lsq.solve_batched`. Measured
+figures of the whole fit are in ``bench/bench_fit.py`` and the README.
 
 What the path determines. Sensitivity per joint is reported two ways:
 ``sensitivity_mm``, the RMS fingertip motion per unit change of ``log k_j`` with
@@ -74,10 +62,11 @@ import numpy as np
 from ..enums import Match, Routing, ScaleMode, Side
 from ..errors import SolveError
 from .chain import Chain
-from .fitmodel import RIGID_COMPLIANCE, FitModel, sides_of
+from .fitmodel import FitModel
 from .ik import solve_ik
 from .lsq import solve_least_squares
 from .path import FingertipTarget, TrackingError
+from .routing import candidates, refine, relaxed_minima
 from .scale import Scaling, ScaleWindow, material_window
 from .stiffness import StiffnessDesign, design_stiffness, stiffness_along
 
@@ -94,28 +83,40 @@ WARN_RMS_FRACTION_OF_LENGTH = 0.01
 IDENTIFY_RMS_MM = 1e-5
 #: relative change of stiffness used to state identifiability (1 %)
 IDENTIFY_STEP = 0.01
-#: below this RMS (mm) no further start or routing flip is tried: a micron, two orders of
-#: magnitude below what a printed finger repeats, so no routing change can matter
-SETTLED_RMS_MM = 1e-3
 #: a local fit stops when its cost fell by less than this fraction over this many iterations
 STALL_DECREASE, STALL_ITER = 1e-6, 10
-#: how many of the best (distinct) stage-2 fits are refined under the material's span
-STARTS_REFINED = 3
-#: evaluations of each start, of each routing flip, and of the final polish of the best
-EXPLORE_EVALUATIONS, FLIP_EVALUATIONS, POLISH_EVALUATIONS = 160, 100, 1600
+#: the final polish's stall: the cost falls by 0.1 % (the RMS by 0.05 %) over STALL_ITER
+#: iterations; an exact target stops at EXACT_RMS_MM long before (its convergence is fast)
+POLISH_STALL = 1e-3
+#: evaluations of the final polish of the best
+POLISH_EVALUATIONS = 1600
+#: warn that the path does not determine the routing when the runner-up's RMS is at most this
+#: factor times the best's, or than ROUTING_WARN_FLOOR_MM: a hundredth of a millimetre is far
+#: below what a printed finger repeats, so two designs below it are equally good
+ROUTING_WARN_FACTOR, ROUTING_WARN_FLOOR_MM = 2.0, 0.01
 
 
 @dataclass(frozen=True, eq=False)
 class Candidate:
-    """One local fit: its RMS error (mm), its parameters and its routing.
-
-    ``parameters`` are the signed compliance ``c`` after :func:`_explore_routing`, and
-    the gauge parameters ``(log k_mat, log alpha)`` from :func:`_refine_span` on.
-    """
+    """One local fit: its RMS error (mm), its gauge parameters (:class:`.fitmodel.FitModel`)
+    and its routing."""
 
     rms_mm: float
     parameters: np.ndarray
     sides: tuple[Side, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class RunnerUp:
+    """The best design whose routing differs from the fit's: its routing, RMS and stiffness."""
+
+    sides: tuple[Side, ...]
+    rms_error_mm: float
+    fitted_nmm_per_rad: np.ndarray  # at the target's forces
+
+    @property
+    def routing(self) -> tuple[str, ...]:
+        return tuple(side.label for side in self.sides)
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,6 +149,9 @@ class FitResult:
     span_limited: bool  # the ratio span sits at the material's k_max / k_min
     warning: str | None
     flipped: tuple[int, ...]  # joints whose routing the search changed from the paper's
+    runner_up: RunnerUp | None = None  # the best other routing (None: none was fitted)
+    routing_warning: str | None = None  # the runner-up tracks the path about as well
+    routings_searched: int = 0  # distinct routings refined inside the material's bounds
 
     @property
     def scaling(self) -> Scaling:
@@ -192,11 +196,11 @@ class FitResult:
 
 
 def _gauge_fit(model: FitModel, x0: np.ndarray, sides: tuple[Side, ...],
-               max_evaluations: int) -> Candidate:
+               max_evaluations: int, stall: float = STALL_DECREASE) -> Candidate:
     """A local fit in the gauge parameters with the routing fixed."""
     s = np.array(sides, dtype=float)
     result = solve_least_squares(lambda x: model.gauge(s, x), x0, *model.gauge_bounds(),
-                                 max_evaluations, model.exact_cost, STALL_ITER, STALL_DECREASE)
+                                 max_evaluations, model.exact_cost, STALL_ITER, stall)
     return Candidate(model.rms_mm(result.cost), result.x, sides)
 
 
@@ -229,63 +233,34 @@ def _starts(model: FitModel, routing: tuple[Routing, ...], starts: int, seed: in
     while len(log_k) < starts:
         log_k.append(model.bending_start(rng.uniform(model.log_lo, model.log_hi, model.n),
                                          total_turn))
-    return sides, log_k[:starts]
+    return sides, log_k[:starts], total_turn
 
 
-def _explore_routing(model: FitModel, starts, sides0: np.ndarray, free: np.ndarray):
-    """Step 2: each start fitted in signed compliance, until one settles."""
-    lower, upper = model.compliance_bounds(sides0, free)
-    explored = []
-    for log_k in starts:
-        c0 = np.clip(sides0 * np.exp(-log_k), lower, upper)
-        result = solve_least_squares(model.compliance, c0, lower, upper, EXPLORE_EVALUATIONS,
-                                     model.exact_cost, STALL_ITER, STALL_DECREASE)
-        explored.append(Candidate(model.rms_mm(result.cost), result.x,
-                                  sides_of(result.x, sides0)))
-        if explored[-1].rms_mm < SETTLED_RMS_MM:
-            break
-    return explored
+def _global_routing(model: FitModel, starts, total_turn: float, sides0: np.ndarray,
+                    free: np.ndarray, seed: int):
+    """Step 2: the global search of :mod:`.routing`. Returns the best candidate, the best with
+    another routing (or None) and the number of routings refined."""
+    relaxed = relaxed_minima(model, sides0, free, starts[:2], total_turn, seed)
+    routings, routing_starts = candidates(model, relaxed, free)
+    refined = refine(model, routings, routing_starts)
+    found = [Candidate(float(rms), x, tuple(Side(int(v)) for v in routing))
+             for routing, x, rms in zip(refined.routings, refined.x, refined.rms_mm)]
+    return found[0], (found[1] if len(found) > 1 else None), routings.shape[0]
 
 
-def _refine_span(model: FitModel, explored) -> tuple[Candidate, set]:
-    """Step 3: the best distinct explored fits, refined in the gauge inside the material's span."""
-    best, tried, refined = None, set(), []
-    for found in sorted(explored, key=lambda candidate: candidate.rms_mm):
-        c = found.parameters
-        if any(np.allclose(c, other, rtol=1e-6, atol=1e-9) for other in refined):
-            continue
-        refined.append(c)
-        tried.add(found.sides)
-        log_k = -np.log(np.maximum(np.abs(c), RIGID_COMPLIANCE))
-        fit = _gauge_fit(model, model.gauge_start(log_k, np.array(found.sides, dtype=float)),
-                         found.sides, EXPLORE_EVALUATIONS)
-        if best is None or fit.rms_mm < best.rms_mm:
-            best = fit
-        if len(refined) == STARTS_REFINED or best.rms_mm < SETTLED_RMS_MM:
-            break
-    return best, tried
-
-
-def _flip_routing(model: FitModel, best: Candidate, free: np.ndarray, tried: set) -> Candidate:
-    """Step 4: greedy single routing flips of free joints while the best misses the target."""
-    for _ in range(int(np.sum(free))):
-        if best.rms_mm < SETTLED_RMS_MM:
-            break
-        trials = []
-        for j in np.flatnonzero(free):
-            sides = tuple(Side(-s) if i == j else s for i, s in enumerate(best.sides))
-            if sides not in tried:
-                tried.add(sides)
-                trials.append(_gauge_fit(model, best.parameters, sides, FLIP_EVALUATIONS))
-        if not trials or min(t.rms_mm for t in trials) >= best.rms_mm:
-            break
-        best = min(trials, key=lambda t: t.rms_mm)
-    return best
+def _routing_warning(best: Candidate, runner: Candidate | None) -> str | None:
+    if runner is None or runner.rms_mm > ROUTING_WARN_FACTOR * max(best.rms_mm, ROUTING_WARN_FLOOR_MM):
+        return None
+    text = lambda c: "".join("+" if s > 0 else "-" for s in c.sides)  # noqa: E731
+    return (f"the path does not determine the routing: {text(runner)} (+ straight, - switched) "
+            f"tracks it to {runner.rms_mm:.3g} mm RMS, against {best.rms_mm:.3g} mm for the "
+            f"chosen {text(best)}")
 
 
 def _polish(model: FitModel, best: Candidate) -> Candidate:
-    """Step 5: the best, fitted on to the target (or to a stall)."""
-    return _gauge_fit(model, best.parameters, best.sides, POLISH_EVALUATIONS)
+    """Step 3: the best, fitted on to the target (or until its cost falls by less than
+    :data:`POLISH_STALL` over :data:`STALL_ITER` iterations)."""
+    return _gauge_fit(model, best.parameters, best.sides, POLISH_EVALUATIONS, POLISH_STALL)
 
 
 def _identifiability(jac: np.ndarray) -> np.ndarray:
@@ -317,11 +292,12 @@ def _warning(tracking: TrackingError, span_limited: bool, warn_rms: float, span_
     return "; ".join(notes)
 
 
-def _result(model: FitModel, best: Candidate, sides0: np.ndarray, k_range, warn_rms: float):
+def _result(model: FitModel, best: Candidate, sides0: np.ndarray, k_range, warn_rms: float,
+            runner: Candidate | None = None, searched: int = 0):
     """Step 5: the fitted finger's motion, eq. (9) along it, its scale window and diagnostics."""
     target, sides = model.target, np.array(best.sides, dtype=float)
-    log_k = best.parameters[:-1] - best.parameters[-1]
-    k_fit = np.exp(log_k)
+    k_fit = model.stiffness_of(best.parameters)
+    log_k = np.log(k_fit)
     q, tip, heading, dtip = model.forward(log_k, sides)
     tracking = target.errors(tip, q, heading)
     jac = dtip.reshape(2 * target.samples, model.n) / np.sqrt(target.samples)  # RMS over samples
@@ -343,6 +319,11 @@ def _result(model: FitModel, best: Candidate, sides0: np.ndarray, k_range, warn_
         span_limited=span_limited,
         warning=_warning(tracking, span_limited, warn_rms, float(np.exp(model.span))),
         flipped=tuple(int(j) for j in np.flatnonzero(sides != sides0)),
+        runner_up=None if runner is None else RunnerUp(
+            sides=runner.sides, rms_error_mm=float(runner.rms_mm),
+            fitted_nmm_per_rad=model.stiffness_of(runner.parameters)),
+        routing_warning=_routing_warning(best, runner),
+        routings_searched=searched,
     )
 
 
@@ -361,6 +342,7 @@ def fit_stiffness(
     routing: Sequence[Routing | str] | None = None,
     warn_rms_mm: float | None = None,
     heading_weight_mm: float | None = None,
+    max_force_n: float | None = None,
 ) -> FitResult:
     """One constant stiffness vector and routing whose forward statics track the target.
 
@@ -370,12 +352,14 @@ def fit_stiffness(
     ``heading_weight_mm`` (default the straight finger's length); in ``path`` mode
     it only steers the inverse kinematics of the first start.
     ``k_range_nmm_per_rad`` is the material's (min, max), one for all joints or per
-    joint: the fit keeps the ratios inside the range every joint shares, and the
-    result's window is per joint. ``routing`` per joint: ``straight`` or
-    ``switched`` (forced) or ``auto`` (searched); ``None`` searches all. The result
-    warns when the RMS error exceeds ``warn_rms_mm`` (default 1 % of the straight
-    finger's length, :data:`WARN_RMS_FRACTION_OF_LENGTH`). Deterministic for a given
-    ``seed``. Raises :class:`SolveError` for bad input.
+    joint. Without ``max_force_n`` the fit keeps the ratios inside the range every
+    joint shares (``scale: fit-material``); with it, the forces are scaled so that the
+    last is ``max_force_n`` and every joint keeps inside its own range there
+    (``scale: fixed-force``). The result's window is per joint. ``routing`` per joint:
+    ``straight`` or ``switched`` (forced) or ``auto`` (searched); ``None`` searches
+    all. The result warns when the RMS error exceeds ``warn_rms_mm`` (default 1 % of
+    the straight finger's length, :data:`WARN_RMS_FRACTION_OF_LENGTH`). Deterministic
+    for a given ``seed``. Raises :class:`SolveError` for bad input.
     """
     weight = chain.length_mm if heading_weight_mm is None else float(heading_weight_mm)
     target = FingertipTarget.of(target_xy_mm, force_n, match, phi_rad, weight, minimum_samples=2)
@@ -390,9 +374,8 @@ def fit_stiffness(
     free, requested = _requested(routing, chain.n_joints)
     warn_rms = WARN_RMS_FRACTION_OF_LENGTH * chain.length_mm if warn_rms_mm is None else warn_rms_mm
 
-    model = FitModel.of(chain, target, common_lo, common_hi)
-    paper_sides, log_k_starts = _starts(model, requested, starts, seed)
-    explored = _explore_routing(model, log_k_starts, paper_sides, free)
-    best, tried = _refine_span(model, explored)
-    best = _polish(model, _flip_routing(model, best, free, tried))
-    return _result(model, best, paper_sides, (k_lo, k_hi), warn_rms)
+    model = FitModel.of(chain, target, k_lo, k_hi, max_force_n)
+    paper_sides, log_k_starts, total_turn = _starts(model, requested, starts, seed)
+    best, runner, searched = _global_routing(model, log_k_starts, total_turn, paper_sides, free, seed)
+    return _result(model, _polish(model, best), paper_sides, (k_lo, k_hi), warn_rms, runner,
+                   searched)

@@ -1,30 +1,39 @@
-"""The forward model the stiffness fit solves, in its two parametrisations (Remarks 1 and 3).
+"""The forward model the stiffness fit solves, in its parametrisations (Remarks 1 and 3).
 
 The fit (:mod:`.fit`) asks for one constant stiffness vector ``k`` and routing
-``s`` whose forward statics (``k_i q_i = f J_i(q_i)``, eqs. 6, 3, 10-11,
-:func:`.statics.solve_joint_angles_rad`) put the fingertip on the target
-(:class:`.path.FingertipTarget`).
+``s`` whose forward statics (``k_i u_i = f_i T(u_i)``, eqs. 6, 3, 10-11, with the
+flexing branch's friction, :func:`.statics.equilibrium`) put the fingertip on
+the target (:class:`.path.FingertipTarget`).
 
-Jacobian, analytic: from ``k q = f J(q)``, ``dq_i / d log k_i = -q_i / (1 - f
-J_i'(q_i) / k_i)``, times the fingertip Jacobian of :class:`.chain.Chain`;
-for the signed compliance ``c = s / k``, ``dq / dc = q / (c margin)`` (``f h``
-at ``c -> 0``).
+Jacobian, analytic: from the equilibrium, ``du / d log k = -A^-1 diag(u)`` with
+``A`` the lower-triangular derivative of :mod:`.friction` (diagonal without
+friction: ``dq_i / d log k_i = -q_i / (1 - f J_i'(q_i) / k_i)``), times the
+fingertip Jacobian of :class:`.chain.Chain`; for the signed compliance
+``c = s / k``, ``du / dc = A^-1 diag(s f T(u))`` (``f h`` at ``c -> 0``).
 
-Two parametrisations:
+Parametrisations:
 
 - **Signed compliance** ``c_i = s_i / k_i`` (:meth:`FitModel.compliance`):
   passes continuously through a rigid joint (``c = 0``) to the other routing,
   so a least-squares fit in ``c`` finds the routing too (Remark 3).
-- **Gauge** ``x = (v, a)`` (:meth:`FitModel.gauge`): ``v_i = log k_i^mat`` is
-  boxed in the material's ``[log k_min, log k_max]`` and ``a = log alpha`` is
-  the force factor, so the stiffness at the target's forces is
-  ``exp(v_i - a)``. The box keeps the ratio span inside ``k_max / k_min``
-  exactly (Remark 1: only ratios shape the path); the flat gauge direction is
-  harmless to the trust-region steps.
+- **Gauge** ``x = (w, alpha)`` (:meth:`FitModel.gauge`, ``scale: fit-material``):
+  ``w_i = 1 / k_i^mat``, the material-scale compliance, is boxed in the
+  material's ``[1 / k_max, 1 / k_min]`` and ``alpha`` is the force factor, so the
+  signed compliance at the target's forces is ``c_i = s_i w_i alpha`` and the
+  stiffness ``1 / (w_i alpha)``. The box keeps the ratio span inside ``k_max /
+  k_min`` exactly (Remark 1: only ratios shape the path); the flat gauge direction
+  is harmless to the damped steps. In compliance the joint angles are nearly
+  linear (``u ~ c f h``), and so is the residual: measured from the paper's start on
+  the three targets of ``tests/data``, 200 evaluations of trf reach 2.7e-8, 2.8e-10
+  and 3.134 mm RMS here against 3.0e-6, 5.9e-4 and 3.162 mm in ``(log k, log alpha)``.
+- **Absolute** ``x = w`` (``scale: fixed-force``): the force factor is the
+  user's, ``alpha = max_force_n / f_max``, and ``w_i`` is boxed in joint i's own
+  material range at that force: every design the fit can return is one the
+  scale step accepts.
 
-Both are bounded so that every joint stays stable (``k > 2 f dJ/dq``) and stays
-inside the statics' range (:func:`.statics.limits_rad`: the root of ``k u = f T(u)``
-lies below the limit ``u_max`` when ``k > f T(u_max) / u_max``) at the largest force.
+All are bounded so that every joint stays stable (``k > 2 f dJ/dq``) and inside
+the statics' range (:func:`stiffness_floor`) at the largest force.
+Every evaluation takes a batch of designs (leading dimensions) as well as one.
 """
 
 from __future__ import annotations
@@ -33,11 +42,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..enums import Match, Side
+from ..enums import Branch, Match, Side
 from ..errors import SolveError
 from .chain import Chain
+from .friction import solve_lower
 from .path import FingertipTarget
-from .statics import limits_rad, solve_joint_angles_rad
+from .statics import equilibrium, limits_rad
+from .tendon import jacobian_mm
 
 #: the final polish stops below this RMS (mm): an exact fit (``points``), or one as good as
 #: the spline a ``path`` target is matched to (:func:`.path.densify`)
@@ -65,35 +76,93 @@ def sides_of(compliance: np.ndarray, default) -> tuple[Side, ...]:
 
 
 @dataclass(frozen=True, eq=False)
+class Motion:
+    """A batch of designs' forward statics at the target's forces, and their derivatives."""
+
+    ok: np.ndarray  # (...,) every joint of the design found its equilibrium
+    angle_rad: np.ndarray  # (..., S, n)
+    tip_mm: np.ndarray  # (..., S, 2)
+    heading_rad: np.ndarray  # (..., S)
+    dtip_dq: np.ndarray | None  # (..., S, 2, n)
+    margin: np.ndarray | None  # (..., S, n): the diagonal of A
+    tension_n: np.ndarray | None  # (..., S, n)
+    sigma: float
+
+    def dq(self, rhs: np.ndarray) -> np.ndarray:
+        """``s ⊙ A^-1 rhs`` (..., S, n, m): joint-angle derivatives for equilibrium sources ``rhs``."""
+        u = np.abs(self.angle_rad)
+        s = np.where(self.angle_rad < 0, -1.0, 1.0)
+        return s[..., None] * solve_lower(self.margin, u, self.sigma, rhs)
+
+    def dq_dlogk(self) -> np.ndarray:
+        """``d q / d log k`` (..., S, n, n)."""
+        u = np.abs(self.angle_rad)
+        return -self.dq(u[..., :, None] * np.eye(u.shape[-1]))
+
+    def chained(self, dq: np.ndarray):
+        """Tip and heading derivatives (..., S, 2, m) and (..., S, m) for ``dq`` (..., S, n, m)."""
+        return np.einsum("...cn,...nm->...cm", self.dtip_dq, dq), dq.sum(axis=-2)
+
+    def by_logk(self):
+        """``d tip / d log k`` (..., S, 2, n) and ``d heading / d log k`` (..., S, n).
+
+        Without friction ``dq / d log k`` is diagonal, ``-q / margin``: no matrix is formed."""
+        if self.sigma == 0.0:
+            diagonal = -self.angle_rad / self.margin
+            return self.dtip_dq * diagonal[..., None, :], diagonal
+        return self.chained(self.dq_dlogk())
+
+
+@dataclass(frozen=True, eq=False)
 class FitModel:
-    """A chain, a target and the material's span: the residuals and bounds of the fit."""
+    """A chain, a target and the material's bounds: the residuals and bounds of the fit."""
 
     chain: Chain
     target: FingertipTarget
-    log_lo: float  # log of the material's stiffness range, N·mm/rad
-    log_hi: float
-    k_floor: float  # smallest stiffness at the target's largest force: stable, under half a turn
+    log_lo: np.ndarray  # (n,) log of the least material-scale stiffness of each joint
+    log_hi: np.ndarray  # (n,) log of the largest
+    k_floor: float  # smallest stiffness at the target's largest force: stable and in range
+    fixed_a: float | None = None  # absolute bounds: log of the user's force factor
 
     @classmethod
-    def of(cls, chain: Chain, target: FingertipTarget, k_lo: float, k_hi: float) -> "FitModel":
+    def of(cls, chain: Chain, target: FingertipTarget, k_lo, k_hi,
+           max_force_n: float | None = None) -> "FitModel":
+        """``k_lo``, ``k_hi`` per joint or one for all. Without ``max_force_n`` the span they all
+        share bounds the ratios (fit-material); with it each joint's own range at that force
+        bounds its stiffness (fixed-force). Raises :class:`SolveError` when no joint can fit."""
+        n = chain.n_joints
+        lo, hi = (np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in (k_lo, k_hi))
         f_max = float(np.max(target.force_n))
-        k_floor = np.max(stiffness_floor(chain, f_max))
-        return cls(chain=chain, target=target, log_lo=float(np.log(k_lo)),
-                   log_hi=float(np.log(k_hi)), k_floor=float(k_floor))
+        floor = stiffness_floor(chain, f_max)
+        if max_force_n is None:
+            return cls(chain=chain, target=target, log_lo=np.full(n, np.log(np.max(lo))),
+                       log_hi=np.full(n, np.log(np.min(hi))), k_floor=float(np.max(floor)))
+        factor = float(max_force_n) / float(target.force_n[-1])
+        least = np.maximum(lo, factor * floor * 1.0001)
+        for j in np.flatnonzero(least >= hi):
+            raise SolveError("", (
+                f"at {max_force_n:g} N even the stiffest material ({hi[j]:.4g} N·mm/rad) would let "
+                "the joint snap or bend past its range; lower actuation.max_force_n"), joint=j + 1)
+        return cls(chain=chain, target=target, log_lo=np.log(least), log_hi=np.log(hi),
+                   k_floor=float(np.max(floor)), fixed_a=float(np.log(factor)))
 
     @property
     def n(self) -> int:
         return self.chain.n_joints
 
     @property
+    def absolute(self) -> bool:
+        return self.fixed_a is not None
+
+    @property
     def span(self) -> float:
-        """``log(k_max / k_min)``."""
-        return self.log_hi - self.log_lo
+        """``log(k_max / k_min)`` the joints share."""
+        return float(np.min(self.log_hi) - np.max(self.log_lo))
 
     @property
     def a_max(self) -> float:
-        """Largest log force factor: the softest material joint still at ``k_floor``."""
-        return self.log_lo - float(np.log(self.k_floor))
+        """Largest log force factor (ratio mode): the softest material joint still at ``k_floor``."""
+        return float(np.max(self.log_lo)) - float(np.log(self.k_floor))
 
     @property
     def exact_cost(self) -> float:
@@ -101,12 +170,18 @@ class FitModel:
         rms = PATH_EXACT_RMS_MM if self.target.match is Match.PATH else EXACT_RMS_MM
         return rms**2 * self.target.samples
 
-    def rms_mm(self, cost: float) -> float:
-        return float(np.sqrt(cost / self.target.samples))
+    def rms_mm(self, cost):
+        return np.sqrt(np.asarray(cost, dtype=float) / self.target.samples)
+
+    def with_target(self, target: FingertipTarget) -> "FitModel":
+        return FitModel(self.chain, target, self.log_lo, self.log_hi, self.k_floor, self.fixed_a)
 
     def gauge_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        return (np.append(np.full(self.n, self.log_lo), self.a_max - 60.0),
-                np.append(np.full(self.n, self.log_hi), self.a_max))
+        w_lo, w_hi = np.exp(-self.log_hi), np.exp(-self.log_lo)
+        if self.absolute:
+            return w_lo, w_hi
+        alpha = np.exp(self.a_max)
+        return np.append(w_lo, alpha * 1e-9), np.append(w_hi, alpha)
 
     def compliance_bounds(self, sides, free) -> tuple[np.ndarray, np.ndarray]:
         """``|c| <= 1 / k_floor``; a forced joint keeps its sign (it may go rigid)."""
@@ -114,76 +189,108 @@ class FitModel:
         s = np.asarray(sides, dtype=float)
         return (np.where(free | (s < 0), -c_max, 0.0), np.where(free | (s > 0), c_max, 0.0))
 
-    @staticmethod
-    def stiffness_of(x: np.ndarray) -> np.ndarray:
-        """Stiffness at the target's forces, ``exp(v - a)``, of gauge parameters ``x``."""
-        return np.exp(x[:-1] - x[-1])
+    def force_factor(self, x: np.ndarray) -> np.ndarray:
+        """``alpha`` of gauge parameters (..., P)."""
+        x = np.asarray(x, dtype=float)
+        return np.full(x.shape[:-1], np.exp(self.fixed_a)) if self.absolute else x[..., -1]
 
-    def equilibrium(self, k, sides, jacobian: bool = True):
-        """Forward statics at the target forces: angles, tip, heading and, with ``jacobian``,
-        ``d tip / d q`` and the stability margin ``1 - f J'(q) / k``."""
-        force = self.target.force_n
-        q = solve_joint_angles_rad(self.chain, k, sides, force)
+    def stiffness_of(self, x: np.ndarray) -> np.ndarray:
+        """Stiffness at the target's forces, ``1 / (w alpha)``, of gauge parameters ``x`` (..., P)."""
+        x = np.asarray(x, dtype=float)
+        return 1.0 / (x[..., :self.n] * self.force_factor(x)[..., None])
+
+    def gauge_of(self, log_k: np.ndarray, log_a) -> np.ndarray:
+        """Gauge parameters of log-stiffness at the target's forces and a log force factor."""
+        log_k = np.asarray(log_k, dtype=float)
+        log_a = np.asarray(log_a, dtype=float)
+        w = np.exp(-(log_k + log_a[..., None]))
+        return w if self.absolute else np.concatenate([w, np.exp(log_a)[..., None]], axis=-1)
+
+    def motion(self, k, sides, jacobian: bool = True) -> Motion:
+        """Forward statics (flexing) of designs ``k`` (..., n) at the target's forces."""
+        eq = equilibrium(self.chain, k, sides, self.target.force_n, Branch.FLEXING)
+        ok = np.all(eq.ok, axis=(-2, -1))
+        q = np.where(eq.ok, eq.angle_rad, 0.0)
+        flat = q.reshape(-1, self.n)
         if not jacobian:
-            tip, heading = self.chain.tip_pose_mm(q)
-            return q, tip, heading, None, None
-        margin = 1.0 - force[:, None] * self.chain.tendon_slope_mm(q, sides) / k
-        tip, jac_q, heading = self.chain.tip_jacobian_mm(q)
-        return q, tip, heading, jac_q, margin
+            tip, heading = self.chain.tip_pose_mm(flat)
+            return Motion(ok, q, tip.reshape(q.shape[:-1] + (2,)), heading.reshape(q.shape[:-1]),
+                          None, None, None, eq.sigma)
+        tip, dtip, heading = self.chain.tip_jacobian_mm(flat)
+        return Motion(ok, q, tip.reshape(q.shape[:-1] + (2,)), heading.reshape(q.shape[:-1]),
+                      dtip.reshape(q.shape[:-1] + (2, self.n)), np.where(eq.ok, eq.margin, 1.0),
+                      np.where(eq.ok, eq.tension_n, 0.0), eq.sigma)
 
     def forward(self, log_k: np.ndarray, sides):
-        """Angles, tip, heading and ``d tip / d log k`` (samples × 2 × joints) of a design."""
-        q, tip, heading, jac_q, margin = self.equilibrium(np.exp(log_k), sides)
-        return q, tip, heading, jac_q * (-q / margin)[:, None, :]
+        """Angles, tip, heading and ``d tip / d log k`` (samples × 2 × joints) of one design."""
+        m = self.motion(np.exp(log_k), sides)
+        if not np.all(m.ok):
+            raise SolveError("", "the design has no equilibrium at a target force")
+        return m.angle_rad, m.tip_mm, m.heading_rad, m.by_logk()[0]
+
+    def by_compliance(self, c: np.ndarray, sides, jacobian: bool = True):
+        """Residuals (..., r), ``d r / d c`` (..., r, n) and which designs have an equilibrium,
+        of signed compliances ``c`` (..., n) with the routing ``sides``."""
+        moving = np.abs(c) > RIGID_COMPLIANCE
+        m = self.motion(1.0 / np.where(moving, np.abs(c), RIGID_COMPLIANCE), sides, jacobian)
+        if not jacobian:
+            return self.target.residual(m.tip_mm, m.heading_rad)[0], None, m.ok
+        u = np.abs(m.angle_rad)
+        source = np.asarray(sides, dtype=float)[..., None, :] * m.tension_n * jacobian_mm(
+            u, self.chain.flexure_length_mm, self.chain.offset_mm, self.chain.model)
+        if m.sigma == 0.0:
+            diagonal = np.where(m.angle_rad < 0, -1.0, 1.0) * source / m.margin
+            dtip, dphi = m.dtip_dq * diagonal[..., None, :], diagonal
+        else:
+            dtip, dphi = m.chained(m.dq(source[..., :, None] * np.eye(self.n)))
+        r, jac = self.target.residual(m.tip_mm, m.heading_rad, dtip, dphi)
+        return r, jac, m.ok
+
+    def gauge_batch(self, sides, x: np.ndarray, jacobian: bool = True):
+        """Residuals (..., r) and Jacobians (..., r, P) of gauge parameters ``x`` (..., P), routing
+        fixed, and which designs have an equilibrium (the others' rows are not meaningful)."""
+        x = np.asarray(x, dtype=float)
+        s = np.broadcast_to(np.asarray(sides, dtype=float), x.shape[:-1] + (self.n,))
+        w, alpha = x[..., :self.n], self.force_factor(x)[..., None]
+        r, jac, ok = self.by_compliance(s * w * alpha, s, jacobian)
+        if not jacobian:
+            return r, None, ok
+        jw = jac * (s * alpha)[..., None, :]
+        if not self.absolute:
+            jw = np.concatenate([jw, np.einsum("...rn,...n->...r", jac, s * w)[..., None]], axis=-1)
+        return r, jw, ok
 
     def gauge(self, sides, x: np.ndarray, jacobian: bool = True):
-        """Residual (and Jacobian) in the gauge parameters, routing fixed; (None, None) where
-        a joint has no equilibrium."""
-        try:
-            q, tip, heading, jac_q, margin = self.equilibrium(self.stiffness_of(x), sides, jacobian)
-        except SolveError:
-            return None, None
-        if not jacobian:
-            return self.target.residual(tip, heading)[0], None
-        dq = -q / margin
-        r, jw = self.target.residual(tip, heading, jac_q * dq[:, None, :], dq)
-        return r, np.hstack([jw, -jw.sum(axis=1, keepdims=True)])
+        """Residual (and Jacobian) of one design in the gauge parameters; (None, None) where a
+        joint has no equilibrium."""
+        r, jac, ok = self.gauge_batch(sides, x, jacobian)
+        return (r, jac) if ok else (None, None)
 
     def compliance(self, c: np.ndarray, jacobian: bool = True):
         """Residual (and Jacobian) in the signed compliance (routing from its sign)."""
-        sides = np.where(c < 0, -1.0, 1.0)
-        moving = np.abs(c) > RIGID_COMPLIANCE
-        try:
-            q, tip, heading, jac_q, margin = self.equilibrium(
-                1.0 / np.where(moving, np.abs(c), RIGID_COMPLIANCE), sides, jacobian)
-        except SolveError:
-            return None, None
-        if not jacobian:
-            return self.target.residual(tip, heading)[0], None
-        dq = np.where(moving, q / (np.where(moving, c, 1.0) * margin),
-                      self.target.force_n[:, None] * self.chain.offset_mm)
-        return self.target.residual(tip, heading, jac_q * dq[:, None, :], dq)
+        r, jac, ok = self.by_compliance(c, np.where(c < 0, -1.0, 1.0), jacobian)
+        return (r, jac) if ok else (None, None)
 
     def gauge_start(self, log_k: np.ndarray, sides) -> np.ndarray:
-        """Gauge parameters for a log-stiffness ``log_k`` (at the target's forces) in the span.
+        """Gauge parameters for a log-stiffness ``log_k`` (at the target's forces) in the bounds.
 
-        Of the windows that keep the stiffest joint, the softest, or clip least, the one
-        whose start tracks best (stiffest at the top if that is stable).
+        Ratio mode: of the windows that keep the stiffest joint, the softest, or clip least,
+        the one whose start tracks best. Absolute mode: ``log_k`` at the user's force, clipped.
         """
         lower, upper = self.gauge_bounds()
-        best_x, best_cost = None, np.inf
+        if self.absolute:
+            return np.clip(self.gauge_of(log_k, self.fixed_a), lower, upper)
+        starts = []
         for low in (np.max(log_k) - self.span, np.min(log_k),
                     0.5 * (np.max(log_k) + np.min(log_k)) - 0.5 * self.span):
             clipped = np.clip(log_k, low, low + self.span)
-            a = min(self.log_hi - np.max(clipped), self.a_max)
-            x = np.append(clipped + a, a)
-            r, _ = self.gauge(sides, np.clip(x, lower, upper), jacobian=False)
-            cost = np.inf if r is None else float(r @ r)
-            if best_x is None or cost < best_cost:
-                best_x, best_cost = x, cost
+            a = min(float(np.min(self.log_hi)) - np.max(clipped), self.a_max)
+            starts.append(np.clip(self.gauge_of(clipped, a), lower, upper))
             if np.max(log_k) - np.min(log_k) <= self.span:
                 break  # already inside: every window is the same
-        return best_x
+        r, _, ok = self.gauge_batch(sides, np.array(starts), jacobian=False)
+        cost = np.where(ok, np.sum(r * r, axis=-1), np.inf)
+        return starts[int(np.argmin(cost))]
 
     def bending_start(self, log_k_mat: np.ndarray, total_turn_rad: float) -> np.ndarray:
         """Log-stiffness at the target force that gives the linear model ``total_turn_rad``

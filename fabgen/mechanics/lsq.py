@@ -108,3 +108,82 @@ def solve_least_squares(
         ftol=SOLVER_TOLERANCE, gtol=SOLVER_TOLERANCE, callback=stop)
     return LeastSquaresResult(x=result.x, cost=float(result.fun @ result.fun),
                               evaluations=counted.calls)
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Where the batched solver stopped, per problem."""
+
+    x: np.ndarray  # (D, P)
+    cost: np.ndarray  # (D,) r @ r; inf where the problem never had a solution
+    iterations: int
+
+
+BatchEvaluate = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+def solve_batched(evaluate: BatchEvaluate, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                  iterations: int, exact_cost: float = 0.0, stall_decrease: float = 1e-6,
+                  stall_iter: int = 10, give_up=None) -> BatchResult:
+    """Minimise ``|r_d(x_d)|**2`` for many independent problems at once inside the box.
+
+    ``evaluate(x, rows)`` takes ``x`` (D', P) for the problems ``rows`` (indices into
+    the batch) and returns their residuals (D', R), Jacobians (D', R, P) and which
+    have a solution (D',). A projected Levenberg-Marquardt step per problem and
+    iteration (one evaluation each, of the problems still running): the variables at
+    a bound whose gradient pushes outward are held, the rest take the damped
+    Gauss-Newton step, clipped into the box; a step that lowers the cost is taken and
+    the damping falls, otherwise it rises. A problem stops at ``exact_cost``, when its
+    cost fell by less than ``stall_decrease`` of itself over ``stall_iter``
+    iterations, or when ``give_up(iteration, cost)`` (costs of the whole batch) marks it.
+
+    Why by hand: SciPy's ``least_squares`` solves one problem per call; the fit's
+    screen of every routing (:mod:`.routing`) runs 128 problems on a 7-joint finger,
+    and one batched evaluation of all of them costs about as much as a few single ones
+    (the figures are in :mod:`.routing`'s docstring).
+    """
+    x = np.clip(np.asarray(x0, dtype=float), lower, upper)
+    d, p = x.shape
+    lower, upper = np.broadcast_to(lower, x.shape), np.broadcast_to(upper, x.shape)
+    every = np.arange(d)
+    r, jac, ok = evaluate(x, every)
+    cost = np.where(ok, np.einsum("dr,dr->d", r, r), np.inf)
+    lam, grow = np.full(d, 1e-3), np.full(d, 2.0)
+    scale = np.zeros((d, p))  # Moré's scaling: the largest diagonal of J^T J seen so far
+    active = np.isfinite(cost) & (cost > exact_cost)
+    history = [cost.copy()]
+    eye = np.eye(p)
+    done = 0
+    for done in range(1, iterations + 1):
+        rows = np.flatnonzero(active)
+        if not rows.size:
+            break
+        xa, ra, ja, la, lo, hi = x[rows], r[rows], jac[rows], lam[rows], lower[rows], upper[rows]
+        g = np.einsum("drp,dr->dp", ja, ra)
+        h = np.einsum("drp,drq->dpq", ja, ja)
+        free = ~(((xa <= lo) & (g > 0)) | ((xa >= hi) & (g < 0)))
+        scale[rows] = np.maximum(scale[rows], np.einsum("dpp->dp", h))
+        damp = la[:, None] * np.maximum(scale[rows], 1e-12)
+        system = (h * (free[:, :, None] & free[:, None, :])
+                  + eye * np.where(free, damp, 1.0)[:, None, :])
+        step = -np.linalg.solve(system, np.where(free, g, 0.0)[..., None])[..., 0]
+        trial = np.clip(xa + np.where(free, step, 0.0), lo, hi)
+        taken = trial - xa
+        predicted = -2.0 * np.einsum("dp,dp->d", g, taken) - np.einsum("dp,dpq,dq->d", taken, h, taken)
+        r_new, jac_new, ok_new = evaluate(trial, rows)
+        cost_new = np.where(ok_new, np.einsum("dr,dr->d", r_new, r_new), np.inf)
+        better = cost_new < cost[rows]
+        gain = np.where(better, (cost[rows] - cost_new) / np.maximum(predicted, 1e-300), 0.0)
+        take = rows[better]
+        x[take], r[take], jac[take], cost[take] = trial[better], r_new[better], jac_new[better], cost_new[better]
+        # Nielsen's damping: fall as far as the step's gain allows, rise faster on each failure
+        lam[rows] = np.where(better, la * np.maximum(1 / 3, 1 - (2 * np.minimum(gain, 1.0) - 1) ** 3),
+                             la * grow[rows])
+        grow[rows] = np.where(better, 2.0, grow[rows] * 2.0)
+        history.append(cost.copy())
+        if len(history) > stall_iter:
+            active &= ~(history[-1 - stall_iter] - cost <= stall_decrease * cost)
+        active &= (cost > exact_cost) & (lam < 1e12)
+        if give_up is not None:
+            active &= ~give_up(done, cost)
+    return BatchResult(x=x, cost=cost, iterations=done)

@@ -153,21 +153,37 @@ class FingertipTarget:
         return dataclasses.replace(self, force_n=np.asarray(force_n, dtype=float).reshape(-1))
 
     def residual(self, tip, heading, dtip=None, dphi=None):
-        """Residual of ``tip`` (S × 2) and ``heading`` (S,) and, given their derivatives
-        ``dtip`` (S × 2 × m) and ``dphi`` (S × m), its Jacobian (None otherwise)."""
+        """Residual of ``tip`` (..., S, 2) and ``heading`` (..., S) and, given their derivatives
+        ``dtip`` (..., S, 2, m) and ``dphi`` (..., S, m), its Jacobian (None otherwise).
+
+        Leading dimensions are a batch of predictions, each compared with the target."""
+        tip = np.asarray(tip, dtype=float)
+        batch, samples = tip.shape[:-2], self.samples
         if self.match is Match.PATH:
-            dist, grad = signed_distance_mm(tip, self.curve_mm)
-            r = np.concatenate([dist, tip[-1] - self.xy_mm[-1]])
+            dist, grad = signed_distance_mm(tip.reshape(-1, 2), self.curve_mm)
+            dist, grad = dist.reshape(batch + (samples,)), grad.reshape(batch + (samples, 2))
+            r = np.concatenate([dist, tip[..., -1, :] - self.xy_mm[-1]], axis=-1)
             if dtip is None:
                 return r, None
-            return r, np.vstack([np.einsum("kc,kcm->km", grad, dtip), dtip[-1]])
-        r = (tip - self.xy_mm).ravel()
-        jac = None if dtip is None else dtip.reshape(r.size, -1)
+            return r, np.concatenate([np.einsum("...kc,...kcm->...km", grad, dtip),
+                                      dtip[..., -1, :, :]], axis=-2)
+        r = (tip - self.xy_mm).reshape(batch + (2 * samples,))
+        jac = None if dtip is None else dtip.reshape(batch + (2 * samples, dtip.shape[-1]))
         phi = self.compared_phi_rad
         if phi is not None:
-            r = np.concatenate([r, self.heading_weight_mm * (heading - phi)])
-            jac = None if jac is None else np.vstack([jac, self.heading_weight_mm * dphi])
+            r = np.concatenate([r, self.heading_weight_mm * (heading - phi)], axis=-1)
+            jac = None if jac is None else np.concatenate([jac, self.heading_weight_mm * dphi], axis=-2)
         return r, jac
+
+    def subsampled(self, count: int) -> "FingertipTarget":
+        """The target at about ``count`` samples spread along it, always with its first and last
+        (the fit's quick screen of routings, :mod:`.routing`)."""
+        if self.samples <= count:
+            return self
+        keep = np.unique(np.round(np.linspace(0, self.samples - 1, count)).astype(int))
+        return dataclasses.replace(  # the path (curve_mm) stays the whole target's
+            self, xy_mm=self.xy_mm[keep], force_n=self.force_n[keep],
+            phi_rad=None if self.phi_rad is None else self.phi_rad[keep])
 
     def errors(self, tip: np.ndarray, angle_rad: np.ndarray, heading: np.ndarray) -> TrackingError:
         """The tracking error of a prediction (``tip``, its joint angles and heading)."""

@@ -45,7 +45,7 @@ from ..errors import SolveError
 from ..units import TOLERANCES
 from .chain import Chain
 from .friction import friction_sign
-from .tendon import jacobian_mm, jacobian_slope_mm
+from .tendon import jacobian_and_slope_mm
 
 #: status of an equilibrium: found, or why not
 OK, PAST_RADIUS, PAST_CONTACT, PAST_TURN, UNSTABLE, NOT_CONVERGED = range(6)
@@ -81,6 +81,15 @@ def limits_rad(chain: Chain) -> tuple[np.ndarray, np.ndarray]:
     return limit, kind
 
 
+def _first_guess(k, pull, l, h):
+    """The root of ``k u = f (h (1 - u^2 / 8) + l u / 12)``: eq. (11) to second order, so that
+    Newton's iteration needs one step fewer than from the linear model's ``f h / k``."""
+    a, b = pull * h / 8.0, k - pull * l / 12.0
+    root = np.sqrt(b * b + 4.0 * a * pull * h)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(a > 0, 2.0 * pull * h / np.where(b + root > 0, b + root, np.inf), 0.0)
+
+
 def _joint_roots(k, pull, l, h, model, limit, sigma, max_iter):
     """Roots of ``k u = pull exp(sigma u / 2) T(u)`` in ``[0, limit]`` (broadcast arrays).
 
@@ -88,15 +97,15 @@ def _joint_roots(k, pull, l, h, model, limit, sigma, max_iter):
     status (OK, -1 past the limit, UNSTABLE or NOT_CONVERGED).
     """
     def force_and_slope(u):
-        grow = pull * np.exp(0.5 * sigma * u)
-        t = jacobian_mm(u, l, h, model)
-        return k * u - grow * t, k - grow * (jacobian_slope_mm(u, l, h, model) + 0.5 * sigma * t)
+        grow = pull if sigma == 0.0 else pull * np.exp(0.5 * sigma * u)
+        t, dt = jacobian_and_slope_mm(u, l, h, model)
+        return k * u - grow * t, k - grow * (dt + 0.5 * sigma * t)
 
     top, _ = force_and_slope(limit)
     low = np.zeros(np.broadcast(k, pull, limit).shape)
     high = np.broadcast_to(limit, low.shape).copy()
     past = top <= 0.0
-    u = np.clip(pull * h / k, 0.0, high)
+    u = np.clip(_first_guess(k, pull, l, h), 0.0, high)
     converged = False
     for _ in range(max_iter):
         value, slope = force_and_slope(u)
@@ -105,16 +114,17 @@ def _joint_roots(k, pull, l, h, model, limit, sigma, max_iter):
         low = np.where(above, low, u)
         with np.errstate(divide="ignore", invalid="ignore"):
             newton = u - value / slope
-        inside = (slope > 0.0) & (newton > low) & (newton < high)
-        new = np.where(inside, newton, 0.5 * (low + high))
+        # F is convex (module docstring): from the right of the root Newton's steps stay right of
+        # it, so a step past the bracket restarts from the bracket's right end; bisect only
+        # where the slope says the iteration cannot be trusted
+        new = np.where(slope > 0.0, np.clip(newton, low, high), 0.5 * (low + high))
         new = np.where(value == 0.0, u, new)
         step = np.where(past, 0.0, np.abs(new - u))
         u = new
         if np.max(step, initial=0.0) < TOLERANCES.equilibrium_rad:
             converged = True
             break
-    value, slope = force_and_slope(u)
-    margin = slope / k
+    margin = slope / k  # at the last iterate but one: the step since is below 1e-13 rad
     status = np.where(past, -1, np.where(margin <= 0.0, UNSTABLE, OK if converged else NOT_CONVERGED))
     if not converged:
         status = np.where((status == NOT_CONVERGED) & (step < TOLERANCES.equilibrium_rad), OK, status)

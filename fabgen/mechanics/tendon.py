@@ -72,8 +72,13 @@ def _g_closed(q: np.ndarray, derivative: int) -> np.ndarray:
 def _g(q: np.ndarray, derivative: int) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     small = np.abs(q) < TOLERANCES.series_rad
-    safe = np.where(small, 1.0, q)
-    return np.where(small, _g_series(q, derivative), _g_closed(safe, derivative))
+    if not np.any(small):
+        return _g_closed(q, derivative)
+    if q.ndim == 0:
+        return _g_series(q, derivative)
+    out = _g_closed(np.where(small, 1.0, q), derivative)
+    out[small] = _g_series(q[small], derivative)  # only where the closed form is 0/0-prone
+    return out
 
 
 def delta_length_mm(
@@ -104,6 +109,29 @@ def jacobian_slope_mm(
     if model == TendonModel.LINEAR:
         return np.zeros_like(q)
     return -0.5 * offset_mm * np.sin(q / 2.0) + length_mm * _g(q, 2)
+
+
+def jacobian_and_slope_mm(angle_rad, length_mm, offset_mm,
+                          model: TendonModel = TendonModel.EXACT) -> tuple[np.ndarray, np.ndarray]:
+    """``T`` and ``dT/dq`` of one straight joint together (eq. 11 and its derivative).
+
+    The same values as :func:`jacobian_mm` and :func:`jacobian_slope_mm`, from one
+    sine and cosine: the statics' Newton iteration needs both at every step.
+    """
+    q = np.asarray(angle_rad, dtype=float)
+    if model == TendonModel.LINEAR:
+        return np.full_like(q, offset_mm) + 0.0 * q, np.zeros_like(q)
+    small = np.abs(q) < TOLERANCES.series_rad
+    safe = np.where(small, 1.0, q)
+    s, c = np.sin(0.5 * q), np.cos(0.5 * q)
+    ss, cs = (s, c) if not np.any(small) else (np.sin(0.5 * safe), np.cos(0.5 * safe))
+    inv = 1.0 / safe
+    g1 = (2.0 * ss * inv - cs) * inv
+    g2 = (2.0 * cs * inv - 4.0 * ss * inv * inv + 0.5 * ss) * inv
+    if np.any(small):
+        g1 = np.where(small, _g_series(q, 1), g1)
+        g2 = np.where(small, _g_series(q, 2), g2)
+    return offset_mm * c + length_mm * g1, -0.5 * offset_mm * s + length_mm * g2
 
 
 def routed_delta_length_mm(angle_rad, side, length_mm, offset_mm,
