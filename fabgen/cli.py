@@ -137,8 +137,9 @@ def build_cli(
             result = build(design, out_dir, progress, report=report)
         for solution in result.solutions:
             _line(out, f"{solution.finger.name}: {solution.finger.n_joints} joints, tendon force "
-                       f"{solution.scaling.max_force_n:.3g} N, fingertip RMS error "
+                       f"{solution.printed.max_force_n:.3g} N, fingertip RMS error "
                        f"{solution.quantised.rms_error_mm:.3g} mm after quantisation")
+            _line(out, f"{solution.finger.name}: {_errors_text(solution)}")
             _warn(err, solution)
         _line(out, f"wrote {len(result.files)} files to {result.out_dir}")
 
@@ -160,6 +161,16 @@ def solve_cli(design: Path = typer.Argument(..., help="design.yaml")) -> None:
             _warn(err, s)
 
 
+def _errors_text(s) -> str:
+    """The fingertip errors of the continuous design, plain rounding and the printed lattice
+    point (and, with friction, the printed finger letting the tendon out): RMS / max."""
+    parts = [("continuous", s.designed), ("plain rounding", s.rounded), ("printed", s.quantised)]
+    if s.chain.friction_mu > 0 and s.extending is not None:
+        parts.append(("extending", s.extending))
+    return "fingertip error RMS/max " + ", ".join(
+        f"{name} {p.rms_error_mm:.3g}/{p.max_error_mm:.3g} mm" for name, p in parts if p is not None)
+
+
 def _print_solution(out: Console, design, s) -> None:
     """One finger's joint table and its summary lines."""
     from rich import box
@@ -168,26 +179,32 @@ def _print_solution(out: Console, design, s) -> None:
     _line(out, f"{design.name} / {s.finger.name}: {s.finger.tendon_model} tendon, "
                f"{design.material.table.name}, {s.infill.mapping} (k in N·mm/rad)")
     table = Table(box=box.SIMPLE_HEAD, show_edge=False, collapse_padding=True)
-    for header in ("joint", "routing", "k", "eq.9", "Δ%", "infill%", "k@infill", "CV", "skipped"):
+    for header in ("joint", "routing", "k", "eq.9", "Δ%", "infill%", "rounded%", "k@infill", "CV",
+                   "skipped"):
         table.add_column(header, justify="right", no_wrap=True)
     for i in range(s.finger.n_joints):
         spread = s.stiffness.spread[i]
         k, k9 = s.stiffness_nmm_per_rad[i], s.eq9_nmm_per_rad[i]
         table.add_row(str(i + 1), str(s.stiffness.routing[i]), f"{k:.3f}", f"{k9:.3f}",
                       f"{100 * (k9 - k) / k:+.2f}", f"{s.infill.infill_pct[i]:g}",
+                      f"{s.infill.infill_rounded_pct[i]:g}",
                       f"{s.infill.stiffness_quantised_nmm_per_rad[i]:.3f}",
                       f"{spread.cv:.1e}", str(spread.samples_left_out))
     out.print(table)
-    _line(out, f"{s.method}: tendon force {s.scaling.max_force_n:.4g} N; fingertip RMS error "
+    _line(out, f"{s.method}: tendon force {s.printed.max_force_n:.4g} N; fingertip RMS error "
               f"{s.designed.rms_error_mm:.3g} mm designed, "
               f"{s.quantised.rms_error_mm:.3g} mm after quantisation "
               f"(max {s.quantised.max_error_mm:.3g} mm)")
+    _line(out, _errors_text(s))
     if s.fit is not None:
         _line(out, "fit sensitivity of the fingertip to each joint's log-stiffness (mm): "
                   + ", ".join(f"{v:.3g}" for v in s.fit.sensitivity_mm))
         if s.fit.poorly_determined:
             _line(out, "poorly determined by the path (their infill matters little): joints "
                       + ", ".join(str(i + 1) for i in s.fit.poorly_determined))
+        if s.fit.runner_up is not None:
+            _line(out, "runner-up routing " + "".join("+" if v > 0 else "-" for v in s.fit.runner_up.sides)
+                      + f" (+ straight, - switched): {s.fit.runner_up.rms_error_mm:.3g} mm RMS")
 
 
 @app.command("report")

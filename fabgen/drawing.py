@@ -83,7 +83,26 @@ def report_data(manifest: FingerManifest):
                                 if has_samples else None),
         spread_cv=np.array([j.stiffness_spread.cv for j in joints]),
         samples_left_out=np.array([j.stiffness_spread.samples_left_out for j in joints]),
+        extending_xy_mm=np.array([(np.nan, np.nan) if p is None else p
+                                  for p in prediction.extending_fingertip_mm], dtype=float),
+        extending_error_mm=np.array([np.nan if e is None else e for e in prediction.extending_error_mm],
+                                    dtype=float),
+        errors_text=errors_text(manifest),
+        ellipses=() if manifest.tolerance is None else tuple(
+            (np.array(e.centre_mm), np.array(e.semi_axes_mm), e.angle_rad)
+            for e in manifest.tolerance.ellipses),
     )
+
+
+def errors_text(manifest: FingerManifest) -> str:
+    """One line of the fingertip errors: continuous, plain rounding, printed (and extending)."""
+    m = manifest.metrics
+    parts = [("continuous", m.before_quantisation), ("plain rounding", m.plain_rounding),
+             ("printed", m.after_quantisation)]
+    if manifest.tendon.friction_mu > 0 and m.extending is not None:
+        parts.append(("extending", m.extending))
+    return "RMS / max fingertip error: " + ", ".join(
+        f"{name} {e.rms_error_mm:.3g} / {e.max_error_mm:.3g} mm" for name, e in parts)
 
 
 def report_files(manifest: FingerManifest) -> dict[str, bytes]:

@@ -124,14 +124,16 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
         actuation=ActuationRecord(
             scale=ScaleMode(act.scale),
             max_force_n=None if act.max_force_n is None else float(act.max_force_n),
-            scale_factor=float(solution.scaling.factor),
-            force_needed_at_last_sample_n=float(solution.scaling.max_force_n)),
+            scale_factor=float(solution.printed.factor),
+            force_needed_at_last_sample_n=float(solution.printed.max_force_n)),
         checks=ChecksRecord(min_wall_mm=float(design.min_wall_mm)),
         joints=_joint_records(solution, parts, printed),
         tendon=_tendon_record(solution, parts),
         prediction=_prediction_record(solution),
         metrics=MetricsRecord(before_quantisation=_metrics(solution.designed),
-                              after_quantisation=_metrics(solution.quantised)),
+                              after_quantisation=_metrics(solution.quantised),
+                              plain_rounding=_metrics(solution.rounded or solution.quantised),
+                              extending=_metrics(solution.extending)),
         design_method=_method_record(solution),
         assembly=ASSEMBLY,
         parts=tuple(_part_record(plan_, part, solution, printed) for plan_, part in parts.values()),
@@ -176,6 +178,7 @@ def _joint_records(solution: FingerSolution, parts: dict, printed: "PrintFiles")
             link_part=f"parts/{links[i + 1].name}.stl",
             plate=on_plate[flexure],
             print_settings=printed.flexure_settings,
+            infill_rounded_pct=float(plan.infill_rounded_pct[i]),
         ))
     return tuple(joints)
 
@@ -193,10 +196,12 @@ def _tendon_record(solution: FingerSolution, parts: dict) -> TendonRecord:
     tendon = finger.modules[0].tendon
     return TendonRecord(travel_mm=travel, rest_length_mm=float(inside + np.sum(l)),
                         diameter_mm=float(tendon.diameter_mm),
-                        channel_diameter_mm=float(tendon.channel_diameter_mm))
+                        channel_diameter_mm=float(tendon.channel_diameter_mm),
+                        friction_mu=float(solution.chain.friction_mu))
 
 
 def _prediction_record(solution: FingerSolution) -> PredictionRecord:
+    extending = solution.extending if solution.extending is not None else solution.quantised
     return PredictionRecord(
         frame=FRAME,
         force_n=frozen(solution.force_n),
@@ -208,16 +213,24 @@ def _prediction_record(solution: FingerSolution) -> PredictionRecord:
         joint_angles_rad=frozen(solution.quantised.angle_rad),
         per_sample_stiffness_nmm_per_rad=frozen(
             solution.scaling.factor * solution.stiffness.per_sample_nmm_per_rad, missing_as_none=True),
+        extending_fingertip_mm=tuple(None if not np.all(np.isfinite(p)) else frozen(p)
+                                     for p in extending.fingertip_mm),
+        extending_error_mm=frozen(extending.error_mm, missing_as_none=True),
     )
 
 
-def _metrics(prediction) -> ErrorMetrics:
-    return ErrorMetrics(rms_error_mm=prediction.rms_error_mm, max_error_mm=prediction.max_error_mm,
-                        end_error_mm=prediction.end_error_mm)
+def _metrics(prediction) -> ErrorMetrics | None:
+    """RMS, worst and end error over the samples that have an equilibrium; None without any
+    (the end error is then the last such sample's)."""
+    if prediction is None or not np.any(np.isfinite(prediction.error_mm)):
+        return None
+    error = prediction.error_mm[np.isfinite(prediction.error_mm)]
+    return ErrorMetrics(rms_error_mm=float(np.sqrt(np.mean(error**2))),
+                        max_error_mm=float(np.max(error)), end_error_mm=float(error[-1]))
 
 
 def _part_record(plan: PartPlan, part, solution: FingerSolution, printed: "PrintFiles") -> PartRecord:
-    from .geometry.shapes import tendon_route_mm
+    from .geometry.shapes import channel_turning_rad, tendon_route_mm
 
     flexure = plan.role is PartRole.FLEXURE
     return PartRecord(
@@ -232,6 +245,7 @@ def _part_record(plan: PartPlan, part, solution: FingerSolution, printed: "Print
         shape=plan.shape,
         print_transform=frozen(printed.transforms[plan.name]),
         tendon_route_mm=None if flexure else frozen(tendon_route_mm(plan.shape)),
+        channel_turning_rad=None if flexure else channel_turning_rad(plan.shape),
     )
 
 
@@ -251,7 +265,12 @@ def _method_record(solution: FingerSolution) -> DesignMethodRecord:
             poorly_determined_joints=tuple(i + 1 for i in result.poorly_determined),
             routing_changed_from_papers_method=tuple(i + 1 for i in result.flipped),
             ratio_span_at_material_limit=bool(result.span_limited),
-            warning=result.warning)
+            warning=result.warning,
+            runner_up_routing=None if result.runner_up is None else tuple(result.runner_up.sides),
+            runner_up_rms_error_mm=None if result.runner_up is None else float(
+                result.runner_up.rms_error_mm),
+            routing_warning=result.routing_warning,
+            routings_searched=int(result.routings_searched))
     return DesignMethodRecord(method=DesignMethod(solution.method), ik=ik, fit=fit)
 
 

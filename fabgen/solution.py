@@ -2,8 +2,10 @@
 
 Joint stiffness from the target (eq. 9 and its consistent form, the paper's
 IK method, or the constant-stiffness fit), routing (Remark 3), scale (Remark 1),
-infill on the material table, and the predicted motion of the designed and of
-the quantised finger (forward statics). Pure: no files, no meshes.
+infill on the material table (the whole-step lattice point whose printed finger
+tracks best, :mod:`fabgen.mechanics.quantise`), and the predicted motion of the
+designed, the plainly rounded and the printed finger (forward statics). Pure: no
+files, no meshes.
 
 The finger's geometry is built once, :func:`finger_chain`. The fit already
 returns the designed finger's motion, eq. (9) along it and its window of
@@ -19,17 +21,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from .design import Design, FingerSpec, FingertipTrajectory, JointTrajectory, LinkSpec
-from .enums import DesignMethod, InfillMapping, ScaleMode
+from .enums import Branch, DesignMethod, InfillMapping, ScaleMode
 from .errors import SolveError
 from .materials import (FlexureGeometry, InfillPlan, MaterialTable, plan_infill, scale_to_geometry,
                         stiffness_range)
 from .geometry.shapes import crossing_turning_rad
+from .materials.mapping import infill_lattice
 from .mechanics.chain import Chain, flexure_pose
+from .mechanics.fitmodel import FitModel
+from .mechanics.quantise import Lattice, QuantisedDesign, quantise
 from .mechanics.fit import WARN_RMS_FRACTION_OF_LENGTH, FitResult, fit_stiffness
 from .mechanics.ik import IKResult
 from .mechanics.paper import paper_method
 from .mechanics.path import FingertipTarget, TrackingError, tracking_error
 from .mechanics.scale import Scaling, material_window
+from .mechanics.statics import equilibrium
 from .mechanics.stiffness import StiffnessDesign, design_stiffness
 
 
@@ -48,15 +54,21 @@ class Prediction:
 
     @property
     def rms_error_mm(self) -> float:
-        return float(np.sqrt(np.mean(self.error_mm**2)))
+        """Over the samples where the finger has an equilibrium (all, but on the extending branch)."""
+        return float(np.sqrt(np.nanmean(self.error_mm**2)))
 
     @property
     def max_error_mm(self) -> float:
-        return float(np.max(self.error_mm))
+        return float(np.nanmax(self.error_mm))
 
     @property
     def end_error_mm(self) -> float:
         return float(self.error_mm[-1])
+
+    @property
+    def complete(self) -> bool:
+        """Every sample has an equilibrium."""
+        return bool(np.all(np.isfinite(self.error_mm)))
 
     def metrics(self) -> dict:
         return {"rms_error_mm": self.rms_error_mm, "max_error_mm": self.max_error_mm,
@@ -70,13 +82,17 @@ class FingerSolution:
     finger: FingerSpec
     chain: Chain
     stiffness: StiffnessDesign  # in the trajectory's own force units
-    scaling: Scaling
+    scaling: Scaling  # the designed (continuous) finger's scale
     tables: tuple[MaterialTable, ...]  # per joint, for its flexure geometry
-    infill: InfillPlan
-    force_n: np.ndarray  # scaled tendon force per sample
+    infill: InfillPlan  # infill_pct: the printed lattice point
+    force_n: np.ndarray  # the printed finger's tendon force per sample
     target_fingertip_mm: np.ndarray
-    designed: Prediction
-    quantised: Prediction
+    designed: Prediction  # continuous stiffness, at its own scale's forces
+    quantised: Prediction  # the printed finger: the chosen lattice point, at force_n
+    rounded: Prediction | None = None  # plain rounding of the designed infill
+    printed_scaling: Scaling | None = None  # the printed finger's scale (its force re-optimised)
+    extending: Prediction | None = None  # the printed finger letting the tendon out (NaN: no
+    # equilibrium inside the model's range at that force)
     method: DesignMethod = DesignMethod.JOINT_TRAJECTORY  # or paper / fit for a fingertip target
     ik: IKResult | None = None  # paper's method: inverse kinematics per sample
     fit: FitResult | None = None  # the constant-stiffness fit
@@ -86,13 +102,18 @@ class FingerSolution:
         return self.scaling.stiffness_nmm_per_rad
 
     @property
+    def printed(self) -> Scaling:
+        """The printed finger's stiffness and tendon force (the lattice point's scale)."""
+        return self.printed_scaling if self.printed_scaling is not None else self.scaling
+
+    @property
     def eq9_nmm_per_rad(self) -> np.ndarray:
         return self.scaling.factor * self.stiffness.eq9_nmm_per_rad
 
     @property
     def warnings(self) -> tuple[str, ...]:
         """What the user should know although the design went through."""
-        out = [self.fit.warning] if self.fit is not None and self.fit.warning else []
+        out = [] if self.fit is None else [w for w in (self.fit.warning, self.fit.routing_warning) if w]
         length = self.chain.length_mm
         if self.method == DesignMethod.PAPER \
                 and self.designed.rms_error_mm > WARN_RMS_FRACTION_OF_LENGTH * length:
@@ -103,9 +124,14 @@ class FingerSolution:
                 "searches the stiffness against the path itself")
         act = self.finger.actuation
         if ScaleMode(act.scale) is ScaleMode.FIT_MATERIAL and act.max_force_n is not None \
-                and self.scaling.max_force_n > act.max_force_n:
-            out.append(f"the scaled finger needs {self.scaling.max_force_n:.3g} N, more than "
+                and self.printed.max_force_n > act.max_force_n:
+            out.append(f"the scaled finger needs {self.printed.max_force_n:.3g} N, more than "
                        f"actuation.max_force_n = {act.max_force_n:g} N")
+        if self.extending is not None and not self.extending.complete:
+            first = int(np.argmax(~np.isfinite(self.extending.error_mm)))
+            out.append(f"letting the tendon out (friction mu = {self.chain.friction_mu:g}), the "
+                       f"finger would bend past its range from {self.force_n[first]:.3g} N on: "
+                       "the extending branch is left out there")
         return tuple(out)
 
 
@@ -182,13 +208,44 @@ def _design_from_target(finger: FingerSpec, chain: Chain, ranges: np.ndarray):
     return stiffness, window, ik, None
 
 
-def _plan_per_joint(tables, stiffness, mapping: InfillMapping, step_pct: float) -> InfillPlan:
-    plans = [plan_infill(t, np.array([k]), mapping, step_pct) for t, k in zip(tables, stiffness)]
+def _plan_per_joint(tables, stiffness, mapping: InfillMapping, step_pct: float,
+                    infill_pct=None) -> InfillPlan:
+    chosen = [None] * len(tables) if infill_pct is None else [np.array([x]) for x in infill_pct]
+    plans = [plan_infill(t, np.array([k]), mapping, step_pct, x)
+             for t, k, x in zip(tables, stiffness, chosen)]
     stack = {name: np.concatenate([getattr(p, name) for p in plans])
-             for name in ("infill_exact_pct", "infill_pct", "stiffness_quantised_nmm_per_rad",
-                          "young_modulus_mpa", "lateral_stiffness_nmm_per_rad",
-                          "torsional_stiffness_nmm_per_rad")}
+             for name in ("infill_exact_pct", "infill_pct", "infill_rounded_pct",
+                          "stiffness_quantised_nmm_per_rad", "young_modulus_mpa",
+                          "lateral_stiffness_nmm_per_rad", "torsional_stiffness_nmm_per_rad")}
     return InfillPlan(mapping=InfillMapping(mapping), step_pct=step_pct, **stack)
+
+
+def _quantised(finger: FingerSpec, chain: Chain, checked: FingertipTarget, tables, ranges,
+               design: Design, sides, plain: InfillPlan, scaling: Scaling) -> QuantisedDesign:
+    """The lattice point whose printed finger tracks the target best (mechanics.quantise)."""
+    material = design.material
+    lattice = Lattice(*zip(*(infill_lattice(t, material.mapping, material.infill_step_pct)
+                             for t in tables)))
+    fixed = ScaleMode(finger.actuation.scale) is ScaleMode.FIXED_FORCE
+    model = FitModel.of(chain, checked, ranges[:, 0], ranges[:, 1],
+                        finger.actuation.max_force_n if fixed else None)
+    return quantise(model, np.array(sides, dtype=float), lattice, plain.infill_exact_pct,
+                    scaling.factor)
+
+
+def extending_branch(chain: Chain, stiffness_nmm_per_rad, sides, checked: FingertipTarget,
+                     force_n) -> Prediction:
+    """The finger letting the tendon out at ``force_n``: friction raises the tension toward the
+    tip (:mod:`fabgen.mechanics.friction`). Samples whose equilibrium would leave the model's
+    range are NaN (and said so in the warnings), not an error: the flexing branch is the design's."""
+    eq = equilibrium(chain, stiffness_nmm_per_rad, sides, force_n, Branch.EXTENDING)
+    ok = np.all(eq.ok, axis=1)
+    q = np.where(ok[:, None], eq.angle_rad, 0.0)
+    tip, heading = chain.tip_pose_mm(q)
+    error = checked.with_force(force_n).errors(tip, q, heading).error_mm
+    nan = np.where(ok, 1.0, np.nan)
+    return Prediction(angle_rad=q * nan[:, None], fingertip_mm=tip * nan[:, None],
+                      error_mm=error * nan)
 
 
 def solve_finger(design: Design, finger: FingerSpec) -> FingerSolution:
@@ -205,21 +262,28 @@ def solve_finger(design: Design, finger: FingerSpec) -> FingerSolution:
         stiffness, window, ik, fit = _design_from_target(finger, chain, ranges)
     with _within(f"{finger.field}.actuation.max_force_n"):
         scaling = window.scaling(finger.actuation.scale, finger.actuation.max_force_n)
-    infill = _plan_per_joint(tables, scaling.stiffness_nmm_per_rad, material.mapping,
-                             material.infill_step_pct)
-    force = scaling.factor * finger.target.force_n
-    at_force = checked.with_force(force)
+    plain = _plan_per_joint(tables, scaling.stiffness_nmm_per_rad, material.mapping,
+                            material.infill_step_pct)
     with _within(finger.field):
         designed = fit.tracking if fit is not None else tracking_error(
-            chain, scaling.stiffness_nmm_per_rad, stiffness.sides, at_force)
-        quantised = tracking_error(chain, infill.stiffness_quantised_nmm_per_rad, stiffness.sides,
-                                   at_force)
+            chain, scaling.stiffness_nmm_per_rad, stiffness.sides,
+            checked.with_force(scaling.factor * finger.target.force_n))
+        lattice = _quantised(finger, chain, checked, tables, ranges, design, stiffness.sides,
+                             plain, scaling)
+    chosen = lattice.chosen
+    infill = _plan_per_joint(tables, scaling.stiffness_nmm_per_rad, material.mapping,
+                             material.infill_step_pct, chosen.infill_pct)
+    printed = Scaling(factor=chosen.force_factor, stiffness_nmm_per_rad=chosen.stiffness_nmm_per_rad,
+                      max_force_n=chosen.force_factor * float(finger.target.force_n[-1]))
     joint_target = isinstance(finger.target, JointTrajectory)
+    force = chosen.force_factor * finger.target.force_n
     return FingerSolution(
         finger=finger, chain=chain, stiffness=stiffness, scaling=scaling, tables=tables,
         infill=infill, force_n=force, target_fingertip_mm=checked.xy_mm,
-        designed=Prediction.of(designed), quantised=Prediction.of(quantised),
+        designed=Prediction.of(designed), quantised=Prediction.of(chosen.tracking),
+        rounded=Prediction.of(lattice.rounded.tracking), printed_scaling=printed,
+        extending=extending_branch(chain, chosen.stiffness_nmm_per_rad, stiffness.sides, checked,
+                                   force),
         method=DesignMethod.JOINT_TRAJECTORY if joint_target else DesignMethod(finger.design_method),
         ik=ik, fit=fit,
     )
-

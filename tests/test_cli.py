@@ -67,8 +67,10 @@ def test_build_summary_lines_never_wrap_in_a_pipe(long_names):
     lines = built.stdout.splitlines()
     assert lines[0].startswith(f"{LONG_FINGER}: 7 joints, tendon force ")
     assert lines[0].endswith(" mm after quantisation")
-    assert lines[1] == f"wrote 36 files to {out}"
-    assert len(lines) == 2 and built.stderr == ""  # no progress display in a pipe
+    assert lines[1].startswith(f"{LONG_FINGER}: fingertip error RMS/max continuous ")
+    assert lines[2] == f"wrote 36 files to {out}"
+    assert len(lines) == 3  # no progress display in a pipe
+    assert built.stderr.startswith(f"warning: {LONG_FINGER}: ") or built.stderr == ""
 
 
 def test_solve_summary_lines_never_wrap_in_a_pipe(long_names):
@@ -81,7 +83,7 @@ def test_solve_summary_lines_never_wrap_in_a_pipe(long_names):
     summary = [line for line in lines if line.startswith("joint-trajectory: tendon force")]
     assert len(summary) == 1 and summary[0].endswith(" mm)")
     rows = [line.split() for line in lines if line.split()[:1] and line.split()[0] in "1234567"]
-    assert [r[0] for r in rows] == list("1234567") and all(len(r) == 9 for r in rows)
+    assert [r[0] for r in rows] == list("1234567") and all(len(r) == 10 for r in rows)
 
 
 FAIL_LINE = re.compile(rf"FAIL {LONG_FINGER}/(\S+) (\S+): (.+) \(required (.+)\)")
@@ -151,11 +153,12 @@ def test_solve_prints_the_joint_table():
     result = runner.invoke(app, ["solve", str(SIXTH)])
     assert result.exit_code == 0, result.output
     lines = [line.split() for line in result.output.splitlines()]
-    rows = [cells for cells in lines if cells and cells[0] in "1234567" and len(cells) == 9]
+    rows = [cells for cells in lines if cells and cells[0] in "1234567" and len(cells) == 10]
     assert [r[0] for r in rows] == list("1234567")
     assert [r[1] for r in rows] == ["straight"] * 7
     assert float(rows[-1][2]) == pytest.approx(46.052, abs=1e-3)
-    assert rows[-1][5] == "100"
+    assert rows[-1][6] == "100"  # plain rounding; the printed lattice point is beside it
+    assert [r[5] for r in rows] == ["38", "46", "51", "55", "59", "65", "99"]
 
 
 BAD_DESIGNS = {

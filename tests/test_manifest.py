@@ -54,7 +54,7 @@ def test_record_to_json_to_record_is_equal(builds):
         assert data == result.files["manifest.json"], name  # the bytes fabrication wrote
         again = read_manifest(data, NAME)
         assert again == record and export_json(manifest_json(again)) == data, name
-        assert json.loads(data)["fabgen_manifest"] == MANIFEST_VERSION == 2
+        assert json.loads(data)["fabgen_manifest"] == MANIFEST_VERSION == 3
 
 
 def test_records_come_back_as_their_types(builds):
@@ -146,9 +146,10 @@ def test_a_bad_field_is_named_in_one_line(builds, path, value, message):
 
 @pytest.mark.parametrize("version, message", [
     (1, "written by an older fabgen (manifest version 1); rebuild with fabgen build"),
+    (2, "written by an older fabgen (manifest version 2); rebuild with fabgen build"),
     (KeyError, "written by an older fabgen (no manifest version); rebuild with fabgen build"),
-    (3, "written by a newer fabgen (manifest version 3); this fabgen reads version 2"),
-    ("2", "fabgen_manifest: must be an integer, got '2'"),
+    (4, "written by a newer fabgen (manifest version 4); this fabgen reads version 3"),
+    ("3", "fabgen_manifest: must be an integer, got '3'"),
     (True, "fabgen_manifest: must be an integer, got true"),
 ])
 def test_another_version_is_refused(builds, version, message):

@@ -66,8 +66,10 @@ def test_manifest_fields(built):
     tendon = m["tendon"]
     # the user's actuation (max_force_n: 1.5, scale: fit-material) next to what the finger needs
     assert m["actuation"]["scale"] == "fit-material" and m["actuation"]["max_force_n"] == 1.5
-    assert m["actuation"]["force_needed_at_last_sample_n"] == pytest.approx(46.052 / 46.1, rel=1e-6)
-    assert m["actuation"]["scale_factor"] == pytest.approx(46.052 / 46.1, rel=1e-6)  # target at 1 N
+    # the printed finger's force: the continuous design's 46.052 / 46.1 N re-optimised with its
+    # whole-step infill (issue 11), within a few per cent of it
+    assert m["actuation"]["force_needed_at_last_sample_n"] == pytest.approx(46.052 / 46.1, rel=0.1)
+    assert m["actuation"]["scale_factor"] == m["actuation"]["force_needed_at_last_sample_n"]  # 1 N
     # travel: sum of eq. (10) over the joints at full force, by hand
     q = np.array(m["prediction"]["joint_angles_rad"][-1])
     by_hand = np.sum(13 - 2 * (13 / q) * np.sin(q / 2) * (13 / q - 6) / (13 / q))
@@ -86,16 +88,17 @@ def test_actuation_records_the_users_force_or_null(design_copy):
     from fabgen.fabrication import finger_files
     from fabgen.solution import solve_finger
 
-    cases = {"scale: fit-material": (None, "fit-material", 46.052 / 46.1),
-             "max_force_n: 1.5, scale: fit-material": (1.5, "fit-material", 46.052 / 46.1),
-             "max_force_n: 0.99, scale: fixed-force": (0.99, "fixed-force", 0.99)}
-    for text, (given, scale, needed) in cases.items():
+    # fit-material: the printed finger's force is re-optimised with its infill (issue 11)
+    cases = {"scale: fit-material": (None, "fit-material", 46.052 / 46.1, 0.1),
+             "max_force_n: 1.5, scale: fit-material": (1.5, "fit-material", 46.052 / 46.1, 0.1),
+             "max_force_n: 0.99, scale: fixed-force": (0.99, "fixed-force", 0.99, 1e-9)}
+    for text, (given, scale, needed, within) in cases.items():
         design = load_design(design_copy(SIXTH, {"max_force_n: 1.5, scale: fit-material": text}))
         made = finger_files(design, solve_finger(design, design.fingers[0]))
         assert json.loads(made.files["manifest.json"])["actuation"]["max_force_n"] == given  # null
         record = made.manifest.actuation
         assert (record.max_force_n, record.scale) == (given, scale)
-        assert record.force_needed_at_last_sample_n == pytest.approx(needed, rel=1e-6)
+        assert record.force_needed_at_last_sample_n == pytest.approx(needed, rel=within)
 
 
 def test_every_part_is_a_valid_volume(built):

@@ -181,4 +181,5 @@ def test_papers_method_warns_when_it_misses_the_path(both):
     assert rms > 1.89  # 1 % of the 189 mm finger
     assert any(w.startswith(f"the paper's method misses the target by {rms:.3g} mm RMS")
                for w in manifest["warnings"])
-    assert not both["fit"][1]["warnings"]
+    # the fit tracks exactly; it only says that another routing tracks within 0.01 mm too
+    assert [w for w in both["fit"][1]["warnings"] if "does not determine the routing" not in w] == []

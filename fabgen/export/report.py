@@ -41,6 +41,12 @@ class ReportData:
     per_sample_nmm_per_rad: np.ndarray | None = None  # (samples - 1) × joints
     spread_cv: np.ndarray | None = None  # joints: Remark 2's coefficient of variation
     samples_left_out: np.ndarray | None = None  # joints: samples where the joint did not move
+    extending_xy_mm: np.ndarray | None = None  # samples × 2, the printed finger letting the
+    # tendon out (friction); NaN rows where that branch leaves the model's range
+    extending_error_mm: np.ndarray | None = None  # samples, NaN likewise
+    errors_text: str = ""  # continuous / plain rounding / printed errors, for the captions
+    ellipses: tuple[tuple[np.ndarray, np.ndarray, float], ...] = ()  # per target sample: centre,
+    # semi-axes (major, minor), angle of the major axis: the tolerance analysis's 95 % ellipse
 
 
 def _figure():
@@ -64,13 +70,44 @@ def fingertip_path_figure(data: ReportData):
             linewidth=2, label="predicted (printed infill)", gid="predicted")
     ax.plot(data.designed_xy_mm[:, 0], data.designed_xy_mm[:, 1], "--", color="#27ae60",
             linewidth=1, label="predicted (designed stiffness)", gid="designed")
+    _hysteresis(ax, data)
+    _ellipses(ax, data.ellipses)
     ax.set_aspect("equal")
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_title(f"{data.title}: fingertip path ({data.method})")
+    if data.errors_text:
+        ax.text(0.01, 0.01, data.errors_text, transform=ax.transAxes, fontsize=7, va="bottom",
+                gid="errors")
     ax.legend(fontsize=8, loc="best")
     ax.grid(True, linewidth=0.3)
     return figure
+
+
+def _hysteresis(ax, data: ReportData) -> None:
+    """The extending branch and the band between it and the flexing (printed) path."""
+    if data.extending_xy_mm is None:
+        return
+    inside = np.all(np.isfinite(data.extending_xy_mm), axis=1)
+    if not np.any(inside):
+        return
+    back = data.extending_xy_mm[inside]
+    if not np.allclose(back, data.predicted_xy_mm[inside], atol=1e-9):
+        band = np.vstack([data.predicted_xy_mm[inside], back[::-1]])
+        ax.fill(band[:, 0], band[:, 1], color="#c0392b", alpha=0.15, linewidth=0,
+                label="hysteresis band (friction)", gid="hysteresis")
+    ax.plot(back[:, 0], back[:, 1], ":", color="#8e44ad", linewidth=1.5,
+            label="predicted, letting the tendon out", gid="extending")
+
+
+def _ellipses(ax, ellipses) -> None:
+    """The tolerance analysis's 95 % fingertip ellipse at each target sample."""
+    from matplotlib.patches import Ellipse
+
+    for k, (centre, axes, angle) in enumerate(ellipses):
+        ax.add_patch(Ellipse(tuple(centre), 2 * axes[0], 2 * axes[1], angle=float(np.degrees(angle)),
+                             fill=False, edgecolor="#2c3e50", linewidth=0.6,
+                             label="95 % tolerance ellipse" if k == 0 else None, gid=f"ellipse:{k}"))
 
 
 def stiffness_figure(data: ReportData):
@@ -122,9 +159,15 @@ def tracking_error_figure(data: ReportData):
             label="printed (quantised infill)", gid="error")
     ax.plot(along, data.designed_error_mm, "--", color="#27ae60", label="designed stiffness",
             gid="designed_error")
+    if data.extending_error_mm is not None and np.any(np.isfinite(data.extending_error_mm)):
+        ax.plot(along, data.extending_error_mm, ":", color="#8e44ad",
+                label="printed, letting the tendon out", gid="extending_error")
+    if data.errors_text:
+        ax.set_title(f"{data.title}: tracking error\n{data.errors_text}", fontsize=9)
     ax.set_xlabel("distance along the target path (mm)")
     ax.set_ylabel("fingertip error (mm)")
-    ax.set_title(f"{data.title}: tracking error")
+    if not data.errors_text:
+        ax.set_title(f"{data.title}: tracking error")
     ax.legend(fontsize=8)
     ax.grid(True, linewidth=0.3)
     return figure

@@ -24,13 +24,15 @@ is bumped on every incompatible change.
 from fabgen.manifest.codec import (MANIFEST_VERSION, SHAPE_KINDS, manifest_json, read_manifest,
                                   record_fields, to_json)
 from fabgen.manifest.records import (FRAME, ActuationRecord, ChecksRecord, DesignMethodRecord,
-                                    DesignRecord, ErrorMetrics, FingerManifest, FitRecord,
+                                    DesignRecord, EllipseRecord, ErrorMetrics, FingerManifest,
+                                    FitRecord, ToleranceRecord, ToleranceSourceRecord,
                                     FlexureShape, IKRecord, JointRecord, LinkShape, Matrix4,
                                     MaterialRecord, MetricsRecord, PartRecord, PlateObject,
                                     PlateRecord, PlateRef, PredictionRecord, StiffnessSpread,
                                     TendonRecord, frozen)
 
-__all__ = ["ActuationRecord", "ChecksRecord", "DesignMethodRecord", "DesignRecord", "ErrorMetrics",
+__all__ = ["ActuationRecord", "ChecksRecord", "DesignMethodRecord", "DesignRecord", "EllipseRecord",
+           "ErrorMetrics", "ToleranceRecord", "ToleranceSourceRecord",
            "FRAME", "FingerManifest", "FitRecord", "FlexureShape", "IKRecord", "JointRecord",
            "LinkShape", "MANIFEST_VERSION",
            "MaterialRecord", "Matrix4", "MetricsRecord", "PartRecord", "PlateObject", "PlateRecord",

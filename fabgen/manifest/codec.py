@@ -23,7 +23,7 @@ from fabgen.errors import FabgenError, ManifestError
 from fabgen.geometry.shapes import FlexureShape, LinkShape
 from fabgen.manifest.records import FingerManifest
 
-MANIFEST_VERSION = 2
+MANIFEST_VERSION = 3
 """Version of the manifest's layout, written as ``fabgen_manifest``."""
 
 SHAPE_KINDS: dict[str, type] = {"link": LinkShape, "flexure": FlexureShape}
@@ -218,7 +218,8 @@ def _consistent(m: FingerManifest) -> None:
     p = m.prediction
     samples = len(p.force_n)
     for name in ("target_fingertip_mm", "fingertip_mm", "error_mm", "designed_fingertip_mm",
-                 "designed_error_mm", "joint_angles_rad"):
+                 "designed_error_mm", "joint_angles_rad", "extending_fingertip_mm",
+                 "extending_error_mm"):
         if len(getattr(p, name)) != samples:
             raise _Bad(f"prediction.{name}", f"must have {samples} samples (as force_n), got {len(getattr(p, name))}")
     for name in ("joint_angles_rad", "per_sample_stiffness_nmm_per_rad"):

@@ -109,6 +109,7 @@ class JointRecord:
     link_part: str
     plate: PlateRef
     print_settings: Mapping[Slicer, Mapping[str, str]]  # the settings the table assumes
+    infill_rounded_pct: float  # infill_exact_pct rounded to the step (plain rounding)
 
 
 @dataclass(frozen=True)
@@ -117,6 +118,7 @@ class TendonRecord:
     rest_length_mm: float  # inside the straight finger, base face to anchor
     diameter_mm: float
     channel_diameter_mm: float
+    friction_mu: float  # capstan coefficient in the channels (module.tendon.friction.mu)
 
 
 @dataclass(frozen=True)
@@ -134,6 +136,7 @@ class PartRecord:
     shape: Shape
     print_transform: Matrix4  # local frame -> the STL's print orientation
     tendon_route_mm: tuple[Vec3, ...] | None  # links: the tendon's axis at rest, local frame
+    channel_turning_rad: float | None  # links: beta, the total turning of the channel's axis
 
     @property
     def stem(self) -> str:
@@ -174,6 +177,8 @@ class PredictionRecord:
     designed_error_mm: Floats
     joint_angles_rad: tuple[Floats, ...]  # samples x joints, printed finger
     per_sample_stiffness_nmm_per_rad: tuple[tuple[float | None, ...], ...]  # (samples - 1) x joints
+    extending_fingertip_mm: tuple[Vec2 | None, ...]  # the printed finger letting the tendon out
+    extending_error_mm: tuple[float | None, ...]  # None where that branch leaves the model's range
 
 
 @dataclass(frozen=True)
@@ -185,8 +190,12 @@ class ErrorMetrics:
 
 @dataclass(frozen=True)
 class MetricsRecord:
-    before_quantisation: ErrorMetrics
-    after_quantisation: ErrorMetrics
+    """Fingertip error: continuous design, plain rounding, the printed lattice point, extending."""
+
+    before_quantisation: ErrorMetrics  # the continuous (designed) stiffness
+    after_quantisation: ErrorMetrics  # the printed finger: the chosen lattice point
+    plain_rounding: ErrorMetrics  # the designed infill rounded joint by joint
+    extending: ErrorMetrics | None  # the printed finger letting the tendon out (friction)
 
 
 @dataclass(frozen=True)
@@ -209,6 +218,41 @@ class FitRecord:
     routing_changed_from_papers_method: tuple[int, ...]
     ratio_span_at_material_limit: bool
     warning: str | None
+    runner_up_routing: tuple[Side, ...] | None  # the best design with another routing
+    runner_up_rms_error_mm: float | None
+    routing_warning: str | None  # the runner-up tracks within 2x: the path does not fix the routing
+    routings_searched: int  # distinct routings fitted inside the material's bounds
+
+
+@dataclass(frozen=True)
+class EllipseRecord:
+    """The 95 % ellipse of the printed fingertip at one target sample, over the tolerances."""
+
+    centre_mm: Vec2
+    semi_axes_mm: Vec2  # major, minor
+    angle_rad: float  # of the major axis from x
+
+
+@dataclass(frozen=True)
+class ToleranceSourceRecord:
+    """One fabrication error the tolerance analysis samples, and what it alone does to the tip."""
+
+    name: str
+    spread: str  # what is sampled, in words and numbers
+    rms_spread_mm: float  # RMS over samples and target samples of the tip's distance to nominal
+    share: float  # of the sum of the sources' squared spreads
+
+
+@dataclass(frozen=True)
+class ToleranceRecord:
+    """``fabgen tolerance`` as the build ran it: the printed finger under fabrication errors."""
+
+    samples: int
+    seed: int
+    rms_spread_mm: float  # all sources together
+    outside_range: int  # samples whose finger left the statics' range at some force
+    sources: tuple[ToleranceSourceRecord, ...]  # largest spread first: the sensitivity ranking
+    ellipses: tuple[EllipseRecord, ...]  # per target sample
 
 
 @dataclass(frozen=True)
@@ -239,6 +283,7 @@ class FingerManifest:
     plates: tuple[PlateRecord, ...]
     profiles: tuple[str, ...]
     warnings: tuple[str, ...]
+    tolerance: ToleranceRecord | None = None  # the build's tolerance analysis
 
     @property
     def sides(self) -> tuple[Side, ...]:

@@ -11,8 +11,9 @@ Mappings:
   from proportional (50 % gives 9.08, not 23.0).
 
 Every mapping covers the table's infill range, from its lowest row to its
-highest; :func:`plan_infill` quantises to what the slicer can set and reports
-the stiffness the quantised infill really gives.
+highest; :func:`plan_infill` quantises to what the slicer can set (plain rounding,
+or a lattice point :mod:`fabgen.mechanics.quantise` chose from
+:func:`infill_lattice`) and reports the stiffness the quantised infill really gives.
 """
 
 from __future__ import annotations
@@ -79,7 +80,8 @@ class InfillPlan:
     mapping: InfillMapping
     step_pct: float
     infill_exact_pct: np.ndarray
-    infill_pct: np.ndarray  # quantised to step_pct, within the table
+    infill_pct: np.ndarray  # to print: a whole step_pct, within the table
+    infill_rounded_pct: np.ndarray  # infill_exact_pct rounded to the nearest step (plain rounding)
     stiffness_quantised_nmm_per_rad: np.ndarray
     young_modulus_mpa: np.ndarray
     lateral_stiffness_nmm_per_rad: np.ndarray
@@ -94,18 +96,30 @@ def quantise_pct(infill_pct, step_pct: float, lo: float, hi: float) -> np.ndarra
     return np.round(q, 6)
 
 
+def infill_lattice(table: MaterialTable, mapping: InfillMapping | str,
+                   step_pct: float) -> tuple[np.ndarray, np.ndarray]:
+    """Every infill the slicer can set inside the table (whole ``step_pct``), and its stiffness."""
+    lo, hi = infill_range_pct(table)
+    values = np.round(step_pct * np.arange(np.ceil(lo / step_pct - 1e-9),
+                                           np.floor(hi / step_pct + 1e-9) + 1), 6)
+    return values, stiffness_at(table, values, mapping)
+
+
 def plan_infill(table: MaterialTable, stiffness_nmm_per_rad, mapping: InfillMapping | str,
-                step_pct: float) -> InfillPlan:
-    """Infill per joint for the designed stiffness, quantised to ``step_pct``."""
+                step_pct: float, infill_pct=None) -> InfillPlan:
+    """Infill per joint for the designed stiffness, quantised to ``step_pct``: rounded, or the
+    lattice point ``infill_pct`` when given (the quantisation-aware search's)."""
     exact = infill_for(table, stiffness_nmm_per_rad, mapping)
     lo, hi = infill_range_pct(table)
-    quantised = quantise_pct(exact, step_pct, lo, hi)
+    rounded = quantise_pct(exact, step_pct, lo, hi)
+    quantised = rounded if infill_pct is None else np.asarray(infill_pct, dtype=float)
     at = {c: property_at(table, c, quantised, mapping) for c in COLUMNS[1:]}
     return InfillPlan(
         mapping=InfillMapping(mapping),
         step_pct=step_pct,
         infill_exact_pct=exact,
         infill_pct=quantised,
+        infill_rounded_pct=rounded,
         stiffness_quantised_nmm_per_rad=at["stiffness_nmm_per_rad"],
         young_modulus_mpa=at["young_modulus_mpa"],
         lateral_stiffness_nmm_per_rad=at["lateral_stiffness_nmm_per_rad"],
