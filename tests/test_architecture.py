@@ -18,16 +18,18 @@ ALLOWED = {
     "materials": LEAVES | {"materials"},
     "mechanics": LEAVES | {"mechanics"},
     "geometry": LEAVES | {"geometry"},
-    "export": LEAVES | {"export"},
+    "export": LEAVES | {"export", "materials"},  # the whole-layer rule of materials/process.py
     "manifest": LEAVES | {"manifest", "geometry"},  # the shape records only: see ONLY_SUBMODULES
     "design": LEAVES | {"design", "materials"},
     "solution": LEAVES | {"design", "materials", "mechanics", "geometry"},  # pure shapes only
     "drawing": LEAVES | {"mechanics", "export", "manifest"},
     "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
     "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest"},
+    "simulation": LEAVES | {"simulation", "design", "mechanics", "export", "manifest"},  # MuJoCo
     "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
-                          "manifest"},
-    "cli": LEAVES | {"pipeline"},
+                          "manifest", "simulation"},
+    "sweep": LEAVES | {"sweep", "pipeline", "design"},  # runs builds on an engine, rows to a table
+    "cli": LEAVES | {"pipeline", "sweep"},
     "__init__": LEAVES | {"design", "pipeline"},
     "__main__": {"cli"},
 }
@@ -36,7 +38,8 @@ ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"},
                    ("solution", "geometry"): {"fabgen.geometry.shapes", "fabgen.geometry.contact"}}
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
                        "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(),
-                       "scipy": {"mechanics"}}
+                       "scipy": {"mechanics"}, "mujoco": {"simulation"},
+                       "dask": {"sweep"}, "distributed": {"sweep"}}
 
 
 def layer(path: Path) -> str:

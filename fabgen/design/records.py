@@ -10,6 +10,9 @@ import numpy as np
 
 from ..enums import DesignMethod, InfillMapping, Match, Routing, ScaleMode, TendonModel
 from ..materials import MaterialTable
+from ..materials.process import WholeLayers
+from .printer import PrinterSpec
+from .simulation import MountSpec, SimulationSpec
 
 FORMAT_VERSION = 1
 #: how far the first fingertip sample may be from the straight finger's tip, mm
@@ -30,7 +33,7 @@ class Limits:
     int_digits: int = 1000  # of a YAML integer (Python converts at most 4300)
     name_chars: int = 64  # names become folder and file names (file systems allow 255 bytes)
     fingers: int = 16
-    modules: int = 30  # per finger
+    modules: int = 100  # per finger
     samples: int = 1000  # rows of a trajectory
     table_rows: int = 1000  # rows of a material table
     length_mm: tuple[float, float] = (0.01, 500.0)  # every length
@@ -41,6 +44,9 @@ class Limits:
     friction_mu: float = 1.0  # module.tendon.friction.mu and tolerances.mu_range
     tolerance_samples: int = 100_000  # tolerances.samples and fabgen tolerance --samples
     quoted_chars: int = 60  # of a bad value in a message
+    nozzle_mm: tuple[float, float] = (0.1, 2.0)  # printer.nozzle_mm
+    layer_step_mm: tuple[float, float] = (0.001, 1.0)  # printer.layer_step_mm: at most 1000 allowed heights
+    bed_mm: tuple[float, float] = (10.0, 2000.0)  # printer.bed_mm, each side
 
 
 LIMITS = Limits()
@@ -165,6 +171,8 @@ class FingerSpec:
     target: JointTrajectory | FingertipTrajectory
     design_method: DesignMethod = DesignMethod.FIT  # fingertip targets: fit or paper
     match: Match = Match.POINTS  # fit: at the target's forces, or the path's shape only
+    flexure_layers: WholeLayers | None = None  # the flexure thickness in whole layers of the printer's
+    mount: MountSpec | None = None  # in the hand file; None: beside the previous finger
     tolerance_mm: float | None = None  # target.tolerance_mm: the printed finger's RMS error allowed
 
     @property
@@ -199,4 +207,6 @@ class Design:
     material: MaterialSpec
     fingers: tuple[FingerSpec, ...]
     min_wall_mm: float = 0.8  # printability: thinnest wall a part may have
+    printer: PrinterSpec = PrinterSpec()  # nozzle, z step and bed
+    simulation: SimulationSpec = SimulationSpec()  # the MuJoCo files
     tolerances: ToleranceSpec = ToleranceSpec()

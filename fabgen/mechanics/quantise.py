@@ -50,8 +50,11 @@ from .path import TrackingError
 WINDOW_STEPS, KEPT, ROUNDS, NODE_BUDGET = 5, 12, 3, 20_000
 #: the deepest levels of the enumeration, done as arrays (each a factor of the window's size)
 VECTOR_LEVELS = 2
-#: Gauss-Newton steps on the force factor per verification, neighbourhood rounds at most
-FORCE_STEPS, NEIGHBOURHOOD_ROUNDS = 3, 12
+#: Gauss-Newton steps on the force factor per verification, neighbourhood rounds at most; moves
+#: of two joints at once up to PAIR_JOINTS joints (2 n (n - 1) of them)
+FORCE_STEPS, NEIGHBOURHOOD_ROUNDS, PAIR_JOINTS = 3, 12, 12
+#: lattice points evaluated per batch (bounds the statics' arrays: points × samples × joints)
+BATCH_POINTS = 256
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,7 +134,12 @@ class _Problem:
         return r, np.concatenate([by_log_k, by_log_alpha], axis=-1), ok
 
     def best_force(self, index: np.ndarray, alpha: np.ndarray):
-        """Each point's force factor after :data:`FORCE_STEPS` Gauss-Newton steps, and its cost."""
+        """Each point's force factor after :data:`FORCE_STEPS` Gauss-Newton steps, and its cost
+        (in batches of :data:`BATCH_POINTS`)."""
+        if index.shape[0] > BATCH_POINTS:
+            parts = [self.best_force(index[i:i + BATCH_POINTS], alpha[i:i + BATCH_POINTS])
+                     for i in range(0, index.shape[0], BATCH_POINTS)]
+            return np.concatenate([a for a, _ in parts]), np.concatenate([c for _, c in parts])
         for step in range(FORCE_STEPS + 1):
             r, jac, ok = self.residual(index, alpha, jacobian=self.free_force and step < FORCE_STEPS)
             cost = np.where(ok, np.sum(r * r, axis=1), np.inf)
@@ -145,19 +153,19 @@ class _Problem:
 
 def _vblast_order(b: np.ndarray) -> list[int]:
     """Columns from the last enumerated to the first: position n - 1 (enumerated first) takes
-    the column farthest from the span of the others, and so on down."""
+    the column farthest from the span of the others, and so on down (V-BLAST).
+
+    That distance is ``1 / sqrt(G_jj)``, ``G = (B^T B)^-1`` (a ridge of 1e-12 of its trace keeps a
+    rank-deficient ``B`` invertible); removing a column updates ``G`` by its Schur complement.
+    """
+    gram = b.T @ b
+    g = np.linalg.inv(gram + np.eye(b.shape[1]) * 1e-12 * max(float(np.trace(gram)), 1e-300))
     remaining, order = list(range(b.shape[1])), []
     while remaining:
-        def distance(j):
-            others = [i for i in remaining if i != j]
-            column = b[:, j]
-            if others:
-                coef, *_ = np.linalg.lstsq(b[:, others], column, rcond=None)
-                column = column - b[:, others] @ coef
-            return float(column @ column)
-        pick = max(remaining, key=distance)
-        order.append(pick)
-        remaining.remove(pick)
+        pick = int(np.argmin(np.diag(g)))
+        order.append(remaining.pop(pick))
+        keep = np.arange(g.shape[0]) != pick
+        g = g[np.ix_(keep, keep)] - np.outer(g[keep, pick], g[pick, keep]) / g[pick, pick]
     return order[::-1]  # position 0 is enumerated last
 
 
@@ -170,6 +178,9 @@ def enumerate_lattice(y: np.ndarray, b: np.ndarray, values: list[np.ndarray], ke
     already exceeds the ``kept``-th best complete one).
     """
     n = b.shape[1]
+    if b.shape[0] < n:  # fewer residuals than joints: zero rows change no cost
+        y = np.concatenate([y, np.zeros(n - b.shape[0])])
+        b = np.vstack([b, np.zeros((n - b.shape[0], n))])
     order = _vblast_order(b)
     q, r = np.linalg.qr(b[:, order])
     yq = q.T @ y
@@ -253,12 +264,13 @@ def _linearised_round(problem: _Problem, index: np.ndarray, alpha: float):
 
 
 def _neighbours(index: np.ndarray, lattice: Lattice) -> np.ndarray:
-    """Every move of one joint, or of two, by one step each, inside the lattice."""
+    """Every move of one joint, or of two (up to :data:`PAIR_JOINTS` joints), by one step each,
+    inside the lattice."""
     n, moves = lattice.n, []
     for j in range(n):
         for s in (-1, 1):
             moves.append({j: s})
-    for i in range(n):
+    for i in range(n if n <= PAIR_JOINTS else 0):
         for j in range(i + 1, n):
             for si in (-1, 1):
                 for sj in (-1, 1):
