@@ -207,6 +207,45 @@ def _print_solution(out: Console, design, s) -> None:
                       + f" (+ straight, - switched): {s.fit.runner_up.rms_error_mm:.3g} mm RMS")
 
 
+@app.command("tolerance")
+def tolerance_cli(
+    design: Path = typer.Argument(..., help="design.yaml"),
+    samples: int = typer.Option(None, "--samples", "-n",
+                                help="sampled fingers (default: the design's tolerances.samples)"),
+    seed: int = typer.Option(None, "--seed", help="random seed (default: tolerances.seed)"),
+) -> None:
+    """Sample the fabrication errors (infill, thickness, play, friction, table scatter) of each
+    printed finger: its fingertip spread, 95 % ellipses and which tolerance dominates."""
+    from .pipeline import tolerance
+
+    out = _console()
+    with _command() as err:
+        if err.is_terminal:
+            with err.status("sampling"):
+                fingers = tolerance(design, samples, seed)
+        else:
+            fingers = tolerance(design, samples, seed)
+        for finger in fingers:
+            _print_tolerance(out, finger)
+
+
+def _print_tolerance(out: Console, finger) -> None:
+    """One finger's tolerance summary: the spread, the ranking and the largest ellipse, in lines."""
+    record, name = finger.record, finger.solution.finger.name
+    _line(out, f"{name}: {record.samples} sampled fingers (seed {record.seed}), fingertip RMS spread "
+               f"{record.rms_spread_mm:.3g} mm around the printed finger"
+               + (f"; {record.outside_range} left the statics' range and are left out"
+                  if record.outside_range else ""))
+    for rank, source in enumerate(record.sources, start=1):
+        _line(out, f"{name}: {rank}. {source.name}: {source.rms_spread_mm:.3g} mm RMS alone "
+                   f"({100 * source.share:.0f} % of the variance): {source.spread}")
+    widest = max(range(len(record.ellipses)), key=lambda k: record.ellipses[k].semi_axes_mm[0])
+    e = record.ellipses[widest]
+    _line(out, f"{name}: widest 95 % ellipse at {finger.solution.force_n[widest]:.3g} N: semi-axes "
+               f"{e.semi_axes_mm[0]:.3g} x {e.semi_axes_mm[1]:.3g} mm about ({e.centre_mm[0]:.4g}, "
+               f"{e.centre_mm[1]:.4g}) mm")
+
+
 @app.command("report")
 def report_cli(
     folder: Path = typer.Argument(..., help="a build's output folder: out/<design> or one finger's"),

@@ -73,5 +73,9 @@ class ChecksFailed(GeometryError):
     """A build's own checks failed on what it made; nothing was written."""
 
 
+class ToleranceExceeded(FabgenError):
+    """The printed finger misses its target by more than ``target.tolerance_mm``; nothing written."""
+
+
 class ExportError(FabgenError):
     """Output could not be serialised or written."""

@@ -28,6 +28,7 @@ from .manifest import (FRAME, ActuationRecord, ChecksRecord, DesignMethodRecord,
                        ErrorMetrics, FingerManifest, FitRecord, IKRecord, JointRecord,
                        MaterialRecord, MetricsRecord, PartRecord, PlateModifier, PlateObject, PlateRecord,
                        PlateRef, PredictionRecord, PrinterRecord, StiffnessSpread, TableProvenance, TendonRecord,
+                       ToleranceRecord,
                        frozen, manifest_json, read_manifest)
 from .mechanics.tendon import routed_delta_length_mm
 from .solution import FingerSolution
@@ -110,8 +111,9 @@ ASSEMBLY = (
 
 
 def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
-                    printed: "PrintFiles") -> FingerManifest:
-    """The assembly manifest of one finger (see README for the fields)."""
+                    printed: "PrintFiles", tolerance: ToleranceRecord | None = None) -> FingerManifest:
+    """The assembly manifest of one finger (see README for the fields); ``tolerance`` is the
+    build's tolerance analysis (:mod:`fabgen.tolerance`)."""
     finger = solution.finger
     plan = solution.infill
     act = finger.actuation
@@ -145,6 +147,7 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
         plates=printed.plates,
         profiles=printed.profiles,
         warnings=tuple(solution.warnings),
+        tolerance=tolerance,
     )
 
 
@@ -442,8 +445,8 @@ def _pct(value: float | None) -> float | None:
     return None if value is None else float(value)
 
 
-def finger_files(design: Design, solution: FingerSolution,
-                 progress: Progress = no_progress) -> FingerFiles:
+def finger_files(design: Design, solution: FingerSolution, progress: Progress = no_progress,
+                 tolerance: ToleranceRecord | None = None) -> FingerFiles:
     """All files of one finger but its report (the pipeline draws that from ``.manifest``)."""
     from .export.jsondoc import export_json
 
@@ -462,5 +465,6 @@ def finger_files(design: Design, solution: FingerSolution,
     printed = print_files(name, parts, infill, layer_height_mm=layers.layer_height_mm, nozzle_mm=printer.nozzle_mm,
                           bed_mm=printer.bed_mm)
     files = dict(printed.files)
-    files["manifest.json"] = export_json(manifest_json(finger_manifest(design, solution, parts, printed)))
+    files["manifest.json"] = export_json(manifest_json(
+        finger_manifest(design, solution, parts, printed, tolerance)))
     return FingerFiles(files=files, manifest=read_manifest(files["manifest.json"], f"{name}/manifest.json"))

@@ -19,11 +19,12 @@ from pathlib import Path
 
 from .design import Design, FingertipTrajectory, load_design
 from .drawing import report_files
-from .errors import ChecksFailed, ValidationInputError
+from .errors import ChecksFailed, DesignError, ToleranceExceeded, ValidationInputError
 from .fabrication import Progress, no_progress, finger_files
-from .manifest import read_manifest
+from .manifest import ToleranceRecord, read_manifest
 from .simulation import simulation_files
 from .solution import FingerSolution, solve_finger
+from .tolerance import ToleranceResult, analyse_finger, tolerance_record
 from .validation import ValidationReport, validate_files
 
 
@@ -130,9 +131,12 @@ def design_files(design: Design, progress: Progress = no_progress,
     for finger in design.fingers:
         progress(f"{finger.name}: solving", 0, 1)
         solution = solve_finger(design, finger)
+        check_tolerance(solution)
         solutions.append(solution)
         with_report = report if report is not None else isinstance(finger.target, FingertipTrajectory)
-        made = finger_files(design, solution, progress)
+        progress(f"{finger.name}: tolerances", 0, 1)
+        tolerance = tolerance_record(design, solution, analyse_finger(design, solution))
+        made = finger_files(design, solution, progress, tolerance)
         manifests.append(made.manifest)
         files.update({f"{finger.name}/{relative}": data for relative, data in made.files.items()})
         if with_report:
@@ -148,6 +152,47 @@ def design_files(design: Design, progress: Progress = no_progress,
             f"{len(checked.failures)} check(s) failed, nothing written; first: {first.finger}/"
             f"{first.item} {first.check}: {first.measured} (required {first.required})")
     return files, tuple(solutions)
+
+
+def check_tolerance(solution: FingerSolution) -> None:
+    """The tolerance gate: the printed finger's RMS fingertip error against ``target.tolerance_mm``
+    (without the field, nothing: the build warns as it always did)."""
+    allowed = solution.finger.tolerance_mm
+    error = solution.quantised.rms_error_mm
+    if allowed is not None and not error <= allowed:
+        raise ToleranceExceeded(
+            f"{solution.finger.field}.target.tolerance_mm: the printed finger misses its target by "
+            f"{error:.4g} mm RMS, more than the tolerance of {allowed:g} mm; nothing written")
+
+
+@dataclass(frozen=True, eq=False)
+class FingerTolerance:
+    """One finger's tolerance analysis: its solution, the result and its manifest summary."""
+
+    solution: FingerSolution
+    result: ToleranceResult
+    record: ToleranceRecord
+
+
+def tolerance(design_path: str | Path, samples: int | None = None, seed: int | None = None,
+              progress: Progress = no_progress) -> tuple[FingerTolerance, ...]:
+    """``fabgen tolerance``: every finger's printed finger under the design's ``tolerances``,
+    ``samples`` sampled fingers (default ``tolerances.samples``) from ``seed``. Writes nothing."""
+    from .design import LIMITS
+
+    design = load_design(design_path)
+    if samples is not None and not 1 <= samples <= LIMITS.tolerance_samples:
+        raise DesignError("--samples", f"must be from 1 to {LIMITS.tolerance_samples}, got {samples}")
+    if seed is not None and not 0 <= seed < 2**63:
+        raise DesignError("--seed", f"must be from 0 to 2**63 - 1, got {seed}")
+    out = []
+    for done, finger in enumerate(design.fingers):
+        progress(f"{finger.name}: solving", done, len(design.fingers))
+        solution = solve_finger(design, finger)
+        progress(f"{finger.name}: sampling", done, len(design.fingers))
+        result = analyse_finger(design, solution, samples, seed)
+        out.append(FingerTolerance(solution, result, tolerance_record(design, solution, result)))
+    return tuple(out)
 
 
 def read_tree(folder: str | Path) -> dict[str, bytes]:
@@ -267,5 +312,6 @@ def _fresh(folder: Path, prefix: str, make):
     raise FileExistsError(f"no free temporary name in {folder}")
 
 
-__all__ = ["BuildResult", "append_line", "build", "build_design", "design_files", "read_tree",
-           "report", "solve", "validate", "write_file"]
+__all__ = ["BuildResult", "FingerTolerance", "append_line", "build", "build_design",
+           "check_tolerance", "design_files", "read_tree", "report", "solve", "tolerance", "validate",
+           "write_file"]

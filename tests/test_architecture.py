@@ -25,9 +25,10 @@ ALLOWED = {
     "drawing": LEAVES | {"mechanics", "export", "manifest"},
     "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
     "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest"},
+    "tolerance": LEAVES | {"design", "materials", "mechanics", "geometry", "solution", "manifest"},
     "simulation": LEAVES | {"simulation", "design", "mechanics", "export", "manifest"},  # MuJoCo
     "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
-                          "manifest", "simulation"},
+                          "manifest", "simulation", "tolerance"},
     "sweep": LEAVES | {"sweep", "pipeline", "design"},  # runs builds on an engine, rows to a table
     "cli": LEAVES | {"pipeline", "sweep"},
     "__init__": LEAVES | {"design", "pipeline"},
@@ -35,7 +36,8 @@ ALLOWED = {
 }
 # where a layer may reach into a package only for some of its modules
 ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"},
-                   ("solution", "geometry"): {"fabgen.geometry.shapes", "fabgen.geometry.contact"}}
+                   ("solution", "geometry"): {"fabgen.geometry.shapes", "fabgen.geometry.contact"},
+                   ("tolerance", "geometry"): {"fabgen.geometry.shapes"}}
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
                        "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(),
                        "scipy": {"mechanics"}, "mujoco": {"simulation"},

@@ -272,16 +272,17 @@ def crossing_turning_rad(length_mm: float, offset_mm: float, pocket_depth_mm: fl
     return route_turning_rad([(x, y, 0.0) for x, y in points])
 
 
-def pocket_play_rad(s: LinkShape) -> float:
-    """How far a flexure's tab can rock in one of the link's pockets (rad).
+def pocket_play_rad(flexure_thickness_mm: float, tab_mm: float, pocket_clearance_mm: float) -> float:
+    """How far a flexure's tab can rock in a link's pocket (rad): the one place the play is computed.
 
     The tab (thickness ``t``, length ``tab``) sits in a pocket ``2 c`` taller than
     it; it turns until its diagonal corners touch the pocket's walls:
     ``tab sin(theta) + t cos(theta) = t + 2 c``, about ``2 c / tab`` (0.077 rad on
     the template: 0.15 mm clearance, 4 mm tab, 2.5 mm flexure). This is the play the
-    fit of today's pockets leaves; a flexure has a tab in two pockets.
+    fit of today's pockets leaves (a :class:`LinkShape`'s ``flexure_thickness_mm``,
+    ``tab_mm`` and ``pocket_clearance_mm``); a flexure has a tab in two pockets.
     """
-    t, tab, c = s.flexure_thickness_mm, s.tab_mm, s.pocket_clearance_mm
+    t, tab, c = flexure_thickness_mm, tab_mm, pocket_clearance_mm
     return float(math.asin(min((t + 2 * c) / math.hypot(tab, t), 1.0)) - math.atan2(t, tab))
 
 

@@ -48,6 +48,22 @@ def stiffness_at(table: MaterialTable, infill_pct, mapping: InfillMapping | str)
     return property_at(table, "stiffness_nmm_per_rad", infill_pct, mapping)
 
 
+#: names a table's per-row stiffness scatter (standard deviation, N·mm/rad) may have
+SCATTER_COLUMNS = ("stiffness_sd_nmm_per_rad", "k_sd")
+
+
+def stiffness_scatter_at(table: MaterialTable, infill_pct) -> np.ndarray | None:
+    """The table's own relative scatter of the stiffness at ``infill_pct``, when it gives one per
+    row (linear between rows); ``None`` for a table without it (Table I has none)."""
+    column = next((getattr(table, name) for name in SCATTER_COLUMNS
+                   if getattr(table, name, None) is not None), None)
+    if column is None:
+        return None
+    x = table.column("infill_pct")
+    relative = np.asarray(column, dtype=float) / table.column("stiffness_nmm_per_rad")
+    return np.interp(np.asarray(infill_pct, dtype=float), x, relative)
+
+
 def infill_range_pct(table: MaterialTable) -> tuple[float, float]:
     return table.infill_pct[0], table.infill_pct[-1]
 

@@ -96,8 +96,10 @@ def _joint_roots(k, pull, l, h, model, limit, sigma, max_iter):
     Returns ``u``, the margin ``1 - pull e^(sigma u/2) (T' + sigma T / 2) / k`` and
     status (OK, -1 past the limit, UNSTABLE or NOT_CONVERGED).
     """
+    frictionless = np.ndim(sigma) == 0 and sigma == 0.0
+
     def force_and_slope(u):
-        grow = pull if sigma == 0.0 else pull * np.exp(0.5 * sigma * u)
+        grow = pull if frictionless else pull * np.exp(0.5 * sigma * u)
         t, dt = jacobian_and_slope_mm(u, l, h, model)
         return k * u - grow * t, k - grow * (dt + 0.5 * sigma * t)
 
@@ -132,10 +134,12 @@ def _joint_roots(k, pull, l, h, model, limit, sigma, max_iter):
 
 
 def equilibrium(chain: Chain, stiffness_nmm_per_rad, sides, force_n,
-                branch: Branch | str = Branch.FLEXING, max_iter: int = 60) -> Equilibrium:
+                branch: Branch | str = Branch.FLEXING, max_iter: int = 60,
+                friction_mu=None) -> Equilibrium:
     """Forward statics of designs ``stiffness_nmm_per_rad`` (..., n) at ``force_n`` (S,) or (..., S).
 
-    ``sides`` per joint (:class:`~fabgen.enums.Side`), (n,) or (..., n).
+    ``sides`` per joint (:class:`~fabgen.enums.Side`), (n,) or (..., n). ``friction_mu``
+    replaces the chain's coefficient, one per design (...,) (the tolerance analysis).
     """
     k = np.asarray(stiffness_nmm_per_rad, dtype=float)
     s = np.asarray(sides, dtype=float)
@@ -145,10 +149,14 @@ def equilibrium(chain: Chain, stiffness_nmm_per_rad, sides, force_n,
                          f"{s.shape[-1] if s.ndim else 1} sides for a chain of {n} joints")
     f = np.asarray(force_n, dtype=float)[..., :, None]
     kk = np.abs(k)[..., None, :]
-    sigma = friction_sign(chain.friction_mu, branch)
+    if friction_mu is None:
+        sigma = friction_sign(chain.friction_mu, branch)
+    else:
+        sigma = (1.0 if Branch(branch) is Branch.EXTENDING else -1.0) * np.asarray(
+            friction_mu, dtype=float)[..., None]  # against the samples axis
     limit, kind = limits_rad(chain)
     l, h, model = chain.flexure_length_mm, chain.offset_mm, chain.model
-    if sigma == 0.0:
+    if np.ndim(sigma) == 0 and sigma == 0.0:
         pull = np.broadcast_to(f, np.broadcast(f, kk).shape)
         u, margin, status = _joint_roots(kk, pull, l, h, model, limit, 0.0, max_iter)
         tension = pull

@@ -14,7 +14,12 @@ stiffness that is consistent with the nonlinear equilibrium
 
 The two coincide for the linear tendon model (``J = h``). A constant stiffness
 vector reproduces its own trajectory exactly under the consistent form, so a
-forward-statics round trip recovers it to round-off. Samples where a joint does
+forward-statics round trip recovers it to round-off.
+
+With tendon friction (:mod:`.friction`) joint i is driven by its span's tension
+``f_i``, known along the target from the angles of joints 1..i: the design uses
+``f_i`` of the flexing branch for ``f`` in both forms, so the designed finger,
+with friction, follows the target exactly as the frictionless one does without. Samples where a joint does
 not move (``|dq| < TOLERANCES.still_joint_rad``) are left out for that joint.
 The design value per joint is the mean over samples; Remark 2's spread is the
 min, max and coefficient of variation of the per-sample values.
@@ -33,10 +38,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..enums import Routing, Side
+from ..enums import Branch, Routing, Side
 from ..errors import SolveError
 from ..units import TOLERANCES
 from .chain import Chain
+from .friction import span_tensions_n
 
 
 @dataclass(frozen=True)
@@ -72,7 +78,8 @@ def per_sample_stiffness(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per-sample stiffness, consistent and eq. (9), (N-1) × n with NaN where a joint is still."""
     q = np.asarray(angle_rad, dtype=float)
-    f = np.asarray(force_n, dtype=float)[:, None]
+    f = span_tensions_n(force_n, q, chain.turning_before_rad(sides), chain.friction_mu,
+                        Branch.FLEXING)  # f0 for every joint without friction
     torque = f * chain.tendon_jacobian_mm(q, sides)  # f J(q)
     dq = np.diff(q, axis=0)
     df = np.diff(f, axis=0)
