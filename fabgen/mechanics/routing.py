@@ -11,7 +11,9 @@ finds the nearest basin, not the best one. The search here:
    fitted at once in the *signed compliance* ``c_i = s_i / k_i`` of
    :class:`.fitmodel.FitModel`, bounded only by ``|c| <= 1 / k_floor``: a joint passes
    through rigid to the other routing, and the material's span is not yet imposed
-   (the relaxation: its minimum is no worse than any routing's). A batched projected
+   (the relaxation: its minimum is no worse than any routing's). With friction the
+   relaxation leaves out the crossing links' turning (it switches on where a sign
+   changes, a jump no gradient sees); the refinement has it. A batched projected
    Levenberg-Marquardt (:func:`.lsq.solve_batched`) on the target thinned to
    :data:`SEARCH_SAMPLES` samples, :data:`RELAXED_ITERATIONS` iterations at most; a
    start :data:`GIVE_UP_FACTOR` times worse (RMS) than the best so far (or than
@@ -127,6 +129,8 @@ def relaxed_minima(model: FitModel, sides0: np.ndarray, free: np.ndarray, starts
     :data:`TURN_RANGE` times ``total_turn_rad`` (what the inverse kinematics bends it by).
     """
     thin = model.with_target(model.target.subsampled(SEARCH_SAMPLES))
+    thin = FitModel(thin.chain.replaced(crossing_turn_rad=np.zeros(model.n)), thin.target,
+                    thin.log_lo, thin.log_hi, thin.k_floor, thin.fixed_a)  # continuous in c
     n, rng = model.n, np.random.default_rng(seed)
     lower, upper = thin.compliance_bounds(sides0, free)
     rows = [sides0 * np.exp(-np.asarray(log_k, dtype=float)) for log_k in starts_log_k]

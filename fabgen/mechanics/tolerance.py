@@ -68,7 +68,7 @@ class PrintedFinger:
     scatter_at: Callable[[np.ndarray], np.ndarray] | None = None  # relative sd of the table
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True)
 class SourceSpread:
     name: str
     rms_spread_mm: float  # RMS over samples and forces of |tip - nominal tip|
