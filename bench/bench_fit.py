@@ -1,4 +1,4 @@
-"""Time the constant-stiffness fit and the forward simulation behind it.
+"""Time the constant-stiffness fit (its global routing search) and the forward simulation behind it.
 
     python bench/bench_fit.py [--runs 5] [--method trf|dogbox|lm]
 
@@ -7,9 +7,13 @@ fingertip targets of ``tests/data`` (41 samples, tendon force 0 -> 1 N): (a) the
 first synergy's path, (b) the proximal-switched design's path, both exactly
 reachable, and (c) the logarithmic spiral that constant stiffness can only
 approximate (the worst case: every start, refinement and routing flip runs).
-Prints per target and match mode the median wall time of ``fit_stiffness``, the
-forward-model evaluations it made and its RMS error. Targets (issue 8/11):
-(a) points <= 0.3 s at ~6e-10 mm RMS, (c) points <= 1.5 s at 3.08 mm RMS.
+Prints per target and match mode the median wall and CPU time of ``fit_stiffness``
+(the machine is shared: the CPU time moves much less with the load), the
+forward-model evaluations it made (a batched evaluation of many designs counts
+once), its RMS error and routing, and the runner-up (the best other routing).
+Targets (issue 11): (a) points <= 0.3 s, (c) points <= 1.5 s. Then how the search
+scales with the joints: the fit of an exactly reachable target on fingers of 4 to
+20 joints (:func:`scaling`).
 
 ``--method`` swaps the SciPy method behind :mod:`fabgen.mechanics.lsq` for the
 comparison its docstring cites (``lm`` has no bounds: it runs unbounded, the
@@ -47,14 +51,36 @@ FIRST_SYNERGY = np.array([6.6, 7.7, 9.2, 11.5, 15.3, 23.1, 46.1])
 EVALUATIONS = [0]
 
 
+CPU = [0.0]  # the median CPU time of the last median_seconds
+
+
 def median_seconds(work, runs: int) -> float:
+    """Median wall time of ``runs`` runs after a warm-up; the median CPU time goes to CPU."""
     work()  # warm-up
-    times = []
+    times, cpu = [], []
     for _ in range(runs):
-        start = time.perf_counter()
+        start, clock = time.perf_counter(), time.process_time()
         work()
         times.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - clock)
+    CPU[0] = statistics.median(cpu)
     return statistics.median(times)
+
+
+def scaling(runs: int) -> None:
+    """Fit time against the joint count: an exact target from a design with one switched joint."""
+    print(f"the global search against the joints (exact targets, 21 samples), median of {runs}:")
+    force = np.linspace(0.0, 1.0, 21)
+    for n in (4, 6, 8, 10, 12, 16, 20):
+        chain = Chain.of(13.0, 6.0, 14.0, n_joints=n, touch_angle_rad=1.625)
+        k = np.geomspace(8.0, 40.0, n) * 7 / n * 1.5
+        sides = np.ones(n)
+        sides[n // 3] = -1
+        xy = chain.tip_pose_mm(solve_joint_angles_rad(chain, k, sides, force))[0]
+        fit = fit_stiffness(chain, xy, force)
+        seconds = median_seconds(lambda: fit_stiffness(chain, xy, force), runs)
+        print(f"  {n:2d} joints: {seconds:6.3f} s wall, {CPU[0]:6.3f} s CPU, RMS {fit.rms_error_mm:.2g} mm, "
+              f"{fit.routings_searched} routings refined of {2 ** n}")
 
 
 def load(name: str):
@@ -111,8 +137,11 @@ def main() -> None:
             seconds = median_seconds(
                 lambda xy=xy, force=force, match=match: fit_stiffness(CHAIN, xy, force, match=match),
                 args.runs)
-            print(f"  {label:<22} {match:<6} {seconds:6.3f} s  {evaluations:5d} evaluations  "
-                  f"RMS {fit.rms_error_mm:.3g} mm  routing {''.join('+-'[s < 0] for s in fit.sides)}")
+            runner = fit.runner_up
+            print(f"  {label:<22} {match:<6} {seconds:6.3f} s ({CPU[0]:.3f} s CPU)  {evaluations:4d} "
+                  f"evaluations  RMS {fit.rms_error_mm:.3g} mm  routing "
+                  f"{''.join('+-'[s < 0] for s in fit.sides)}; runner-up "
+                  f"{''.join('+-'[s < 0] for s in runner.sides)} {runner.rms_error_mm:.3g} mm")
 
     many = np.linspace(0.0, 1.0, 1000)
 
@@ -122,6 +151,7 @@ def main() -> None:
     def equilibrium_only():
         solve_joint_angles_rad(CHAIN, FIRST_SYNERGY, np.ones(N), many)
 
+    scaling(max(args.runs // 2, 1))
     print(f"forward simulation, {many.size} force samples (target < 10 ms), median of {20 * args.runs}:")
     for name, work in (("equilibrium + Chain.tip_pose_mm", forward),
                        ("equilibrium alone", equilibrium_only)):

@@ -92,3 +92,16 @@ def test_switched_joint_is_the_mirror_image():
     fd = (routed_delta_length_mm(q + step, -1, L_MM, H_MM)
           - routed_delta_length_mm(q - step, -1, L_MM, H_MM)) / (2 * step)
     assert np.allclose(routed_jacobian_mm(q, -1, L_MM, H_MM), fd, rtol=1e-7)
+
+
+def test_jacobian_and_slope_together_are_each_alone():
+    from fabgen.mechanics.tendon import jacobian_and_slope_mm
+
+    q = np.concatenate([np.linspace(-2.0, 2.0, 401), [0.0, 1e-12, -0.05, 0.0999, 0.1, 0.1001]])
+    for l, h in ((13.0, 6.0), (5.0, 0.0), (30.0, 2.0)):
+        t, dt = jacobian_and_slope_mm(q, l, h)
+        assert np.allclose(t, jacobian_mm(q, l, h), rtol=1e-13, atol=1e-12)
+        assert np.allclose(dt, jacobian_slope_mm(q, l, h), rtol=1e-10, atol=1e-12)  # cancellation near 0.1
+        one, slope = jacobian_and_slope_mm(np.float64(0.01), l, h)
+        assert one == pytest.approx(float(jacobian_mm(0.01, l, h)), rel=1e-14)
+        assert slope == pytest.approx(float(jacobian_slope_mm(0.01, l, h)), rel=1e-12)

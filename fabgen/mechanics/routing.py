@@ -58,7 +58,7 @@ RELAXED_ITERATIONS = 80
 GIVE_UP_AFTER, GIVE_UP_FACTOR, GIVE_UP_FLOOR_MM = 10, 4.0, 0.02
 #: routings refined, starts per routing, refinement iterations; a refined start is dropped as
 #: a relaxed one is, but only after REFINE_GIVE_UP_AFTER iterations (it starts at the bounds)
-CANDIDATES, REFINE_STARTS, REFINE_ITERATIONS, REFINE_GIVE_UP_AFTER = 8, 4, 100, 25
+CANDIDATES, REFINE_STARTS, REFINE_ITERATIONS, REFINE_GIVE_UP_AFTER = 6, 4, 80, 25
 #: the refinement stops a fit whose cost fell by less than this fraction over 10 iterations
 STALL_DECREASE = 1e-4
 #: relaxed minima closer than this in every log-compliance are one basin

@@ -164,16 +164,15 @@ def equilibrium(chain: Chain, stiffness_nmm_per_rad, sides, force_n,
         before = (chain.turning_before_rad(s) if s.ndim == 1 else np.stack(
             [chain.turning_before_rad(row) for row in s.reshape(-1, n)]).reshape(s.shape)[..., None, :])
         shape = np.broadcast(f, kk).shape
-        u, margin, status, tension = (np.empty(shape), np.empty(shape),
-                                      np.empty(shape, dtype=int), np.empty(shape))
+        columns: list[tuple] = []  # per joint, contiguous: u, margin, status, tension
         wrapped = np.zeros(shape[:-1])
         for i in range(n):
-            turn = before[..., i]
-            pull = f[..., 0] * np.exp(sigma * (wrapped + turn))
-            u[..., i], margin[..., i], status[..., i] = _joint_roots(
-                kk[..., i], pull, l[i], h[i], model, limit[i], sigma, max_iter)
-            tension[..., i] = pull * np.exp(0.5 * sigma * u[..., i])
-            wrapped = wrapped + u[..., i]
+            pull = f[..., 0] * np.exp(sigma * (wrapped + before[..., i]))
+            ui, mi, si = _joint_roots(kk[..., i], pull, l[i], h[i], model, limit[i], sigma, max_iter)
+            columns.append((ui, mi, si, pull * np.exp(0.5 * sigma * ui)))
+            wrapped = wrapped + ui
+        u, margin, status, tension = (np.stack(np.broadcast_arrays(*parts), axis=-1)
+                                      for parts in zip(*columns))
     status = np.where(status == -1, kind, status)
     bad = status != OK
     nan = np.where(bad, np.nan, 1.0)

@@ -122,15 +122,20 @@ def jacobian_and_slope_mm(angle_rad, length_mm, offset_mm,
     if model == TendonModel.LINEAR:
         return np.full_like(q, offset_mm) + 0.0 * q, np.zeros_like(q)
     small = np.abs(q) < TOLERANCES.series_rad
-    safe = np.where(small, 1.0, q)
-    s, c = np.sin(0.5 * q), np.cos(0.5 * q)
-    ss, cs = (s, c) if not np.any(small) else (np.sin(0.5 * safe), np.cos(0.5 * safe))
+    few = bool(np.any(small)) and q.ndim > 0
+    safe = np.where(small, 1.0, q) if few else q
+    ss, cs = np.sin(0.5 * safe), np.cos(0.5 * safe)
+    s, c = ss, cs
+    if few:  # the series only where the closed form is 0/0-prone (every rest sample is)
+        s, c = ss.copy(), cs.copy()
+        s[small], c[small] = np.sin(0.5 * q[small]), np.cos(0.5 * q[small])
     inv = 1.0 / safe
     g1 = (2.0 * ss * inv - cs) * inv
     g2 = (2.0 * cs * inv - 4.0 * ss * inv * inv + 0.5 * ss) * inv
-    if np.any(small):
-        g1 = np.where(small, _g_series(q, 1), g1)
-        g2 = np.where(small, _g_series(q, 2), g2)
+    if few:
+        g1[small], g2[small] = _g_series(q[small], 1), _g_series(q[small], 2)
+    elif q.ndim == 0 and small:
+        g1, g2 = _g_series(q, 1), _g_series(q, 2)
     return offset_mm * c + length_mm * g1, -0.5 * offset_mm * s + length_mm * g2
 
 
