@@ -137,10 +137,11 @@ def solve_batched(evaluate: BatchEvaluate, x0: np.ndarray, lower: np.ndarray, up
     cost fell by less than ``stall_decrease`` of itself over ``stall_iter``
     iterations, or when ``give_up(iteration, cost)`` (costs of the whole batch) marks it.
 
-    Why by hand: SciPy's ``least_squares`` solves one problem per call; the fit's
-    screen of every routing (:mod:`.routing`) runs 128 problems on a 7-joint finger,
-    and one batched evaluation of all of them costs about as much as a few single ones
-    (the figures are in :mod:`.routing`'s docstring).
+    Why by hand: SciPy's ``least_squares`` solves one problem per call, and the fit's
+    global search (:mod:`.routing`) runs 56 on a 7-joint finger: measured here on the
+    log spiral (15 samples), one batched evaluation of 56 designs costs 3.2 ms of CPU
+    against 27 ms for 56 single ones, and SciPy's trf adds its own per-call and
+    per-iteration work on top. The search's winner is still polished by SciPy's trf.
     """
     x = np.clip(np.asarray(x0, dtype=float), lower, upper)
     d, p = x.shape

@@ -49,7 +49,7 @@ from .path import TrackingError
 #: enumeration window, candidates verified per round, rounds, node budget of one enumeration
 WINDOW_STEPS, KEPT, ROUNDS, NODE_BUDGET = 5, 12, 3, 20_000
 #: the deepest levels of the enumeration, done as arrays (each a factor of the window's size)
-VECTOR_LEVELS = 2
+VECTOR_LEVELS = 4
 #: Gauss-Newton steps on the force factor per verification, neighbourhood rounds at most; moves
 #: of two joints at once up to PAIR_JOINTS joints (2 n (n - 1) of them)
 FORCE_STEPS, NEIGHBOURHOOD_ROUNDS, PAIR_JOINTS = 3, 12, 12

@@ -31,11 +31,13 @@ finds the nearest basin, not the best one. The search here:
 Checked against an exhaustive search of every routing from several starts each
 (``tests/test_routing.py``: 20 generated targets, 4 to 8 joints). Scaling: the cost
 is that of the starts and candidates, not of the ``2**m`` routings of ``m`` free
-joints: each batched evaluation costs about 25 µs per start on a 7-joint finger at
-15 samples (``bench/bench_fit.py``), and the starts grow linearly with the joints
-(:func:`start_count`), so a 30-joint finger costs about 15 times a 7-joint one per
-iteration. What grows with ``m`` is the chance that some routing's basin is reached
-by no start: above 8 joints the search is no longer checked against an exhaustive one.
+joints: one batched evaluation of the 56 starts of a 7-joint finger at 15 samples costs
+3.2 ms of CPU (``lsq.solve_batched``), the starts grow linearly with the joints
+(:func:`start_count`) and the refined routings not at all. Measured
+(``bench/bench_fit.py``, exact targets): 0.49 s at 10 joints, 1.4 s at 12, 2.4 s at 16,
+1.3 s at 20. What grows with ``m`` is the chance that the best routing's basin is
+reached by no start: at 20 joints the search missed an exact design by 0.12 mm, and
+above 8 joints it is no longer checked against an exhaustive search.
 """
 
 from __future__ import annotations
