@@ -126,7 +126,9 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
         material=MaterialRecord(table=design.material.table.name, mapping=InfillMapping(plan.mapping),
                                 infill_step_pct=float(plan.step_pct),
                                 table_print_settings=design.material.table.print_settings,
-                                table_provenance=_provenance(design)),
+                                table_provenance=_provenance(design),
+                                table_sha256=design.material.table.sha256,
+                                table_method=", ".join(sorted(set(design.material.table.method or ())))),
         actuation=ActuationRecord(
             scale=ScaleMode(act.scale),
             max_force_n=None if act.max_force_n is None else float(act.max_force_n),
@@ -149,6 +151,11 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
         warnings=tuple(solution.warnings),
         tolerance=tolerance,
     )
+
+
+def _known(value: float) -> float | None:
+    """A table's interpolated value, or None where the table has no such column (NaN)."""
+    return float(value) if np.isfinite(value) else None
 
 
 def _provenance(design: Design) -> TableProvenance:
@@ -187,9 +194,9 @@ def _joint_records(solution: FingerSolution, parts: dict, printed: "PrintFiles")
             stiffness_quantised_nmm_per_rad=float(plan.stiffness_quantised_nmm_per_rad[i]),
             infill_exact_pct=float(plan.infill_exact_pct[i]),
             infill_pct=float(plan.infill_pct[i]),
-            young_modulus_mpa=float(plan.young_modulus_mpa[i]),
-            lateral_stiffness_nmm_per_rad=float(plan.lateral_stiffness_nmm_per_rad[i]),
-            torsional_stiffness_nmm_per_rad=float(plan.torsional_stiffness_nmm_per_rad[i]),
+            young_modulus_mpa=_known(plan.young_modulus_mpa[i]),
+            lateral_stiffness_nmm_per_rad=_known(plan.lateral_stiffness_nmm_per_rad[i]),
+            torsional_stiffness_nmm_per_rad=_known(plan.torsional_stiffness_nmm_per_rad[i]),
             stiffness_spread=StiffnessSpread(
                 min_nmm_per_rad=float(factor * spread.min_nmm_per_rad),
                 max_nmm_per_rad=float(factor * spread.max_nmm_per_rad),
@@ -351,7 +358,8 @@ def _plate_records(plates, stem: str, material: str, orientation: str, bed_mm) -
 
 
 def _plates(finger_name: str, parts: dict, infill_by_part: dict[str, float], layer_height_mm: float,
-            nozzle_mm: float, bed_mm: tuple[float, float]) -> tuple[dict[str, bytes], list[PlateRecord]]:
+            nozzle_mm: float, bed_mm: tuple[float, float],
+            abs_infill_by_part: Mapping[str, float]) -> tuple[dict[str, bytes], list[PlateRecord]]:
     """The TPU, ABS and multi-material plates (each numbered when the bed needs more than one), both layouts."""
     from .export.print_plates import (PlatePart, abs_plates, multi_material_plates, plate_files, tpu_plates,
                                       wipe_tower_position_mm)
@@ -361,7 +369,7 @@ def _plates(finger_name: str, parts: dict, infill_by_part: dict[str, float], lay
     for name, (plan, part) in parts.items():
         flexure = plan.role is PartRole.FLEXURE
         everything.append(PlatePart(name, part.vertices_mm, part.faces, "TPU" if flexure else "ABS",
-                                    infill_by_part[name] if flexure else None,
+                                    infill_by_part[name] if flexure else abs_infill_by_part.get(name),
                                     dataclasses.asdict(plan.shape) if flexure else None))
     h, n = layer_height_mm, nozzle_mm
     multi = plate_print_config("multi", layer_height_mm=h, nozzle_mm=n)
@@ -406,12 +414,15 @@ def _profiles(infill_by_part: dict[str, float], layer_height_mm: float, nozzle_m
 
 
 def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float], *, layer_height_mm: float,
-                nozzle_mm: float, bed_mm: tuple[float, float]) -> PrintFiles:
+                nozzle_mm: float, bed_mm: tuple[float, float],
+                abs_infill_by_part: Mapping[str, float] | None = None) -> PrintFiles:
     """STLs in print orientation, the TPU, ABS and multi-material 3MF plates and the slicer profiles of a finger.
 
     ``layer_height_mm`` splits the flexures into whole layers (the design's
     ``FingerSpec.flexure_layers``); ``nozzle_mm`` and ``bed_mm`` are the
-    design's printer.
+    design's printer. ``abs_infill_by_part``: ABS parts that print at their
+    own infill (the calibration coupons' levers, solid so that their stated
+    mass holds).
     """
     from .export.slicer_profile import flexure_print_settings
     from .export.stl import export_stl
@@ -423,7 +434,8 @@ def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
         transforms[name] = transform
         files[f"parts/{name}.stl"] = export_stl(part, transform)
     bed = (float(bed_mm[0]), float(bed_mm[1]))
-    plate_bytes, plates = _plates(finger_name, parts, infill_by_part, layer_height_mm, nozzle_mm, bed)
+    plate_bytes, plates = _plates(finger_name, parts, infill_by_part, layer_height_mm, nozzle_mm, bed,
+                                  abs_infill_by_part or {})
     files |= plate_bytes
     files |= _profiles(infill_by_part, layer_height_mm, nozzle_mm, bed)
     return PrintFiles(

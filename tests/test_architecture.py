@@ -26,9 +26,12 @@ ALLOWED = {
     "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
     "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest"},
     "tolerance": LEAVES | {"design", "materials", "mechanics", "geometry", "solution", "manifest"},
+    # the calibration stage builds its coupons' plates with fabrication's own print_files
+    "calibration": LEAVES | {"calibration", "design", "materials", "mechanics", "solution", "fabrication",
+                             "geometry", "export", "manifest"},
     "simulation": LEAVES | {"simulation", "design", "mechanics", "export", "manifest"},  # MuJoCo
     "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
-                          "manifest", "simulation", "tolerance"},
+                          "manifest", "simulation", "calibration", "tolerance"},
     "sweep": LEAVES | {"sweep", "pipeline", "design"},  # runs builds on an engine, rows to a table
     "cli": LEAVES | {"pipeline", "sweep"},
     "__init__": LEAVES | {"design", "pipeline"},
@@ -41,7 +44,7 @@ ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"},
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
                        "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(),
                        "scipy": {"mechanics"}, "mujoco": {"simulation"},
-                       "dask": {"sweep"}, "distributed": {"sweep"}}
+                       "dask": {"sweep"}, "distributed": {"sweep"}, "cv2": {"calibration"}}
 
 
 def layer(path: Path) -> str:

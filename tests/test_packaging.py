@@ -37,5 +37,5 @@ def test_wheel_ships_the_material_table_and_the_base_profiles(tmp_path):
                  "fabgen/export/mjcf.py", "fabgen/sweep/engines.py", "fabgen/design/printer.py",
                  "fabgen/export/data/orca_project_settings.json", "fabgen/profiles/cura-tpu-flexure.def.json",
                  "fabgen/profiles/prusaslicer-multi-material.ini", "fabgen/manifest/records.py",
-                 "fabgen/validation/plates.py"):
+                 "fabgen/validation/plates.py", "fabgen/calibration/fit.py", "fabgen/manifest/coupons.py"):
         assert name in names, name

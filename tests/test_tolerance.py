@@ -126,13 +126,8 @@ def test_a_tables_own_scatter_is_sampled_when_it_has_one():
     table = s.tables[0]
     assert stiffness_scatter_at(table, 50.0) is None
 
-    @dataclasses.dataclass(frozen=True)
-    class WithScatter(type(table)):
-        stiffness_sd_nmm_per_rad: tuple = ()
-
-    scattered = tuple(WithScatter(**dataclasses.asdict(t) | {"geometry": t.geometry},
-                                  stiffness_sd_nmm_per_rad=tuple(0.05 * k for k in t.stiffness_nmm_per_rad))
-                      for t in s.tables)
+    scattered = tuple(dataclasses.replace(t, k_sd=tuple(0.05 * k for k in t.stiffness_nmm_per_rad))
+                      for t in s.tables)  # a calibrated table's k_sd column
     assert stiffness_scatter_at(scattered[0], 37.0) == pytest.approx(0.05)
     result = analyse(printed_finger(design, dataclasses.replace(s, tables=scattered)),
                      tolerances_of(design.tolerances, s), 300, 0)

@@ -47,7 +47,8 @@ class PlatePart:
         name: File stem, e.g. ``"flexure-03"``.
         vertices_mm, faces: The mesh.
         material: ``"TPU"`` (a flexure) or ``"ABS"`` (a link).
-        infill_pct: A flexure's designed infill.
+        infill_pct: A flexure's designed infill; an ABS part's own, when it
+            must not take the plate's (a calibration lever prints solid).
         shape: A flexure's ``length_mm``, ``tab_mm``, ``thickness_mm`` and
             ``width_mm`` (``FlexureShape`` as a dict), for its tabs.
     """
@@ -100,10 +101,16 @@ def tpu_plates(parts: Sequence[PlatePart], *, layer_height_mm: float, nozzle_mm:
 
 def abs_plates(parts: Sequence[PlatePart], *, bed_mm: tuple[float, float] = (200.0, 200.0),
                gap_mm: float | None = None, plate_name: str = "abs") -> tuple[tuple[PlateItem, ...], ...]:
-    """The links upright (channels vertical), brims apart, on numbered plates (settings: the plate's)."""
+    """The links upright (channels vertical), brims apart, on numbered plates.
+
+    Their settings are the plate's; a part with its own ``infill_pct`` gets
+    the ABS intent at that infill.
+    """
     _check_materials(parts, {"ABS"}, plate_name)
+    own = {p.name: abs_intent().with_(infill_pct=p.infill_pct) for p in parts if p.infill_pct is not None}
     return layout_plates([(p.name, p.vertices_mm, p.faces) for p in parts], ORIENTATION["ABS"], bed_mm=bed_mm,
-                         gap_mm=plate_gap_mm(ABS_BRIM_MM) if gap_mm is None else gap_mm, plate_name=plate_name)
+                         gap_mm=plate_gap_mm(ABS_BRIM_MM) if gap_mm is None else gap_mm, plate_name=plate_name,
+                         intent=own or None)
 
 
 def multi_material_plates(parts: Sequence[PlatePart], *, layer_height_mm: float, nozzle_mm: float = 0.4,
@@ -130,6 +137,8 @@ def multi_material_plates(parts: Sequence[PlatePart], *, layer_height_mm: float,
                                                                 extruders["TPU"], tabs)
         else:
             intents[part.name] = abs_intent(layer_height_mm, extruders[part.material])
+            if part.infill_pct is not None:
+                intents[part.name] = intents[part.name].with_(infill_pct=part.infill_pct)
     return layout_plates([(p.name, p.vertices_mm, p.faces) for p in ordered],
                          {p.name: ORIENTATION["TPU" if p.material == "TPU" else "ABS"] for p in ordered},
                          intent=intents, modifiers=modifiers, bed_mm=(bed[0], bed[1] - WIPE_TOWER_DEPTH_MM),

@@ -247,7 +247,8 @@ MULTI_PLATE_SETTINGS: Mapping[str, Mapping[str, str]] = _frozen({
 PROVENANCE_NOTE = ("fabgen's profiles and per-object settings are how the flexures are printed, not how the "
                    "table was measured; where the table's print settings are unknown, the printed stiffness "
                    "can differ from the table's. Calibrate on your own printer for a table of your own.")
-CALIBRATION = "a k(infill) table measured on flexures printed with your printer and fabgen's settings (planned)"
+CALIBRATION = ("fabgen calibrate coupons, then fabgen calibrate fit: a k(infill) table measured on coupons printed "
+               "with your printer and fabgen's settings (README: Calibrate your printer)")
 
 TABLE_PROVENANCE: Mapping[str, str] = MappingProxyType({
     "table": "tpu-table1",

@@ -48,15 +48,10 @@ def stiffness_at(table: MaterialTable, infill_pct, mapping: InfillMapping | str)
     return property_at(table, "stiffness_nmm_per_rad", infill_pct, mapping)
 
 
-#: names a table's per-row stiffness scatter (standard deviation, N·mm/rad) may have
-SCATTER_COLUMNS = ("stiffness_sd_nmm_per_rad", "k_sd")
-
-
 def stiffness_scatter_at(table: MaterialTable, infill_pct) -> np.ndarray | None:
     """The table's own relative scatter of the stiffness at ``infill_pct``, when it gives one per
-    row (linear between rows); ``None`` for a table without it (Table I has none)."""
-    column = next((getattr(table, name) for name in SCATTER_COLUMNS
-                   if getattr(table, name, None) is not None), None)
+    row (its ``k_sd`` column, linear between rows); ``None`` for a table without it (Table I)."""
+    column = table.k_sd
     if column is None:
         return None
     x = table.column("infill_pct")
@@ -129,7 +124,8 @@ def plan_infill(table: MaterialTable, stiffness_nmm_per_rad, mapping: InfillMapp
     lo, hi = infill_range_pct(table)
     rounded = quantise_pct(exact, step_pct, lo, hi)
     quantised = rounded if infill_pct is None else np.asarray(infill_pct, dtype=float)
-    at = {c: property_at(table, c, quantised, mapping) for c in COLUMNS[1:]}
+    at = {c: property_at(table, c, quantised, mapping) if table.has(c) else np.full(quantised.shape, np.nan)
+          for c in COLUMNS[1:]}  # NaN: a column the table does not give (unknown)
     return InfillPlan(
         mapping=InfillMapping(mapping),
         step_pct=step_pct,
