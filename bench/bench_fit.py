@@ -28,14 +28,13 @@ warm-up run.
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 from pathlib import Path
 
 import numpy as np
 import scipy.optimize
 
 import fabgen.mechanics.fitmodel as fitmodel
+import timing
 from fabgen.errors import SolveError
 from fabgen.mechanics.chain import Chain
 from fabgen.mechanics.fit import fit_stiffness
@@ -56,15 +55,8 @@ CPU = [0.0]  # the median CPU time of the last median_seconds
 
 def median_seconds(work, runs: int) -> float:
     """Median wall time of ``runs`` runs after a warm-up; the median CPU time goes to CPU."""
-    work()  # warm-up
-    times, cpu = [], []
-    for _ in range(runs):
-        start, clock = time.perf_counter(), time.process_time()
-        work()
-        times.append(time.perf_counter() - start)
-        cpu.append(time.process_time() - clock)
-    CPU[0] = statistics.median(cpu)
-    return statistics.median(times)
+    wall, CPU[0] = timing.median_seconds(work, runs)
+    return wall
 
 
 def scaling(runs: int) -> None:

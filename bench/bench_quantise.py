@@ -36,6 +36,7 @@ from fabgen.design import load_design, parse_design  # noqa: E402
 from fabgen.materials.mapping import stiffness_at  # noqa: E402
 from fabgen.mechanics.statics import solve_joint_angles_rad  # noqa: E402
 from fabgen.solution import _quantised, _checked_target, solve_finger  # noqa: E402
+from timing import median_seconds  # noqa: E402
 
 TEMPLATES = ROOT / "templates"
 PRINTABLE_INFILL = np.array([37.0, 45.0, 52.0, 41.0, 60.0, 66.0, 83.0])
@@ -88,17 +89,8 @@ def search_seconds(runs: int) -> tuple[float, float]:
     ranges = np.array([[4.693, 46.052]] * 7)
     plain = s.infill
 
-    def once():
-        _quantised(finger, s.chain, checked, s.tables, ranges, design, s.stiffness.sides, plain, s.scaling)
-
-    once()
-    wall, cpu = [], []
-    for _ in range(runs):
-        w, c = time.perf_counter(), time.process_time()
-        once()
-        wall.append(time.perf_counter() - w)
-        cpu.append(time.process_time() - c)
-    return statistics.median(wall), statistics.median(cpu)
+    return median_seconds(lambda: _quantised(finger, s.chain, checked, s.tables, ranges, design,
+                                             s.stiffness.sides, plain, s.scaling), runs)
 
 
 def floor_seconds(runs: int) -> float:

@@ -13,9 +13,7 @@ analysis's result: the spread, the ranking and the widest 95 % ellipse.
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -27,17 +25,7 @@ from fabgen.design import load_design  # noqa: E402
 from fabgen.mechanics import tolerance as mc  # noqa: E402
 from fabgen.solution import solve_finger  # noqa: E402
 from fabgen.tolerance import printed_finger, tolerances_of  # noqa: E402
-
-
-def median_seconds(work, runs: int) -> tuple[float, float]:
-    work()
-    wall, cpu = [], []
-    for _ in range(runs):
-        w, c = time.perf_counter(), time.process_time()
-        work()
-        wall.append(time.perf_counter() - w)
-        cpu.append(time.process_time() - c)
-    return statistics.median(wall), statistics.median(cpu)
+from timing import median_seconds  # noqa: E402
 
 
 def main() -> None:

@@ -36,11 +36,9 @@ def printed_finger(design: Design, solution: FingerSolution) -> PrintedFinger:
         return np.stack([stiffness_at(t, infill[..., j], mapping) for j, t in enumerate(tables)],
                         axis=-1)
 
-    scatter = None
-    if all(stiffness_scatter_at(t, 50.0) is not None for t in tables):
-        def scatter(infill: np.ndarray) -> np.ndarray:
-            return np.stack([stiffness_scatter_at(t, infill[..., j]) for j, t in enumerate(tables)],
-                            axis=-1)
+    def scatter(infill: np.ndarray) -> np.ndarray:
+        return np.stack([stiffness_scatter_at(t, infill[..., j]) for j, t in enumerate(tables)],
+                        axis=-1)
 
     ranges = np.array([infill_range_pct(t) for t in tables])
     return PrintedFinger(
@@ -48,7 +46,8 @@ def printed_finger(design: Design, solution: FingerSolution) -> PrintedFinger:
         infill_pct=np.array(solution.infill.infill_pct, dtype=float),
         infill_range_pct=(ranges[:, 0], ranges[:, 1]),
         thickness_mm=np.array([m.flexure.thickness_mm for m in solution.finger.modules]),
-        force_n=np.array(solution.force_n, dtype=float), stiffness_at=stiffness, scatter_at=scatter)
+        force_n=np.array(solution.force_n, dtype=float), stiffness_at=stiffness,
+        scatter_at=scatter if all(t.k_sd is not None for t in tables) else None)
 
 
 def tolerances_of(spec: ToleranceSpec, solution: FingerSolution) -> Tolerances:
