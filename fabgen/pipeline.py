@@ -12,42 +12,105 @@ into place, so a failed build leaves the previous output as it was.
 from __future__ import annotations
 
 import os
+import re
 import secrets
 import shutil
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from .design import Design, FingertipTrajectory, load_design
+from .design.consistency import check_routed
 from .drawing import report_files
-from .errors import ChecksFailed, DesignError, ToleranceExceeded, ValidationInputError
-from .fabrication import Progress, no_progress, finger_files
+from .enums import PartRole
+from .errors import ChecksFailed, DesignError, ExportError, ToleranceExceeded, ValidationInputError
+from .fabrication import Progress, finger_files, no_progress, plan_parts, print_files
 from .manifest import ToleranceRecord, read_manifest
 from .simulation import simulation_files
 from .solution import FingerSolution, solve_finger
 from .tolerance import ToleranceResult, analyse_finger, tolerance_record
-from .validation import ValidationReport, validate_files
+from .validation import ValidationReport, validate_files, validate_folder
+from .validation.files import open_build
 
 
 def solve(design_path: str | Path):
     """Load a design and solve every finger, without meshes (``fabgen solve``)."""
     design = load_design(design_path)
-    return design, tuple(solve_finger(design, f) for f in design.fingers)
+    return design, tuple(_solved(design, f) for f in design.fingers)
+
+
+def _solved(design, finger) -> FingerSolution:
+    """Stage 1 of a finger, then what its parts would be refused for once routing is known.
+
+    ``routing: auto`` picks each joint's side here; a link whose channel then
+    crosses the mid-plane is checked (:func:`fabgen.design.consistency.check_routed`)
+    before any mesh is made, so ``solve`` and ``build`` refuse the same designs.
+    """
+    solution = solve_finger(design, finger)
+    check_routed(finger, solution.stiffness.sides, design.min_wall_mm)
+    _check_layout(design, solution)
+    return solution
+
+
+@dataclass(frozen=True, eq=False)
+class _Box:
+    """A planned part's bounding box as 12 triangles: all the print layout needs of it."""
+
+    name: str
+    vertices_mm: np.ndarray
+    faces: np.ndarray
+
+    @classmethod
+    def of(cls, name: str, shape) -> "_Box":
+        length = getattr(shape, "total_length_mm", getattr(shape, "length_mm", 0.0))
+        across = getattr(shape, "height_mm", getattr(shape, "thickness_mm", 0.0))
+        lo, hi = np.array([0.0, -across / 2, -shape.width_mm / 2]), \
+            np.array([length, across / 2, shape.width_mm / 2])
+        corners = np.array([[(hi if (i >> axis) & 1 else lo)[axis] for axis in range(3)]
+                            for i in range(8)])
+        return cls(name, corners, _BOX_FACES)
+
+
+#: the 12 outward triangles of a box whose corner i has bit k set where it is at the high end of axis k
+_BOX_FACES = np.array([[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
+                       [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]])
+
+
+def _check_layout(design: Design, solution: FingerSolution) -> None:
+    """Lay the finger's parts out for printing as their bounding boxes, before any mesh is made.
+
+    The plates, STLs and profiles depend on the parts' sizes only, so
+    :func:`fabgen.fabrication.print_files` runs here on boxes, with the
+    arguments :func:`~fabgen.fabrication.finger_files` gives it: whatever the
+    print stage would refuse (a part larger than the bed, a plate it cannot
+    write) is refused now (exit 2) instead of after every mesh is built.
+    """
+    finger, layers = solution.finger, solution.finger.flexure_layers
+    if layers is None:  # not loaded by load_design: finger_files says so
+        return
+    parts = {plan.name: (plan, _Box.of(plan.name, plan.shape)) for plan in plan_parts(solution)}
+    infill = {plan.name: float(solution.infill.infill_pct[plan.index - 1])
+              for plan, _ in parts.values() if plan.role is PartRole.FLEXURE}
+    try:
+        print_files(finger.name, parts, infill, layer_height_mm=layers.layer_height_mm,
+                    nozzle_mm=design.printer.nozzle_mm, bed_mm=design.printer.bed_mm)
+    except ExportError as error:
+        raise DesignError(finger.field, f"its parts cannot be laid out for printing: {error}") from None
 
 
 def report(folder: str | Path, progress: Progress = no_progress) -> tuple[Path, ...]:
     """``fabgen report``: re-render every finger's report below ``folder`` from its manifest."""
-    from .validation import finger_prefixes
-
     root = Path(folder)
-    tree = {name: data for name, data in read_tree(root).items() if name.endswith("manifest.json")}
-    prefixes = finger_prefixes(tree)
-    if not prefixes:
+    _recover_tree(root)
+    build = open_build(root)
+    if not build.prefixes:
         raise ValidationInputError(f"{root}: no manifest.json found: not a fabgen build output")
     written = []
-    for done, prefix in enumerate(prefixes):
-        progress(f"report {prefix or root.name}", done, len(prefixes))
-        name = f"{prefix}manifest.json"
-        files = report_files(read_manifest(tree[name], name))
+    for done, prefix in enumerate(build.prefixes):
+        progress(f"report {prefix or root.name}", done, len(build.prefixes))
+        files = report_files(build.manifest(prefix))
         target = root / prefix / "report"
         _write_tree(target, files)
         written += [target / name for name in sorted(files)]
@@ -68,23 +131,39 @@ class BuildResult:
 def _write_tree(target: Path, files: dict[str, bytes]) -> None:
     """Write ``files`` into a fresh folder beside ``target``, then swap it into place.
 
-    Folders and files get the permissions the user's umask gives (``os.mkdir`` and
-    ``open`` apply it; ``tempfile.mkdtemp`` would leave 0700). When anything fails,
-    the staging folder goes, the previous output is put back, and the parent
-    folders this call made are removed again: a failed build leaves nothing behind.
+    The steps, under an exclusive lock on ``target``'s parent folder (so two
+    builds into one ``--out`` never interleave their files):
+
+    1. *recover*: what a killed swap left beside ``target`` is finished first
+       (:func:`_recover_locked`: a lost output comes back from its old copy);
+    2. *stage*: every file into ``.<name>.new-<pid>-<random>``;
+    3. *swap*: ``target`` -> ``.<name>.old-<pid>``, then the staging folder ->
+       ``target``; between the two renames ``target`` is missing, and the next
+       fabgen command (build, validate, report) restores it before anything else;
+    4. *clean*: the old copy goes.
+
+    When a step raises, the staging folder goes, the old output is put back
+    and the parent folders this call made are removed: a failed build leaves
+    nothing behind. Folders and files get the permissions the user's umask
+    gives (``os.mkdir`` and ``open`` apply it; ``tempfile.mkdtemp`` would leave 0700).
     """
     made = _make_folders(target.parent)
     staging = old = None
     try:
-        staging, _ = _fresh(target.parent, f".{target.name}.", os.mkdir)
-        for relative, data in sorted(files.items()):
-            path = staging / relative
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_bytes(data)
-        if target.exists():
-            old = target.with_name(f".{target.name}.old-{os.getpid()}")
-            os.replace(target, old)
-        os.replace(staging, target)
+        with _locked(target.parent):
+            _recover_locked(target.parent, target.name)
+            staging, _ = _fresh(target.parent, f".{target.name}.new-{os.getpid()}-", os.mkdir)
+            for relative, data in sorted(files.items()):
+                path = staging / relative
+                path.parent.mkdir(parents=True, exist_ok=True)
+                path.write_bytes(data)
+            if target.exists():
+                old = target.with_name(f".{target.name}.old-{os.getpid()}")
+                os.replace(target, old)
+            os.replace(staging, target)
+            staging = None
+            if old is not None:  # what cannot go now goes with the next command's recovery
+                shutil.rmtree(old, ignore_errors=True)
     except BaseException:
         if staging is not None:
             shutil.rmtree(staging, ignore_errors=True)
@@ -92,8 +171,91 @@ def _write_tree(target: Path, files: dict[str, bytes]) -> None:
             os.replace(old, target)
         _remove_empty(made)
         raise
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+
+
+#: what a swap leaves when its process dies: ``.<name>.new-<pid>-<hex>`` (staging),
+#: ``.<name>.old-<pid>`` (the previous output), and the staging folders of fabgen
+#: before the lock, ``.<name>.<8 hex>``
+_LEFTOVER = re.compile(r"\.(?P<name>.+)\.(?:new-\d+-[0-9a-f]+|(?P<old>old-\d+)|[0-9a-f]{8})")
+
+
+def _leftovers(folder: Path, name: str | None = None) -> list[tuple[Path, str, bool]]:
+    """(path, the output's name, is an old copy) of every leftover folder in ``folder``."""
+    try:
+        entries = sorted(os.scandir(folder), key=lambda e: e.name)
+    except OSError:
+        return []
+    out = []
+    for entry in entries:
+        match = _LEFTOVER.fullmatch(entry.name)
+        if match and (name is None or match["name"] == name) and entry.is_dir(follow_symlinks=False):
+            out.append((Path(entry.path), match["name"], match["old"] is not None))
+    return out
+
+
+def _recover_locked(folder: Path, name: str | None = None) -> None:
+    """Finish killed swaps in ``folder`` (its lock held, so no live process is in one).
+
+    An output that is missing comes back from its newest old copy; every
+    other old copy and every staging folder is removed.
+    """
+    found = _leftovers(folder, name)
+    olds: dict[str, list[Path]] = {}
+    for path, output, is_old in found:
+        if is_old:
+            olds.setdefault(output, []).append(path)
+        else:
+            shutil.rmtree(path)
+    for output, paths in olds.items():
+        paths.sort(key=lambda p: p.stat().st_mtime)
+        if not (folder / output).exists():
+            os.replace(paths.pop(), folder / output)
+        for path in paths:
+            shutil.rmtree(path)
+
+
+def _recover(folder: Path, name: str | None = None) -> None:
+    """:func:`_recover_locked` under ``folder``'s lock, when there is anything to recover."""
+    if _leftovers(folder, name):
+        with _locked(folder):
+            _recover_locked(folder, name)
+
+
+def _recover_tree(root: Path) -> None:
+    """Before a command reads a build folder: restore it if a killed swap lost it, and finish the
+    swaps left in it or in its fingers' folders (``fabgen report`` swaps each ``report/``).
+
+    Best effort: a folder this user may not change is read as it is.
+    """
+    try:
+        _recover(root.parent, root.name)
+        for here, folders, _ in os.walk(root, followlinks=False):
+            if any(_LEFTOVER.fullmatch(f) for f in folders):
+                _recover(Path(here))
+            folders[:] = [] if Path(here) != root else \
+                [f for f in folders if not _LEFTOVER.fullmatch(f)]
+    except OSError:
+        return
+
+
+@contextmanager
+def _locked(folder: Path):
+    """Hold an exclusive ``flock`` on ``folder`` itself (no lock file to leave behind).
+
+    The kernel drops the lock when its process dies. Without ``fcntl`` (not
+    POSIX) there is no lock.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover (Windows)
+        yield
+        return
+    fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | getattr(os, "O_CLOEXEC", 0))
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)
 
 
 def build(design_path: str | Path, out_dir: str | Path = "out",
@@ -102,8 +264,11 @@ def build(design_path: str | Path, out_dir: str | Path = "out",
 
     ``report``: draw each finger's report (matplotlib, about 0.6 s); ``None``
     draws it for fingers with a fingertip target, where comparing paths is the
-    point. Nothing is written unless every stage of every finger succeeds.
+    point. Nothing is written unless every stage of every finger succeeds. A swap
+    that a killed build left in ``out_dir`` is finished first (:func:`_write_tree`).
     """
+    if Path(out_dir).is_dir():
+        _recover(Path(out_dir))
     return build_design(load_design(design_path), out_dir, progress, report)
 
 
@@ -130,7 +295,7 @@ def design_files(design: Design, progress: Progress = no_progress,
     solutions, manifests = [], []
     for finger in design.fingers:
         progress(f"{finger.name}: solving", 0, 1)
-        solution = solve_finger(design, finger)
+        solution = _solved(design, finger)
         check_tolerance(solution)
         solutions.append(solution)
         with_report = report if report is not None else isinstance(finger.target, FingertipTrajectory)
@@ -196,25 +361,29 @@ def tolerance(design_path: str | Path, samples: int | None = None, seed: int | N
 
 
 def read_tree(folder: str | Path) -> dict[str, bytes]:
-    """Every file below ``folder`` by its relative POSIX path (for :func:`validate`)."""
-    root = Path(folder)
-    if not root.is_dir():
-        raise ValidationInputError(f"{root}: not a folder")
-    return {p.relative_to(root).as_posix(): p.read_bytes()
-            for p in sorted(root.rglob("*")) if p.is_file()}
+    """The files of a build folder that validate reads, every finger's at once, by relative POSIX path.
+
+    Each manifest and only what it lists, each file within its cap
+    (:mod:`fabgen.validation.files`); ``fabgen validate`` reads them one finger
+    at a time.
+    """
+    return open_build(folder).read_all()
 
 
 def validate(folder: str | Path, json_path: str | Path | None = None,
              junit_path: str | Path | None = None,
-             progress: Progress = no_progress) -> ValidationReport:
+             progress: Progress = no_progress, strict: bool = False) -> ValidationReport:
     """``fabgen validate``: check a build's output folder (a design's or one finger's).
 
+    Reads what :func:`read_tree` reads, one finger at a time. A file in a finger's folder that its
+    manifest does not list is a warning, or with ``strict`` a failed check.
     Writes the report as JSON and/or JUnit XML when paths are given.
     """
     from .export.jsondoc import export_json
     from .export.junit import export_junit
 
-    report = validate_files(read_tree(folder), progress)
+    _recover_tree(Path(folder))
+    report = validate_folder(folder, progress, strict=strict)
     outputs = {json_path: lambda: export_json(report.as_dict()),
                junit_path: lambda: export_junit(report.ordered())}
     for path, render in outputs.items():

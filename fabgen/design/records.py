@@ -173,6 +173,7 @@ class FingerSpec:
     match: Match = Match.POINTS  # fit: at the target's forces, or the path's shape only
     flexure_layers: WholeLayers | None = None  # the flexure thickness in whole layers of the printer's
     mount: MountSpec | None = None  # in the hand file; None: beside the previous finger
+    module_fields: tuple[str, ...] = ()  # per module, where it is set: "fingers[0].modules[2]" or ".module"
     tolerance_mm: float | None = None  # target.tolerance_mm: the printed finger's RMS error allowed
 
     @property

@@ -10,7 +10,7 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import FabgenError, ValidationInputError
-from ..manifest import FingerManifest, PartRecord, read_manifest
+from ..manifest import FingerManifest, PartRecord
 
 #: largest relative difference of bounds and volume from the manifest's
 DIMENSION_TOLERANCE_FRAC = 1e-3
@@ -18,6 +18,20 @@ DIMENSION_TOLERANCE_FRAC = 1e-3
 FIT_TOLERANCE_MM = 0.01
 #: material volume below which two solids count as not touching (float32 round-off), mm³
 CONTACT_VOLUME_MM3 = 1e-3
+
+
+def relative_error(measured: float, wanted: float) -> float:
+    """``|measured / wanted - 1|``; infinite when ``wanted`` is 0 and ``measured`` is not (a tampered record)."""
+    measured, wanted = float(measured), float(wanted)
+    if wanted == 0:
+        return 0.0 if measured == 0 else math.inf
+    return abs(measured / wanted - 1)
+
+
+def bounds_error(measured: np.ndarray, wanted: np.ndarray) -> float:
+    """Largest difference of two (2, 3) bounds, relative to the wanted bounds' largest extent."""
+    scale = float(np.max(wanted[1] - wanted[0]))
+    return relative_error(float(np.max(np.abs(measured - wanted))) + scale, scale)
 
 
 def mm_text(value: float) -> str:
@@ -55,11 +69,10 @@ class FingerPart:
         return outline_hull_xy(self.vertices)
 
 
-def load_finger(prefix: str, files: Mapping[str, bytes]) -> tuple[FingerManifest, dict[str, FingerPart]]:
-    """A finger's manifest and its parts' meshes (in their local frames), by file stem."""
+def load_finger(prefix: str, files: Mapping[str, bytes], manifest: FingerManifest) -> dict[str, FingerPart]:
+    """A finger's parts' meshes (in their local frames), by file stem."""
     from ..export.stl import read_stl
 
-    manifest = read_manifest(files[f"{prefix}manifest.json"], f"{prefix}manifest.json")
     parts = {}
     for record in manifest.parts:
         path = f"{prefix}{record.file}"
@@ -71,4 +84,4 @@ def load_finger(prefix: str, files: Mapping[str, bytes]) -> tuple[FingerManifest
             raise ValidationInputError(f"{path}: {error}") from None
         transform = np.array(record.print_transform)  # STLs are stored in print orientation
         parts[record.stem] = FingerPart(record, (vertices - transform[:3, 3]) @ transform[:3, :3], faces)
-    return manifest, parts
+    return parts

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..enums import Slicer
 from ..manifest import PlateObject, PlateRecord, PrinterRecord
-from .model import DIMENSION_TOLERANCE_FRAC, FingerPart
+from .model import DIMENSION_TOLERANCE_FRAC, FingerPart, bounds_error, relative_error
 
 INFILL_KEYS = {Slicer.PRUSASLICER: "fill_density", Slicer.ORCASLICER: "sparse_infill_density",
                Slicer.CURA: "infill_sparse_density"}
@@ -87,14 +87,17 @@ def _objects_row(plate: PlateRecord, objects, parts: dict[str, FingerPart]) -> t
         if part is None:
             mismatch.append(f"{obj.name}: no such part")
             continue
+        if not len(obj.faces):
+            mismatch.append(f"{obj.name}: no triangles")
+            continue
         volume = mesh_volume(obj.vertices_mm, obj.faces)
         want = mesh_volume(part.vertices, part.faces)
         lo, hi = obj.vertices_mm.min(axis=0), obj.vertices_mm.max(axis=0)
         bounds = np.stack([part.vertices.min(axis=0), part.vertices.max(axis=0)])
-        volume_error = abs(volume / want - 1)
-        bounds_error = float(np.max(np.abs(np.stack([lo, hi]) - bounds)) / np.max(bounds[1] - bounds[0]))
-        worst_volume, worst_bounds = max(worst_volume, volume_error), max(worst_bounds, bounds_error)
-        if volume_error > 1e-6 or bounds_error > DIMENSION_TOLERANCE_FRAC:
+        volume_error = relative_error(volume, want)  # a tampered part may have none
+        bound_error = bounds_error(np.stack([lo, hi]), bounds)
+        worst_volume, worst_bounds = max(worst_volume, volume_error), max(worst_bounds, bound_error)
+        if volume_error > 1e-6 or bound_error > DIMENSION_TOLERANCE_FRAC:
             mismatch.append(f"{obj.name}: volume {volume:.6g} vs {want:.6g} mm³")
     if names != listed:
         mismatch.append(f"objects {sorted(names)} but the manifest lists {sorted(listed)}")
@@ -254,7 +257,7 @@ def _layout_row(plate: PlateRecord, objects) -> tuple:
 
     bed = np.array(plate.bed_mm)
     boxes = []
-    for obj in objects:
+    for obj in (o for o in objects if len(o.vertices_mm)):
         placed = transform_points(obj.vertices_mm, obj.transform)
         boxes.append((obj.name, placed.min(axis=0), placed.max(axis=0)))
     problems = [f"{n} outside the {bed[0]:g} x {bed[1]:g} mm bed" for n, lo, hi in boxes
