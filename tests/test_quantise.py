@@ -133,3 +133,18 @@ def test_a_long_finger_with_few_samples_is_quantised():
     b = np.random.default_rng(0).standard_normal((4, 30))
     best = enumerate_lattice(np.ones(4), b, [np.linspace(-1, 1, 5)] * 30, kept=3)
     assert len(best) == 3 and best[0][0] <= best[-1][0]
+
+
+@pytest.mark.parametrize("template", ["soft-sixthfinger.yaml", "second-synergy.yaml",
+                                      "fingertip-first-synergy.yaml"])
+def test_the_node_budget_never_decides_a_template(monkeypatch, template):
+    """NODE_BUDGET is a guard for long fingers, not a limit the templates meet: ten times the
+    budget chooses the same lattice point (the enumerations already finish, exact, within it)."""
+    from fabgen.mechanics import quantise
+
+    design = load_design(TEMPLATES / template)
+    chosen = solve_finger(design, design.fingers[0])
+    monkeypatch.setattr(quantise.enumerate_lattice, "__defaults__", (10 * quantise.NODE_BUDGET,))
+    wider = solve_finger(design, design.fingers[0])
+    assert np.array_equal(chosen.infill.infill_pct, wider.infill.infill_pct)
+    assert chosen.printed_scaling.factor == wider.printed_scaling.factor

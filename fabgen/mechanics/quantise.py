@@ -46,8 +46,12 @@ import numpy as np
 from .fitmodel import FitModel
 from .path import TrackingError
 
-#: enumeration window, candidates verified per round, rounds, node budget of one enumeration
-WINDOW_STEPS, KEPT, ROUNDS, NODE_BUDGET = 5, 12, 3, 20_000
+#: enumeration window, candidates verified per round, rounds, node budget of one enumeration.
+#: The budget: every template and test target finishes its enumerations exactly within 2,000
+#: nodes (the 7-joint template needs about 1,200 each); a 50-module finger hits any budget, each
+#: node costs about 0.25 ms there, and 20,000 nodes (4.4 s of CPU) chose the same lattice point
+#: as 2,000 (1.3 s) on the 15-, 30- and 50-module fingers of bench/bench_speed.py.
+WINDOW_STEPS, KEPT, ROUNDS, NODE_BUDGET = 5, 12, 3, 2_000
 #: the deepest levels of the enumeration, done as arrays (each a factor of the window's size)
 VECTOR_LEVELS = 4
 #: Gauss-Newton steps on the force factor per verification, neighbourhood rounds at most; moves
