@@ -229,6 +229,16 @@ def joint_play(links: Sequence[LinkShape], flexure_thickness_mm: float, chain: C
                      _tip_shift_mm(chain, full_rad, nominal, base), **limit)
 
 
+def pocket_plays_rad(design: Design, finger: FingerSpec) -> np.ndarray:
+    """Per joint, the play of one of its flexure's tabs in its pocket (:func:`pocket_play_rad`: the
+    fit's thickness clearance, held by the cross pin), before any part is planned; the tolerance
+    analysis samples each pocket within it."""
+    a, f = design.assembly, finger.modules[0].flexure
+    pins = _pins(a, finger, design.min_wall_mm)
+    return np.array([pocket_play_rad(a.fit.thickness_clearance_mm, f.thickness_mm, f.tab_mm, pins,
+                                     m.link.height_mm) for m in finger.modules])
+
+
 def _pocket_play(link: LinkShape, flexure_thickness_mm: float, clearance_mm: float | None = None) -> float:
     clearance = link.thickness_fit_mm if clearance_mm is None else clearance_mm
     return pocket_play_rad(clearance, flexure_thickness_mm, link.tab_mm, link.pins, link.height_mm)

@@ -28,7 +28,7 @@ from .manifest import (FRAME, ActuationRecord, ChecksRecord, DesignMethodRecord,
                        ErrorMetrics, FingerManifest, FitRecord, IKRecord, JointRecord,
                        MaterialRecord, MetricsRecord, PartRecord, PlateModifier, PlateObject, PlateRecord,
                        PlateRef, PlayRecord, PredictionRecord, PrinterRecord, StiffnessSpread, TableProvenance,
-                       TendonRecord, frozen, manifest_json, read_manifest)
+                       TendonRecord, ToleranceRecord, frozen, manifest_json, read_manifest)
 from .assembly import PLAY_MODEL
 from .mechanics.tendon import routed_delta_length_mm
 from .solution import FingerSolution
@@ -120,8 +120,9 @@ def build_part(plan: PartPlan):
 # ---------------------------------------------------------------- manifest
 
 def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
-                    printed: "PrintFiles") -> FingerManifest:
-    """The assembly manifest of one finger (see README for the fields)."""
+                    printed: "PrintFiles", tolerance: ToleranceRecord | None = None) -> FingerManifest:
+    """The assembly manifest of one finger (see README for the fields); ``tolerance`` is the
+    build's tolerance analysis (:mod:`fabgen.tolerance`)."""
     from .assembly import ruler_check
     from .instructions import assembly_steps, bill_of_materials
 
@@ -147,15 +148,17 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
         actuation=ActuationRecord(
             scale=ScaleMode(act.scale),
             max_force_n=None if act.max_force_n is None else float(act.max_force_n),
-            scale_factor=float(solution.scaling.factor),
-            force_needed_at_last_sample_n=float(solution.scaling.max_force_n)),
+            scale_factor=float(solution.printed.factor),
+            force_needed_at_last_sample_n=float(solution.printed.max_force_n)),
         checks=ChecksRecord(min_wall_mm=float(design.min_wall_mm)),
         printer=_printer_record(design, finger),
         joints=_joint_records(solution, parts, printed, play.per_joint_rad),
         tendon=tendon,
         prediction=_prediction_record(solution),
         metrics=MetricsRecord(before_quantisation=_metrics(solution.designed),
-                              after_quantisation=_metrics(solution.quantised)),
+                              after_quantisation=_metrics(solution.quantised),
+                              plain_rounding=_metrics(solution.rounded or solution.quantised),
+                              extending=_metrics(solution.extending)),
         design_method=_method_record(solution),
         play=PlayRecord(model=PLAY_MODEL, per_joint_rad=play.per_joint_rad,
                         tip_at_rest_mm=play.tip_at_rest_mm, tip_at_full_force_mm=play.tip_at_full_force_mm,
@@ -170,6 +173,7 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
         plates=printed.plates,
         profiles=printed.profiles,
         warnings=tuple(solution.warnings),
+        tolerance=tolerance,
     )
 
 
@@ -255,6 +259,7 @@ def _joint_records(solution: FingerSolution, parts: dict, printed: "PrintFiles",
             plate=on_plate[flexure],
             print_settings=printed.flexure_settings,
             play_rad=float(play_rad[i]),
+            infill_rounded_pct=float(plan.infill_rounded_pct[i]),
         ))
     return tuple(joints)
 
@@ -277,10 +282,12 @@ def _tendon_record(solution: FingerSolution, parts: dict, design: Design) -> Ten
                         channel_diameter_mm=float(tendon.channel_diameter_mm),
                         material=design.assembly.tendon.material,
                         termination=Termination(design.assembly.tip.termination),
-                        cut_length_mm=float(sum(t.length_mm for t in terms)), cut_length_terms=terms)
+                        cut_length_mm=float(sum(t.length_mm for t in terms)), cut_length_terms=terms,
+                        friction_mu=float(solution.chain.friction_mu))
 
 
 def _prediction_record(solution: FingerSolution) -> PredictionRecord:
+    extending = solution.extending if solution.extending is not None else solution.quantised
     return PredictionRecord(
         frame=FRAME,
         force_n=frozen(solution.force_n),
@@ -292,12 +299,20 @@ def _prediction_record(solution: FingerSolution) -> PredictionRecord:
         joint_angles_rad=frozen(solution.quantised.angle_rad),
         per_sample_stiffness_nmm_per_rad=frozen(
             solution.scaling.factor * solution.stiffness.per_sample_nmm_per_rad, missing_as_none=True),
+        extending_fingertip_mm=tuple(None if not np.all(np.isfinite(p)) else frozen(p)
+                                     for p in extending.fingertip_mm),
+        extending_error_mm=frozen(extending.error_mm, missing_as_none=True),
     )
 
 
-def _metrics(prediction) -> ErrorMetrics:
-    return ErrorMetrics(rms_error_mm=prediction.rms_error_mm, max_error_mm=prediction.max_error_mm,
-                        end_error_mm=prediction.end_error_mm)
+def _metrics(prediction) -> ErrorMetrics | None:
+    """RMS, worst and end error over the samples that have an equilibrium; None without any
+    (the end error is then the last such sample's)."""
+    if prediction is None or not np.any(np.isfinite(prediction.error_mm)):
+        return None
+    error = prediction.error_mm[np.isfinite(prediction.error_mm)]
+    return ErrorMetrics(rms_error_mm=float(np.sqrt(np.mean(error**2))),
+                        max_error_mm=float(np.max(error)), end_error_mm=float(error[-1]))
 
 
 def _part_record(plan: PartPlan, part, solution: FingerSolution, printed: "PrintFiles") -> PartRecord:
@@ -338,7 +353,12 @@ def _method_record(solution: FingerSolution) -> DesignMethodRecord:
             poorly_determined_joints=tuple(i + 1 for i in result.poorly_determined),
             routing_changed_from_papers_method=tuple(i + 1 for i in result.flipped),
             ratio_span_at_material_limit=bool(result.span_limited),
-            warning=result.warning)
+            warning=result.warning,
+            runner_up_routing=None if result.runner_up is None else tuple(result.runner_up.sides),
+            runner_up_rms_error_mm=None if result.runner_up is None else float(
+                result.runner_up.rms_error_mm),
+            routing_warning=result.routing_warning,
+            routings_searched=int(result.routings_searched))
     return DesignMethodRecord(method=DesignMethod(solution.method), ik=ik, fit=fit)
 
 
@@ -508,8 +528,8 @@ def _pct(value: float | None) -> float | None:
     return None if value is None else float(value)
 
 
-def finger_files(design: Design, solution: FingerSolution,
-                 progress: Progress = no_progress) -> FingerFiles:
+def finger_files(design: Design, solution: FingerSolution, progress: Progress = no_progress,
+                 tolerance: ToleranceRecord | None = None) -> FingerFiles:
     """All files of one finger but its report (the pipeline draws that from ``.manifest``)."""
     from .export.jsondoc import export_json
 
@@ -528,6 +548,7 @@ def finger_files(design: Design, solution: FingerSolution,
     printed = print_files(name, parts, infill, layer_height_mm=layers.layer_height_mm, nozzle_mm=printer.nozzle_mm,
                           bed_mm=printer.bed_mm)
     files = dict(printed.files)
-    files["manifest.json"] = export_json(manifest_json(finger_manifest(design, solution, parts, printed)))
+    files["manifest.json"] = export_json(manifest_json(
+        finger_manifest(design, solution, parts, printed, tolerance)))
     return FingerFiles(files=files, manifest=read_manifest(files["manifest.json"], f"{name}/manifest.json"),
                        meshes={stem: (part.vertices_mm, part.faces) for stem, (_, part) in parts.items()})

@@ -27,11 +27,13 @@ from .design import Design, FingertipTrajectory, load_design
 from .design.consistency import check_routed
 from .drawing import report_files
 from .enums import PartRole
-from .errors import ChecksFailed, DesignError, ExportError, ValidationInputError
+from .errors import ChecksFailed, DesignError, ExportError, ToleranceExceeded, ValidationInputError
 from .fabrication import Progress, finger_files, no_progress, plan_parts, print_files
 from .sheet import assembly_scene, assembly_sheet
+from .manifest import ToleranceRecord, read_manifest
 from .simulation import simulation_files
 from .solution import FingerSolution, solve_finger
+from .tolerance import ToleranceResult, analyse_finger, tolerance_record
 from .validation import ValidationReport, validate_files, validate_folder
 from .validation.files import open_build
 
@@ -314,9 +316,12 @@ def design_files(design: Design, progress: Progress = no_progress,
     for finger in design.fingers:
         progress(f"{finger.name}: solving", 0, 1)
         solution = _solved(design, finger)
+        check_tolerance(solution)
         solutions.append(solution)
         with_report = report if report is not None else isinstance(finger.target, FingertipTrajectory)
-        made = finger_files(design, solution, progress)
+        progress(f"{finger.name}: tolerances", 0, 1)
+        tolerance = tolerance_record(design, solution, analyse_finger(design, solution))
+        made = finger_files(design, solution, progress, tolerance)
         manifests.append(made.manifest)
         files.update({f"{finger.name}/{relative}": data for relative, data in made.files.items()})
         progress(f"{finger.name}: assembly sheet", 0, 1)
@@ -335,6 +340,47 @@ def design_files(design: Design, progress: Progress = no_progress,
             f"{len(checked.failures)} check(s) failed, nothing written; first: {first.finger}/"
             f"{first.item} {first.check}: {first.measured} (required {first.required})")
     return files, tuple(solutions)
+
+
+def check_tolerance(solution: FingerSolution) -> None:
+    """The tolerance gate: the printed finger's RMS fingertip error against ``target.tolerance_mm``
+    (without the field, nothing: the build warns as it always did)."""
+    allowed = solution.finger.tolerance_mm
+    error = solution.quantised.rms_error_mm
+    if allowed is not None and not error <= allowed:
+        raise ToleranceExceeded(
+            f"{solution.finger.field}.target.tolerance_mm: the printed finger misses its target by "
+            f"{error:.4g} mm RMS, more than the tolerance of {allowed:g} mm; nothing written")
+
+
+@dataclass(frozen=True, eq=False)
+class FingerTolerance:
+    """One finger's tolerance analysis: its solution, the result and its manifest summary."""
+
+    solution: FingerSolution
+    result: ToleranceResult
+    record: ToleranceRecord
+
+
+def tolerance(design_path: str | Path, samples: int | None = None, seed: int | None = None,
+              progress: Progress = no_progress) -> tuple[FingerTolerance, ...]:
+    """``fabgen tolerance``: every finger's printed finger under the design's ``tolerances``,
+    ``samples`` sampled fingers (default ``tolerances.samples``) from ``seed``. Writes nothing."""
+    from .design import LIMITS
+
+    design = load_design(design_path)
+    if samples is not None and not 1 <= samples <= LIMITS.tolerance_samples:
+        raise DesignError("--samples", f"must be from 1 to {LIMITS.tolerance_samples}, got {samples}")
+    if seed is not None and not 0 <= seed < 2**63:
+        raise DesignError("--seed", f"must be from 0 to 2**63 - 1, got {seed}")
+    out = []
+    for done, finger in enumerate(design.fingers):
+        progress(f"{finger.name}: solving", done, len(design.fingers))
+        solution = solve_finger(design, finger)
+        progress(f"{finger.name}: sampling", done, len(design.fingers))
+        result = analyse_finger(design, solution, samples, seed)
+        out.append(FingerTolerance(solution, result, tolerance_record(design, solution, result)))
+    return tuple(out)
 
 
 def read_tree(folder: str | Path) -> dict[str, bytes]:
@@ -547,6 +593,7 @@ def calibrate_photo(images, out: str | Path, coupons_dir: str | Path | None = No
     return Written((out, *(target / name for name in sorted(annotated))), rows)
 
 
-__all__ = ["BuildResult", "Written", "append_line", "build", "build_design", "calibrate_coupons",
-           "calibrate_fit", "calibrate_friction", "calibrate_photo", "design_files", "read_tree", "report",
-           "solve", "validate", "write_file"]
+__all__ = ["BuildResult", "FingerTolerance", "Written", "append_line", "build", "build_design",
+           "calibrate_coupons", "calibrate_fit", "calibrate_friction", "calibrate_photo",
+           "check_tolerance", "design_files", "read_tree", "report", "solve", "tolerance", "validate",
+           "write_file"]

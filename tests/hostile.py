@@ -22,6 +22,8 @@ import shutil
 import struct
 import subprocess
 import sys
+import tempfile
+import time
 import zipfile
 import zlib
 from pathlib import Path
@@ -389,8 +391,48 @@ AT_CAPS = {
 }
 
 
+#: forks argv[2:], waits, writes the child's own peak RSS (KiB) to the file argv[1], exits as it did
+_MEASURE = """import os, sys
+pid = os.fork()
+if pid == 0:
+    os.execv(sys.argv[2], sys.argv[2:])
+_, status, usage = os.wait4(pid, 0)
+with open(sys.argv[1], "w") as peak:
+    peak.write(str(usage.ru_maxrss))
+sys.exit(os.waitstatus_to_exitcode(status))
+"""
+
+
 def run_validate(folder: Path, arguments=(), memory_bytes: int = MEMORY_BYTES) -> subprocess.CompletedProcess:
-    """``fabgen validate folder`` under a memory cap; TimeoutExpired if it hangs."""
-    return subprocess.run([sys.executable, "-m", "fabgen", "validate", str(folder), *arguments],
-                          capture_output=True, text=True, env=ENV, cwd=folder.parent,
-                          timeout=HANG_SECONDS, preexec_fn=_limited(memory_bytes))
+    """``fabgen validate folder`` under an address-space cap; TimeoutExpired if it hangs.
+
+    The answer's ``peak_rss_bytes`` is fabgen's own peak resident memory (``wait4``'s
+    ``ru_maxrss``): the figure the zip-bomb cases hold under 200 MB. fabgen is forked by a small
+    Python process (:data:`_MEASURE`) that reports it, because Linux carries the peak of the
+    process that forks over ``exec`` (the test process's, hundreds of MB), and a child of a
+    fresh interpreter starts from that interpreter's few MB. The cap itself stays the
+    corpus's 300 MB of address space: numpy's OpenBLAS reserves address space it never touches,
+    and a 200 MB cap on that makes the answer depend on the loader, not on validate."""
+    command = [sys.executable, "-m", "fabgen", "validate", str(folder), *arguments]
+    with (tempfile.NamedTemporaryFile("r") as peak, tempfile.TemporaryFile() as out,
+          tempfile.TemporaryFile() as err):
+        child = subprocess.Popen([sys.executable, "-c", _MEASURE, peak.name, *command], stdout=out,
+                                 stderr=err, env=ENV, cwd=folder.parent, start_new_session=True,
+                                 preexec_fn=_limited(max(memory_bytes, MEMORY_BYTES)))
+        deadline = time.monotonic() + HANG_SECONDS
+        while True:
+            pid, status, _ = os.wait4(child.pid, os.WNOHANG)
+            if pid:
+                break
+            if time.monotonic() > deadline:
+                os.killpg(child.pid, 9)
+                os.wait4(child.pid, 0)
+                raise subprocess.TimeoutExpired(command, HANG_SECONDS)
+            time.sleep(0.02)
+        child.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        err.seek(0)
+        done = subprocess.CompletedProcess(command, child.returncode, out.read().decode(),
+                                           err.read().decode())
+        done.peak_rss_bytes = int(peak.read() or 0) * 1024  # Linux reports kibibytes
+    return done

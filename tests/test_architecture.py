@@ -21,20 +21,22 @@ ALLOWED = {
     "export": LEAVES | {"export", "materials"},  # the whole-layer rule of materials/process.py
     "manifest": LEAVES | {"manifest", "geometry"},  # the shape records only: see ONLY_SUBMODULES
     "design": LEAVES | {"design", "materials", "geometry"},  # shapes only: see ONLY_SUBMODULES
-    "solution": LEAVES | {"design", "materials", "mechanics"},
+    "solution": LEAVES | {"design", "materials", "mechanics", "geometry"},  # pure shapes only
     "drawing": LEAVES | {"mechanics", "export", "manifest"},
     "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
     "assembly": LEAVES | {"design", "mechanics", "geometry", "manifest"},
     "instructions": LEAVES | {"design", "geometry", "manifest"},
     "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest",
                              "assembly", "instructions"},
+    # the tolerance stage samples the play the assembly's fit and pins leave (fabgen.assembly)
+    "tolerance": LEAVES | {"design", "materials", "mechanics", "geometry", "solution", "manifest", "assembly"},
     # the calibration stage builds its coupons' plates with fabrication's own print_files
     "calibration": LEAVES | {"calibration", "design", "materials", "mechanics", "solution", "fabrication",
                              "geometry", "export", "manifest"},
     "sheet": LEAVES | {"geometry", "export", "manifest", "mechanics"},
     "simulation": LEAVES | {"simulation", "design", "mechanics", "export", "manifest"},  # MuJoCo
     "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
-                          "manifest", "simulation", "calibration", "sheet"},
+                          "manifest", "simulation", "calibration", "sheet", "tolerance"},
     "sweep": LEAVES | {"sweep", "pipeline", "design"},  # runs builds on an engine, rows to a table
     "cli": LEAVES | {"pipeline", "sweep"},
     "__init__": LEAVES | {"design", "pipeline"},
@@ -42,6 +44,8 @@ ALLOWED = {
 }
 # where a layer may reach into a package only for some of its modules
 ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"},
+                   ("solution", "geometry"): {"fabgen.geometry.shapes", "fabgen.geometry.contact"},
+                   ("tolerance", "geometry"): {"fabgen.geometry.shapes"},
                    ("design", "geometry"): {"fabgen.geometry.shapes"}}  # what a link can be, at load
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
                        "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": {"export"},

@@ -203,3 +203,36 @@ def test_a_tilted_round_channel_keeps_the_bore_the_tip_jog_is_judged_by(tilt_deg
     print(f"\n{tilt_deg:g}° off vertical: layers leave {measured:.3f} mm, the formula {predicted:.3f} mm")
     assert measured >= predicted - 1e-3  # never overstated
     assert measured <= predicted + 2 * r * (1 - math.cos(math.pi / 32)) + BORE_SPACING_MM + 0.01
+
+
+def test_labels_and_pin_holes_leave_the_free_length_a_plain_plate(second):
+    """Issue 10: a flexure's labels sit where they do not change its stiffness: every section of the
+    free length is the full t × w rectangle, and the labels' grooves (and the pin holes) are in the tabs."""
+    from fabgen.geometry.measure import to_manifold
+
+    _, manifest, parts = second
+    for record in (p for p in manifest["parts"] if p["role"] == "flexure"):
+        part = parts[record["file"][len("parts/"):-len(".stl")]]
+        s = part.shape
+        solid = to_manifold(part.vertices, part.faces)
+        along_z = solid.transform(np.array([[0, 0, 1.0, 0], [0, 1.0, 0, 0], [-1.0, 0, 0, 0]]))  # x -> -z
+        plain = s.thickness_mm * s.width_mm
+        free = np.linspace(s.tab_mm + 0.01, s.tab_mm + s.length_mm - 0.01, 9)
+        assert [along_z.slice(-x).area() for x in free] == pytest.approx([plain] * 9, rel=1e-9), part.stem
+        tabs = [along_z.slice(-x).area() for x in (s.tab_mm / 2, s.tab_mm * 1.5 + s.length_mm)]
+        assert all(area < plain * 0.99 for area in tabs), part.stem  # the grooves are in the tabs
+
+
+def test_a_large_bases_rounded_exit_leaves_no_zero_area_faces(tmp_path):
+    """Found by tests/test_property.py: a 2.8x base whose exit's arc met the bore tangentially left a
+    ring of zero-area faces (mesh.degenerate). The arc now stops 0.01 mm short and a cone crosses the bore."""
+    (tmp_path / "design.yaml").write_text(
+        "fabgen: 1\nname: big\nmodule: {flexure: {length_mm: 36.77, thickness_mm: 7.1, width_mm: 59.397, "
+        "tab_mm: 11.3137}, link: {length_mm: 39.598, height_mm: 45.2548, width_mm: 70.7107}, tendon: "
+        "{offset_mm: 16.970562748477143, diameter_mm: 2.8284271247461903, clearance_mm: 0.848528137423857, "
+        "chamfer_mm: 1.1313708498984762}}\nfingers:\n  - name: f1\n    modules: 1\n    target:\n"
+        "      fingertip_trajectory: [[0.0, 76.3681, 0.0], [0.5, 69.236, -29.539], [1.0, 50.09, -51.934]]\n")
+    result = build(tmp_path / "design.yaml", tmp_path / "out", report=False)  # raises on a degenerate face
+    manifest = json.loads((result.out_dir / "f1" / "manifest.json").read_text())
+    base = next(p["shape"] for p in manifest["parts"] if p["role"] == "base")
+    assert base["exit_guide"] is not None and base["entry_side"] == -1  # the switched joint's side

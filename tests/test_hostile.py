@@ -79,6 +79,7 @@ def test_a_tampered_build_folder_gets_one_line_or_its_fail_lines(good, tmp_path,
     except subprocess.TimeoutExpired:
         pytest.fail(f"{case}: no answer within {HANG_SECONDS} s")
     check_answer(done, code, message)
+    assert done.peak_rss_bytes < memory, f"{case}: peak {done.peak_rss_bytes / 2**20:.0f} MiB"
 
 
 @pytest.mark.parametrize("case", BROKEN_CASES)

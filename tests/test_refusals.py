@@ -256,7 +256,9 @@ def test_the_tab_inset_is_the_plates(design_copy, no_mesh):
     assert consistency.TAB_INSET_MM == plate.TAB_INSET_MM
     with pytest.raises(DesignError, match=r"^module.flexure.length_mm: must be more than 0.02 mm"):
         load_design(design_copy(SIXTH, {"length_mm: 13": "length_mm: 0.02"}))
-    solve(design_copy(SIXTH, {"length_mm: 13": "length_mm: 0.021"}))
+    load_design(design_copy(SIXTH, {"length_mm: 13": "length_mm: 0.021"}))  # the plates take it
+    with pytest.raises(SolveError, match=r"where its links touch"):  # the statics do not
+        solve(design_copy(SIXTH, {"length_mm: 13": "length_mm: 0.021"}))
 
 
 def test_a_refusal_at_solve_is_one_line_with_exit_2(design_copy):

@@ -145,7 +145,7 @@ def test_an_unknown_field_path_is_one_line_naming_it_exit_2(sweep_dir):
 
 @pytest.mark.parametrize("path, message", [
     ("modul.flexure.length_mm", "grid.modul.flexure.length_mm: modul: unknown field; expected one of "
-                                "fabgen, name, checks, printer, module, material, assembly, fingers, simulation"),
+                                "fabgen, name, checks, printer, module, material, assembly, fingers, simulation, tolerances"),
     ("fingers[3].routing", "grid.fingers[3].routing: the base design has no fingers[3] (it lists 1)"),
     ("fingers[0].modules[2].link.length_mm", "grid.fingers[0].modules[2].link.length_mm: "
      "fingers[0].modules is not a list in the base design (it is int), so it has no item [2]"),
@@ -168,13 +168,14 @@ base: soft-sixthfinger.yaml
 list:
   - material.flexure: tpu-table1
   - fingers[*].target.joint_trajectory: second-synergy.csv
-  - module.flexure.length_mm: 3         # the links collide: its checks fail
+  - module.flexure.length_mm: 3         # the links would collide: the statics refuse it
   - material.flexure: missing.csv
 """)
     result = run_sweep(sweep_dir / "list.yaml", sweep_dir / "out", workers=2, write_parts=True)
     rows = rows_of(result.table)
-    assert [r["outcome"] for r in rows] == ["built", "built", "failed checks", "refused"]
-    assert rows[2]["message"].startswith("5 check(s) failed") and "motion.collision" in rows[2]["message"]
+    assert [r["outcome"] for r in rows] == ["built", "built", "refused", "refused"]
+    assert rows[2]["message"].endswith("the equilibrium would bend the joint past 0.375 rad, where its "
+                                       "links touch")  # issue 11: never a pose past the contact
     assert rows[3]["message"].startswith("material.flexure: file not found: ")
     assert rows[0]["fingers[*].target.joint_trajectory"] == "" and rows[1]["material.flexure"] == ""
     designs = result.table.parent / "designs"

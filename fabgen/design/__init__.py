@@ -56,18 +56,22 @@ from .reading import load_yaml, read_text
 from .simulation import (MountSpec, SimulationSpec, check_nesting, hinges_for, mount_of,
                          parse_mount, parse_simulation)
 from .records import (FORMAT_VERSION, LIMITS, REST_TIP_TOLERANCE_MM, ActuationSpec, Design,
-                      FingerSpec, FingertipTrajectory, FlexureSpec, JointTrajectory, Limits,
-                      LinkSpec, MaterialSpec, ModuleSpec, TendonSpec, straight_length_mm)
+                      FingerSpec, FingertipTrajectory, FlexureSpec, FrictionSpec, JointTrajectory,
+                      Limits, LinkSpec, MaterialSpec, ModuleSpec, TendonSpec, ToleranceSpec,
+                      straight_length_mm)
+from .tolerances import check_same_friction, parse_tolerances, split_friction, target_tolerance
 from .trajectory import parse_fingertip_trajectory, parse_joint_trajectory, sha256
 
 
 def _module(raw: Any, base: ModuleSpec, where: str, min_wall_mm: float, fit: FitSpec) -> ModuleSpec:
     raw = mapping(raw, where, ("flexure", "link", "tendon"))
     refuse_moved(raw, where)
+    tendon, friction = split_friction(raw.get("tendon"), base.friction, f"{where}.tendon")
     module = ModuleSpec(
         flexure=record(FlexureSpec, base.flexure, raw.get("flexure"), f"{where}.flexure"),
         link=record(LinkSpec, base.link, raw.get("link"), f"{where}.link"),
-        tendon=record(TendonSpec, base.tendon, raw.get("tendon"), f"{where}.tendon"),
+        tendon=record(TendonSpec, base.tendon, tendon, f"{where}.tendon"),
+        friction=friction,
     )
     check_module(module, where, min_wall_mm, fit)
     return module
@@ -109,6 +113,7 @@ def _modules(raw: Any, finger_module: ModuleSpec, where: str, min_wall_mm: float
                 raise DesignError(f"{where}.modules[{i}].flexure.{key}", (
                     "must be the same in every module of a finger (the links' pockets take one "
                     "flexure section); the flexure length may differ"))
+    check_same_friction(modules, where)
     return modules
 
 
@@ -140,8 +145,9 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
     finger_name = name(raw.get("name"), f"{where}.name")
     finger_module = _module(raw.get("module"), defaults, f"{where}.module", min_wall_mm, fit)
     modules = _modules(raw.get("modules"), finger_module, where, min_wall_mm, fit)
-    target_raw = mapping(raw.get("target"), f"{where}.target", ("joint_trajectory", "fingertip_trajectory"))
-    if len(target_raw) != 1:
+    target_raw = mapping(raw.get("target"), f"{where}.target",
+                         ("joint_trajectory", "fingertip_trajectory", "tolerance_mm"))
+    if len(set(target_raw) - {"tolerance_mm"}) != 1:
         raise DesignError(f"{where}.target", "must give exactly one of joint_trajectory or fingertip_trajectory")
     listed = isinstance(raw.get("modules"), list)
     spec = FingerSpec(
@@ -153,7 +159,8 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
                             TendonModel),
         actuation=_actuation(raw.get("actuation"), f"{where}.actuation"), target=None,
         flexure_layers=flexure_layers(printer, modules[0].flexure.thickness_mm, thickness_field(raw, where)),
-        mount=parse_mount(raw.get("mount"), f"{where}.mount"))
+        mount=parse_mount(raw.get("mount"), f"{where}.mount"),
+        tolerance_mm=target_tolerance(target_raw, f"{where}.target"))
     check_bed(printer, spec)
     if "joint_trajectory" in target_raw:
         for key in ("design_method", "match"):
@@ -178,7 +185,8 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
 def parse_design(text: str, path: Path) -> Design:
     """Validate the text of a design file; relative paths resolve against ``path``'s folder."""
     raw = load_yaml(text, path.name)
-    top = ("fabgen", "name", "checks", "printer", "module", "material", "assembly", "fingers", "simulation")
+    top = ("fabgen", "name", "checks", "printer", "module", "material", "assembly", "fingers", "simulation",
+           "tolerances")
     if raw is not None and not isinstance(raw, dict):
         raise DesignError("", f"{path.name}: must be a mapping of {', '.join(top)}, got {shown(raw)}")
     raw = mapping(raw, "", top)
@@ -210,7 +218,7 @@ def parse_design(text: str, path: Path) -> Design:
     check_nesting(fingers, simulation)
     return Design(name=design_name, path=path, sha256=sha256(text), material=material,
                   fingers=fingers, min_wall_mm=min_wall, simulation=simulation, assembly=assembly,
-                  printer=printer)
+                  printer=printer, tolerances=parse_tolerances(raw.get("tolerances")))
 
 
 def load_design(path: str | Path) -> Design:
@@ -220,7 +228,8 @@ def load_design(path: str | Path) -> Design:
 
 
 __all__ = ["ActuationSpec", "AssemblySpec", "Design", "FORMAT_VERSION", "FingerSpec", "FingertipTrajectory",
-           "FlexureSpec", "JointTrajectory", "LIMITS", "Limits", "LinkSpec", "MaterialSpec",
-           "ModuleSpec", "MountSpec", "PrinterSpec", "REST_TIP_TOLERANCE_MM", "SimulationSpec", "TendonSpec",
-           "hinges_for", "mount_of", "load_design", "parse_design",
+           "FlexureSpec", "FrictionSpec", "JointTrajectory", "LIMITS", "Limits", "LinkSpec",
+           "MaterialSpec", "ModuleSpec", "MountSpec", "PrinterSpec", "REST_TIP_TOLERANCE_MM",
+           "SimulationSpec", "TendonSpec", "ToleranceSpec", "hinges_for", "mount_of", "load_design",
+           "parse_design",
            "parse_fingertip_trajectory", "parse_joint_trajectory", "straight_length_mm"]

@@ -214,6 +214,10 @@ def _mount(s: LinkShape) -> list[Manifold]:
     return cutters
 
 
+#: how far short of the bore the rounded exit's cutter stops, mm (:func:`_exit_guide`)
+TANGENT_GAP_MM = 0.01
+
+
 def _exit_guide(s: LinkShape) -> list[Manifold]:
     """The base's rounded tendon exit: the arc profile revolved about the channel's axis."""
     guide = s.exit_guide
@@ -221,6 +225,10 @@ def _exit_guide(s: LinkShape) -> list[Manifold]:
         return []
     r, e = s.channel_diameter_mm / 2, OVERSHOOT_MM
     profile = trumpet_profile_mm(r, guide.radius_mm, guide.growth_mm)
+    # the arc meets the bore tangentially: stop it TANGENT_GAP_MM short of the bore and close the cutter
+    # with a cone that crosses the bore's wall, so the two cutters never share a surface (their
+    # tangent ring left zero-area faces on a large base)
+    profile = profile[: max(2, int(np.count_nonzero(profile[:, 1] >= r + TANGENT_GAP_MM)))]
     depth = float(profile[-1, 0])
     outline = [(0.0, -e), (r + guide.growth_mm + e, -e)] + [(rho, x) for x, rho in profile]
     outline += [(r - r / 4, depth + r), (0.0, depth + r)]

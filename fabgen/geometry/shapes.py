@@ -374,6 +374,23 @@ def tendon_route_mm(s: LinkShape) -> np.ndarray:
     return route
 
 
+def crossing_turning_rad(length_mm: float, offset_mm: float, pocket_depth_mm: float) -> float:
+    """The turning a link's channel would have if it crossed the mid-plane (before the routing is
+    known): the kinked diagonal's two turns of ``atan(2 h / (L - 2 a))``. The smooth S the link is
+    built with (:func:`channel_turning_rad`) turns the same in total at the default bend radius
+    (tests/test_channel.py)."""
+    return 2.0 * math.atan2(2.0 * offset_mm, length_mm - 2.0 * pocket_depth_mm)
+
+
+def pocket_play_rad(flexure_thickness_mm: float, tab_mm: float, pocket_clearance_mm: float) -> float:
+    """How far a flexure's tab can rock in a pocket ``2 c`` thicker than it, held by nothing (rad):
+    :func:`fabgen.geometry.features.slot_rocking_rad` (0 for a zero or interference fit). The
+    assembled finger's play, with its pins, is :func:`fabgen.geometry.features.pocket_play_rad`'s."""
+    from fabgen.geometry.features import slot_rocking_rad
+
+    return slot_rocking_rad(pocket_clearance_mm, flexure_thickness_mm, tab_mm)
+
+
 def link_channel_length_mm(s: LinkShape) -> float:
     """Length of the channel axis inside the body (up to the anchor bottom for the tip)."""
     return polyline_length_mm(channel_path_mm(s))

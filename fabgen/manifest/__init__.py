@@ -24,16 +24,18 @@ is bumped on every incompatible change.
 from fabgen.manifest.codec import (MANIFEST_VERSION, SHAPE_KINDS, manifest_json, read_manifest,
                                   record_fields, to_json)
 from fabgen.manifest.records import (FRAME, ActuationRecord, AssemblyStep, BomItem, ChecksRecord,
-                                    DesignMethodRecord, DesignRecord, ErrorMetrics, FingerManifest,
-                                    FitRecord, FlexureShape, IKRecord, JointRecord, LengthTerm,
-                                    LinkShape, Matrix4, MaterialRecord, MetricsRecord, PartRecord,
-                                    PlateObject, PlateRecord, PlateRef, PlayRecord, PredictionRecord,
-                                    RulerCheck, RulerPoint, StiffnessSpread, TendonRecord,
-                                    coupon_parts, frozen)
+                                    DesignMethodRecord, DesignRecord, EllipseRecord, ErrorMetrics,
+                                    FingerManifest, FitRecord, FlexureShape, IKRecord, JointRecord,
+                                    LengthTerm, LinkShape, Matrix4, MaterialRecord, MetricsRecord,
+                                    PartRecord, PlateObject, PlateRecord, PlateRef, PlayRecord,
+                                    PredictionRecord, RulerCheck, RulerPoint, StiffnessSpread,
+                                    TendonRecord, ToleranceRecord, ToleranceSourceRecord, coupon_parts,
+                                    frozen)
 from fabgen.manifest.records import PlateModifier, PrinterRecord, TableProvenance  # issue 9: print fidelity
 
 __all__ = ["ActuationRecord", "AssemblyStep", "BomItem", "ChecksRecord", "LengthTerm", "PlayRecord",
-           "RulerCheck", "RulerPoint", "coupon_parts", "DesignMethodRecord", "DesignRecord", "ErrorMetrics",
+           "RulerCheck", "RulerPoint", "coupon_parts", "DesignMethodRecord", "DesignRecord", "EllipseRecord",
+           "ErrorMetrics", "ToleranceRecord", "ToleranceSourceRecord",
            "FRAME", "FingerManifest", "FitRecord", "FlexureShape", "IKRecord", "JointRecord",
            "LinkShape", "MANIFEST_VERSION",
            "MaterialRecord", "Matrix4", "MetricsRecord", "PartRecord", "PlateObject", "PlateRecord",

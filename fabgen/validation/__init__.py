@@ -150,6 +150,19 @@ def _finger_results(prefix: str, manifest, files: Mapping[str, bytes],
     finger, sides, n = manifest.finger, manifest.sides, manifest.modules
     links = [parts[p.stem] for p in manifest.link_parts]
     flexures = [parts[p.stem] for p in manifest.flexure_parts]
+    # the plates first, while the heap is small: a 4 MiB model parses into a few hundred thousand
+    # objects, and after the mesh checks (manifold3d's threads and arenas) that would pass 300 MB
+    infill = {j.plate.object: j.infill_pct for j in manifest.joints}
+    plate_rows = []
+    for plate in manifest.plates:
+        path = f"{prefix}{plate.file}"
+        if path not in files:
+            raise ValidationInputError(f"{path}: listed in the manifest but missing")
+        try:
+            rows = list(plate_checks(plate, files[path], parts, infill, manifest.printer))
+        except FabgenError as error:
+            rows = [("plate.objects", False, str(error), "a readable 3MF package", {})]
+        plate_rows += [_result(finger, plate.file, row) for row in rows]
     total = len(parts) + n
     results = []
     for done, part in enumerate(parts.values()):
@@ -176,18 +189,7 @@ def _finger_results(prefix: str, manifest, files: Mapping[str, bytes],
     if coupon:
         results += [_result(finger, "fit-coupon", row)
                     for row in coupon_checks(parts[coupon[0].stem], parts[coupon[1].stem])]
-    for part in parts.values():  # the plates compare meshes, not solids: free manifold3d's copies first
-        part.__dict__.pop("solid", None)
-    infill = {j.plate.object: j.infill_pct for j in manifest.joints}
-    for plate in manifest.plates:
-        path = f"{prefix}{plate.file}"
-        if path not in files:
-            raise ValidationInputError(f"{path}: listed in the manifest but missing")
-        try:
-            rows = list(plate_checks(plate, files[path], parts, infill, manifest.printer))
-        except FabgenError as error:
-            rows = [("plate.objects", False, str(error), "a readable 3MF package", {})]
-        results += [_result(finger, plate.file, row) for row in rows]
+    results += plate_rows
     results += [_result(finger, f"{finger}.xml", row)
                 for row in finger_simulation_checks(prefix, manifest, files)]
     results += [_result(finger, f"{manifest.design.name}.xml", row)
