@@ -270,10 +270,10 @@ def _features(solutions) -> tuple[str, ...]:
 def _watched():
     """Count the meshes made and keep the last validation report of the build."""
     import fabgen.fabrication as fabrication
-    import fabgen.pipeline as pipeline
+    import fabgen.pipeline.building as building
 
     seen = {"meshes": 0, "report": None}
-    build_part, validate_files = fabrication.build_part, pipeline.validate_files
+    build_part, validate_files = fabrication.build_part, building.validate_files
 
     def counted(plan):
         seen["meshes"] += 1
@@ -283,11 +283,11 @@ def _watched():
         seen["report"] = validate_files(*args, **kwargs)
         return seen["report"]
 
-    fabrication.build_part, pipeline.validate_files = counted, kept
+    fabrication.build_part, building.validate_files = counted, kept
     try:
         yield seen
     finally:
-        fabrication.build_part, pipeline.validate_files = build_part, validate_files
+        fabrication.build_part, building.validate_files = build_part, validate_files
 
 
 def outcome(case: DesignCase, folder: Path) -> Outcome:

@@ -30,10 +30,10 @@ ALLOWED = {
     "calibration": LEAVES | {"calibration", "design", "materials", "mechanics", "solution", "fabrication",
                              "geometry", "export", "manifest"},
     "simulation": LEAVES | {"simulation", "design", "mechanics", "export", "manifest"},  # MuJoCo
-    "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
+    "pipeline": LEAVES | {"pipeline", "design", "solution", "fabrication", "drawing", "validation", "export",
                           "manifest", "simulation", "calibration", "tolerance"},
     "sweep": LEAVES | {"sweep", "pipeline", "design"},  # runs builds on an engine, rows to a table
-    "cli": LEAVES | {"pipeline", "sweep"},
+    "cli": LEAVES | {"cli", "pipeline", "sweep"},
     "__init__": LEAVES | {"design", "pipeline"},
     "__main__": {"cli"},
 }

@@ -31,11 +31,14 @@ def test_wheel_ships_the_material_table_and_the_base_profiles(tmp_path):
     names = set(zipfile.ZipFile(wheel).namelist())
     for name in ("fabgen/materials/data/tpu-table1.csv", "fabgen/profiles/prusaslicer-tpu-flexure.ini",
                  "fabgen/profiles/prusaslicer-abs-link.ini", "fabgen/profiles/orcaslicer-tpu-flexure.json",
-                 "fabgen/profiles/orcaslicer-abs-link.json", "fabgen/cli.py", "fabgen/export/threemf.py",
+                 "fabgen/profiles/orcaslicer-abs-link.json", "fabgen/cli/__init__.py", "fabgen/export/threemf.py",
                  "fabgen/design/__init__.py", "fabgen/design/reading.py", "fabgen/manifest/codec.py",
                  "fabgen/validation/__init__.py", "fabgen/simulation/model.py",
                  "fabgen/export/mjcf.py", "fabgen/sweep/engines.py", "fabgen/design/printer.py",
                  "fabgen/export/data/orca_project_settings.json", "fabgen/profiles/cura-tpu-flexure.def.json",
                  "fabgen/profiles/prusaslicer-multi-material.ini", "fabgen/manifest/records.py",
-                 "fabgen/validation/plates.py", "fabgen/calibration/fit.py", "fabgen/manifest/coupons.py"):
+                 "fabgen/validation/plates.py", "fabgen/pipeline/writing.py", "fabgen/cli/calibrate.py",
+                 "fabgen/calibration/fit.py", "fabgen/manifest/coupons.py"):
         assert name in names, name
+    for package in sorted(ROOT.glob("fabgen/**/__init__.py")):  # every package, however new
+        assert str(package.relative_to(ROOT)) in names, package

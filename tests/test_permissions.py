@@ -68,12 +68,12 @@ def no_space(*args):
 
 def test_a_failed_write_removes_the_folders_it_made(tmp_path, monkeypatch):
     target = tmp_path / "a" / "b" / "design"
-    monkeypatch.setattr(pipeline.Path, "write_bytes", no_space)
+    monkeypatch.setattr(pipeline.writing.Path, "write_bytes", no_space)
     with pytest.raises(OSError):
         _write_tree(target, {"x.stl": b"x"})
     assert list(tmp_path.iterdir()) == []
     monkeypatch.undo()
-    monkeypatch.setattr(pipeline.os, "fdopen", no_space)
+    monkeypatch.setattr(pipeline.writing.os, "fdopen", no_space)
     with pytest.raises(OSError):
         _write_file(tmp_path / "c" / "report.json", b"{}")
     assert list(tmp_path.iterdir()) == []
@@ -81,7 +81,7 @@ def test_a_failed_write_removes_the_folders_it_made(tmp_path, monkeypatch):
 
 def test_a_failed_write_keeps_folders_it_did_not_make(tmp_path, monkeypatch):
     (tmp_path / "out").mkdir()
-    monkeypatch.setattr(pipeline.Path, "write_bytes", no_space)
+    monkeypatch.setattr(pipeline.writing.Path, "write_bytes", no_space)
     with pytest.raises(OSError):
         _write_tree(tmp_path / "out" / "design", {"x.stl": b"x"})
     assert [p.name for p in tmp_path.iterdir()] == ["out"] and not list((tmp_path / "out").iterdir())

@@ -1,6 +1,6 @@
 """The ``fabgen`` command: a thin typer layer over :mod:`fabgen.pipeline`.
 
-Only this module prints or exits.
+Only this package prints or exits (`calibrate` and `sweeping` add their commands).
 
 **Exit codes**, one rule for every command:
 
@@ -40,7 +40,7 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
-from .errors import FabgenError
+from ..errors import FabgenError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_show_locals=False,
                   help="Design tendon-driven soft fingers and export print-ready parts.")
@@ -97,7 +97,7 @@ def _warn(err: Console, solution) -> None:
 
 def _version(value: bool) -> None:
     if value:
-        from . import __version__
+        from .. import __version__
 
         _console().print(f"fabgen {__version__}")
         raise typer.Exit()
@@ -122,7 +122,7 @@ def build_cli(
     """Solve the design; write STL parts, 3MF plates, slicer profiles and a manifest per finger."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
-    from .pipeline import build
+    from ..pipeline import build
 
     out = _console()
     with _command() as err:
@@ -147,7 +147,7 @@ def build_cli(
 @app.command("solve")
 def solve_cli(design: Path = typer.Argument(..., help="design.yaml")) -> None:
     """Print the joint table (stiffness, routing, infill) without building meshes."""
-    from .pipeline import solve
+    from ..pipeline import solve
 
     out = _console()
     with _command() as err:
@@ -216,7 +216,7 @@ def tolerance_cli(
 ) -> None:
     """Sample the fabrication errors (infill, thickness, play, friction, table scatter) of each
     printed finger: its fingertip spread, 95 % ellipses and which tolerance dominates."""
-    from .pipeline import tolerance
+    from ..pipeline import tolerance
 
     out = _console()
     with _command() as err:
@@ -251,7 +251,7 @@ def report_cli(
     folder: Path = typer.Argument(..., help="a build's output folder: out/<design> or one finger's"),
 ) -> None:
     """Re-draw every finger's report from its manifest, without rebuilding meshes."""
-    from .pipeline import report
+    from ..pipeline import report
 
     out = _console()
     with _command():
@@ -272,7 +272,7 @@ def validate_cli(
                                 help="fail on files in a finger's folder that its manifest does not list"),
 ) -> None:
     """Check meshes, dimensions, walls, tendon path, fit and motion. Exit 1 when any check fails."""
-    from .pipeline import validate
+    from ..pipeline import validate
 
     out = _console()
     with _command() as err:
@@ -315,11 +315,6 @@ def _check_table(out: Console, results) -> bool:
     return True
 
 
-calibrate_app = typer.Typer(no_args_is_help=True, help=(
-    "Measure your printer's own stiffness table: print coupons, hang weights, photograph, fit."))
-app.add_typer(calibrate_app, name="calibrate")
-
-
 def _progress_bar(err: Console, quiet: bool):
     """A progress display on stderr in a terminal (none in a pipe), and its update function."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
@@ -330,142 +325,7 @@ def _progress_bar(err: Console, quiet: bool):
     return bar, lambda what, done, total: bar.update(task, description=what, completed=done, total=total)
 
 
-def _levels(text: str) -> tuple[float, ...]:
-    from .errors import FieldError
-
-    try:
-        return tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise FieldError("--infill", f"must be percentages separated by commas, got {text[:40]!r}") from None
-
-
-def _warn_lines(err: Console, warnings) -> None:
-    for warning in warnings:
-        err.print(f"[bold yellow]warning:[/] {escape(_one_line(warning))}")
-
-
-@calibrate_app.command("coupons")
-def coupons_cli(
-    design: Path = typer.Argument(..., help="design.yaml"),
-    infill: str = typer.Option("20,35,50,65,80,100", "--infill", help="infill levels, % (comma separated)"),
-    repeats: int = typer.Option(2, "--repeats", help="coupons per level"),
-    out_dir: Path = typer.Option(None, "--out", "-o", help="folder to write (default out/<design>-coupons)"),
-    printer: str = typer.Option("not stated", "--printer", help="your printer, recorded in the table"),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress display"),
-) -> None:
-    """Write printable stiffness and friction coupons, their plates, manifest and instruction sheet."""
-    from .pipeline import calibrate_coupons
-
-    out = _console()
-    with _command() as err:
-        bar, progress = _progress_bar(err, quiet)
-        with bar:
-            written = calibrate_coupons(design, out_dir, _levels(infill), repeats, printer, progress)
-        for c in written.result.manifest.stiffness:
-            loads = sorted({s.mass_g for s in c.steps if s.mass_g > 0})
-            _line(out, f"{c.id}: {c.infill_pct:g} % infill, hole {c.arm_mm:g} mm, masses "
-                       f"{loads[0]:g}-{loads[-1]:g} g, expected k {c.expected_stiffness_nmm_per_rad:.3g} N·mm/rad")
-        _warn_lines(err, written.warnings)
-        _line(out, f"wrote {len(written.files)} files to {written.files[0].parent if written.files else out_dir}; "
-                   "start with instructions.html")
-
-
-@calibrate_app.command("fit")
-def fit_cli(
-    measurements: Path = typer.Argument(..., help="measurements.csv (one row per reading)"),
-    coupons: Path = typer.Option(..., "--coupons", help="the folder fabgen calibrate coupons wrote"),
-    out: Path = typer.Option(Path("my-tpu.csv"), "--out", "-o", help="the material table to write"),
-    filament: str = typer.Option(..., "--filament", help="the filament, recorded in the table"),
-    date: str = typer.Option(None, "--date", help="YYYY-MM-DD for the table (default SOURCE_DATE_EPOCH, else today)"),
-) -> None:
-    """Fit k per coupon (large-angle model) and per infill level; write the table, fits and report."""
-    from .pipeline import calibrate_fit
-
-    out_console = _console()
-    with _command() as err:
-        written = calibrate_fit(measurements, coupons, out, filament, date)
-        for lv in written.result.levels:
-            _line(out_console, f"{lv.infill_pct:g} %: k = {lv.stiffness_nmm_per_rad:.4g} ± {lv.k_sd_nmm_per_rad:.2g} "
-                               f"N·mm/rad (n {lv.n}, R² {lv.r2:.4f}, hysteresis {lv.hysteresis_deg:.2f} deg), "
-                               f"{lv.ratio_to_table1:.2f}x Table I")
-        _warn_lines(err, written.warnings)
-        _line(out_console, f"wrote {', '.join(str(p) for p in written.files)}")
-
-
-@calibrate_app.command("friction")
-def friction_cli(
-    readings: Path = typer.Argument(..., help="friction.csv: channel, wrap_deg, mass_g, pull_g"),
-    coupons: Path = typer.Option(..., "--coupons", help="the folder fabgen calibrate coupons wrote"),
-    out: Path = typer.Option(Path("friction-mu.csv"), "--out", "-o", help="the coefficients to write"),
-) -> None:
-    """Fit the tendon's friction coefficient per channel type (capstan: mu = ln(T2/T1) / wrap)."""
-    from .pipeline import calibrate_friction
-
-    out_console = _console()
-    with _command() as err:
-        written = calibrate_friction(readings, coupons, out)
-        for r in written.result:
-            _line(out_console, f"{r.channel}: mu = {r.mu:.4f} ± {r.mu_se:.2g} (n {r.n}, R² {r.r2:.3f})")
-        _warn_lines(err, written.warnings)
-        _line(out_console, f"wrote {out}")
-
-
-@calibrate_app.command("photo")
-def photo_cli(
-    images: list[Path] = typer.Argument(..., help="photos of coupons, both marker pads in view"),
-    coupons: Path = typer.Option(None, "--coupons", help="the coupon folder (names the coupons)"),
-    out: Path = typer.Option(Path("angles.csv"), "--out", "-o", help="the angles to write"),
-    annotated: Path = typer.Option(None, "--annotated", help="folder of annotated photos (default <out>-annotated)"),
-) -> None:
-    """Read each lever's angle from its two ArUco markers (needs the optional photo extra, OpenCV)."""
-    from .pipeline import calibrate_photo
-
-    out_console = _console()
-    with _command():
-        written = calibrate_photo(images, out, coupons, annotated)
-        for image, coupon, clamp, _, angle in written.result:
-            _line(out_console, f"{image}: {coupon or f'markers {clamp}/{clamp + 1}'}: {angle:.2f} deg")
-        _line(out_console, f"wrote {out} and {len(written.files) - 1} annotated photos")
-
-
-@app.command("sweep")
-def sweep_cli(
-    sweep: Path = typer.Argument(..., help="sweep.yaml: a base design and a grid or list of overrides"),
-    out_dir: Path = typer.Option(Path("out"), "--out", "-o", help="output root"),
-    workers: int = typer.Option(None, "--workers", "-w", min=1,
-                                help="worker processes (default: the CPUs)"),
-    dask: str = typer.Option(None, "--dask", metavar="ADDRESS|local",
-                             help="run on a Dask scheduler, or on a LocalCluster (local)"),
-    write_parts: bool = typer.Option(False, "--write-parts",
-                                     help="also write each design's files under designs/<key>/"),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress display"),
-) -> None:
-    """Build every design of a sweep; one row per design in sweep.csv (resumes where it stopped)."""
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                               TimeRemainingColumn)
-
-    from .sweep import run_sweep
-
-    out = _console()
-    with _command() as err:
-        columns = (TextColumn("{task.description:<28}"), BarColumn(), MofNCompleteColumn(),
-                   TimeRemainingColumn())
-        counts: dict[str, int] = {}
-        with Progress(*columns, console=err, transient=True,
-                      disable=quiet or not err.is_terminal) as bar:
-            task = bar.add_task("starting", total=None)
-
-            def progress(done: int, total: int, row) -> None:
-                if row is not None:
-                    counts[row.outcome] = counts.get(row.outcome, 0) + 1
-                text = ", ".join(f"{n} {outcome}" for outcome, n in counts.items()) or "sweeping"
-                bar.update(task, description=text, completed=done, total=total)
-
-            result = run_sweep(sweep, out_dir, workers, dask, write_parts, progress)
-        summary = ", ".join(f"{n} {outcome}" for outcome, n in result.outcomes.items())
-        _line(out, f"{len(result.sweep.designs)} designs: {summary} ({result.ran} run now, "
-                   f"{result.skipped} already in the table)")
-        _line(out, f"wrote {result.table}")
+from . import calibrate as _calibrate, sweeping as _sweeping  # noqa: E402, F401 (they add commands)
 
 
 def main() -> None:

@@ -1,0 +1,180 @@
+"""``fabgen build``, ``report``, ``tolerance`` and ``validate``: stages in order, then one write.
+
+A build runs, per finger, :func:`fabgen.solution.solve_finger` (stiffness,
+routing, scale, infill, predicted motion), :func:`fabgen.fabrication.finger_files`
+(meshes, plates, profiles, manifest), :func:`fabgen.drawing.report_files` (the
+report, from the manifest as written) and then
+:func:`fabgen.validation.validate_files` on everything it made. Only when every
+check passes does :func:`build` write, into a temporary folder that is renamed
+into place, so a failed build leaves the previous output as it was.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+
+from ..design import Design, FingertipTrajectory, load_design
+from ..drawing import report_files
+from ..errors import ChecksFailed, DesignError, ValidationInputError
+from ..fabrication import Progress, finger_files, no_progress
+from ..manifest import ToleranceRecord
+from ..simulation import simulation_files
+from ..solution import FingerSolution, solve_finger
+from ..tolerance import ToleranceResult, analyse_finger, tolerance_record
+from ..validation import ValidationReport, validate_files, validate_folder
+from ..validation.files import open_build
+
+
+from .planning import _solved, check_tolerance
+from .writing import _recover, _recover_tree, _write_file, _write_tree
+
+
+def report(folder: str | Path, progress: Progress = no_progress) -> tuple[Path, ...]:
+    """``fabgen report``: re-render every finger's report below ``folder`` from its manifest."""
+    root = Path(folder)
+    _recover_tree(root)
+    build = open_build(root)
+    if not build.prefixes:
+        raise ValidationInputError(f"{root}: no manifest.json found: not a fabgen build output")
+    written = []
+    for done, prefix in enumerate(build.prefixes):
+        progress(f"report {prefix or root.name}", done, len(build.prefixes))
+        files = report_files(build.manifest(prefix))
+        target = root / prefix / "report"
+        _write_tree(target, files)
+        written += [target / name for name in sorted(files)]
+    return tuple(written)
+
+
+@dataclass(frozen=True)
+class BuildResult:
+    """What :func:`build` wrote."""
+
+    out_dir: Path
+    files: tuple[Path, ...]
+    solutions: tuple[FingerSolution, ...]
+
+
+def build(design_path: str | Path, out_dir: str | Path = "out",
+          progress: Progress = no_progress, report: bool | None = None) -> BuildResult:
+    """``fabgen build``: every file of every finger under ``out_dir/<design name>/``.
+
+    ``report``: draw each finger's report (matplotlib, about 0.6 s); ``None``
+    draws it for fingers with a fingertip target, where comparing paths is the
+    point. Nothing is written unless every stage of every finger succeeds. A swap
+    that a killed build left in ``out_dir`` is finished first (:func:`_write_tree`).
+    """
+    if Path(out_dir).is_dir():
+        _recover(Path(out_dir))
+    return build_design(load_design(design_path), out_dir, progress, report)
+
+
+def build_design(design: Design, out_dir: str | Path = "out", progress: Progress = no_progress,
+                 report: bool | None = None) -> BuildResult:
+    """:func:`build` of a design already loaded (a sweep's, with its overrides)."""
+    files, solutions = design_files(design, progress, report)
+    target = Path(out_dir) / design.name
+    _write_tree(target, files)
+    return BuildResult(out_dir=target, files=tuple(target / r for r in sorted(files)),
+                       solutions=tuple(solutions))
+
+
+def design_files(design: Design, progress: Progress = no_progress,
+                 report: bool | None = None) -> tuple[dict[str, bytes], tuple[FingerSolution, ...]]:
+    """Every file of a loaded design by relative path, checked, and the fingers' solutions.
+
+    Per finger its parts, plates, profiles, manifest, MuJoCo file
+    ``<finger>/<finger>.xml`` and (see :func:`build`) report; the hand
+    ``<design>.xml`` holds every finger. Raises :class:`ChecksFailed` when a
+    check fails. Writes nothing (:func:`build` does).
+    """
+    files: dict[str, bytes] = {}
+    solutions, manifests = [], []
+    for finger in design.fingers:
+        progress(f"{finger.name}: solving", 0, 1)
+        solution = _solved(design, finger)
+        check_tolerance(solution)
+        solutions.append(solution)
+        with_report = report if report is not None else isinstance(finger.target, FingertipTrajectory)
+        progress(f"{finger.name}: tolerances", 0, 1)
+        tolerance = tolerance_record(design, solution, analyse_finger(design, solution))
+        made = finger_files(design, solution, progress, tolerance)
+        manifests.append(made.manifest)
+        files.update({f"{finger.name}/{relative}": data for relative, data in made.files.items()})
+        if with_report:
+            progress(f"{finger.name}: report", 0, 1)
+            drawn = report_files(made.manifest)  # as `fabgen report` redraws it
+            files.update({f"{finger.name}/report/{name}": data for name, data in drawn.items()})
+    files.update(simulation_files(design, manifests))
+    progress("checking parts", 0, 1)
+    checked = validate_files(files, progress)
+    if not checked.passed:
+        first = checked.failures[0]
+        raise ChecksFailed(
+            f"{len(checked.failures)} check(s) failed, nothing written; first: {first.finger}/"
+            f"{first.item} {first.check}: {first.measured} (required {first.required})")
+    return files, tuple(solutions)
+
+
+@dataclass(frozen=True, eq=False)
+class FingerTolerance:
+    """One finger's tolerance analysis: its solution, the result and its manifest summary."""
+
+    solution: FingerSolution
+    result: ToleranceResult
+    record: ToleranceRecord
+
+
+def tolerance(design_path: str | Path, samples: int | None = None, seed: int | None = None,
+              progress: Progress = no_progress) -> tuple[FingerTolerance, ...]:
+    """``fabgen tolerance``: every finger's printed finger under the design's ``tolerances``,
+    ``samples`` sampled fingers (default ``tolerances.samples``) from ``seed``. Writes nothing."""
+    from ..design import LIMITS
+
+    design = load_design(design_path)
+    if samples is not None and not 1 <= samples <= LIMITS.tolerance_samples:
+        raise DesignError("--samples", f"must be from 1 to {LIMITS.tolerance_samples}, got {samples}")
+    if seed is not None and not 0 <= seed < 2**63:
+        raise DesignError("--seed", f"must be from 0 to 2**63 - 1, got {seed}")
+    out = []
+    for done, finger in enumerate(design.fingers):
+        progress(f"{finger.name}: solving", done, len(design.fingers))
+        solution = solve_finger(design, finger)
+        progress(f"{finger.name}: sampling", done, len(design.fingers))
+        result = analyse_finger(design, solution, samples, seed)
+        out.append(FingerTolerance(solution, result, tolerance_record(design, solution, result)))
+    return tuple(out)
+
+
+def read_tree(folder: str | Path) -> dict[str, bytes]:
+    """The files of a build folder that validate reads, every finger's at once, by relative POSIX path.
+
+    Each manifest and only what it lists, each file within its cap
+    (:mod:`fabgen.validation.files`); ``fabgen validate`` reads them one finger
+    at a time.
+    """
+    return open_build(folder).read_all()
+
+
+def validate(folder: str | Path, json_path: str | Path | None = None,
+             junit_path: str | Path | None = None,
+             progress: Progress = no_progress, strict: bool = False) -> ValidationReport:
+    """``fabgen validate``: check a build's output folder (a design's or one finger's).
+
+    Reads what :func:`read_tree` reads, one finger at a time. A file in a finger's folder that its
+    manifest does not list is a warning, or with ``strict`` a failed check.
+    Writes the report as JSON and/or JUnit XML when paths are given.
+    """
+    from ..export.jsondoc import export_json
+    from ..export.junit import export_junit
+
+    _recover_tree(Path(folder))
+    report = validate_folder(folder, progress, strict=strict)
+    outputs = {json_path: lambda: export_json(report.as_dict()),
+               junit_path: lambda: export_junit(report.ordered())}
+    for path, render in outputs.items():
+        if path is not None:
+            _write_file(Path(path), render())
+    return report

@@ -1,0 +1,94 @@
+"""What a build refuses before any mesh: the solve (stage 1), the routed links, the layout of
+the planned parts on their plates, and the tolerance gate."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..design import Design, load_design
+from ..design.consistency import check_routed
+from ..enums import PartRole
+from ..errors import DesignError, ExportError, ToleranceExceeded
+from ..fabrication import plan_parts, print_files
+from ..solution import FingerSolution, solve_finger
+
+
+
+
+def solve(design_path: str | Path):
+    """Load a design and solve every finger, without meshes (``fabgen solve``)."""
+    design = load_design(design_path)
+    return design, tuple(_solved(design, f) for f in design.fingers)
+
+
+def _solved(design, finger) -> FingerSolution:
+    """Stage 1 of a finger, then what its parts would be refused for once routing is known.
+
+    ``routing: auto`` picks each joint's side here; a link whose channel then
+    crosses the mid-plane is checked (:func:`fabgen.design.consistency.check_routed`)
+    before any mesh is made, so ``solve`` and ``build`` refuse the same designs.
+    """
+    solution = solve_finger(design, finger)
+    check_routed(finger, solution.stiffness.sides, design.min_wall_mm)
+    _check_layout(design, solution)
+    return solution
+
+
+@dataclass(frozen=True, eq=False)
+class _Box:
+    """A planned part's bounding box as 12 triangles: all the print layout needs of it."""
+
+    name: str
+    vertices_mm: np.ndarray
+    faces: np.ndarray
+
+    @classmethod
+    def of(cls, name: str, shape) -> "_Box":
+        length = getattr(shape, "total_length_mm", getattr(shape, "length_mm", 0.0))
+        across = getattr(shape, "height_mm", getattr(shape, "thickness_mm", 0.0))
+        lo, hi = np.array([0.0, -across / 2, -shape.width_mm / 2]), \
+            np.array([length, across / 2, shape.width_mm / 2])
+        corners = np.array([[(hi if (i >> axis) & 1 else lo)[axis] for axis in range(3)]
+                            for i in range(8)])
+        return cls(name, corners, _BOX_FACES)
+
+
+#: the 12 outward triangles of a box whose corner i has bit k set where it is at the high end of axis k
+_BOX_FACES = np.array([[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
+                       [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]])
+
+
+def _check_layout(design: Design, solution: FingerSolution) -> None:
+    """Lay the finger's parts out for printing as their bounding boxes, before any mesh is made.
+
+    The plates, STLs and profiles depend on the parts' sizes only, so
+    :func:`fabgen.fabrication.print_files` runs here on boxes, with the
+    arguments :func:`~fabgen.fabrication.finger_files` gives it: whatever the
+    print stage would refuse (a part larger than the bed, a plate it cannot
+    write) is refused now (exit 2) instead of after every mesh is built.
+    """
+    finger, layers = solution.finger, solution.finger.flexure_layers
+    if layers is None:  # not loaded by load_design: finger_files says so
+        return
+    parts = {plan.name: (plan, _Box.of(plan.name, plan.shape)) for plan in plan_parts(solution)}
+    infill = {plan.name: float(solution.infill.infill_pct[plan.index - 1])
+              for plan, _ in parts.values() if plan.role is PartRole.FLEXURE}
+    try:
+        print_files(finger.name, parts, infill, layer_height_mm=layers.layer_height_mm,
+                    nozzle_mm=design.printer.nozzle_mm, bed_mm=design.printer.bed_mm)
+    except ExportError as error:
+        raise DesignError(finger.field, f"its parts cannot be laid out for printing: {error}") from None
+
+
+def check_tolerance(solution: FingerSolution) -> None:
+    """The tolerance gate: the printed finger's RMS fingertip error against ``target.tolerance_mm``
+    (without the field, nothing: the build warns as it always did)."""
+    allowed = solution.finger.tolerance_mm
+    error = solution.quantised.rms_error_mm
+    if allowed is not None and not error <= allowed:
+        raise ToleranceExceeded(
+            f"{solution.finger.field}.target.tolerance_mm: the printed finger misses its target by "
+            f"{error:.4g} mm RMS, more than the tolerance of {allowed:g} mm; nothing written")
