@@ -73,6 +73,16 @@ def test_a_grid_gives_one_row_per_design_and_failures_get_theirs(sweep_dir):
     assert float(template["rms_error_mm"]) == solution.quantised.rms_error_mm
     assert float(template["required_force_n"]) == float(solution.scaling.max_force_n)
     assert not (result.table.parent / "designs").exists()  # parts only with write_parts
+    # the tolerance spread is the build's own analysis, as its manifest on disk says
+    from fabgen.manifest import read_manifest
+    from fabgen.pipeline import build
+
+    built = build(sweep_dir / "soft-sixthfinger.yaml", sweep_dir / "built", report=False)
+    spread = read_manifest((built.out_dir / solution.finger.name / "manifest.json").read_bytes()).tolerance
+    assert float(template["tolerance_rms_mm"]) == spread.rms_spread_mm > 0
+    assert template["tolerance_dominant"] == spread.sources[0].name
+    assert all(r["tolerance_rms_mm"] == r["tolerance_dominant"] == "" for r in rows
+               if r["outcome"] == "refused")
 
 
 def test_the_process_pool_and_a_dask_local_cluster_give_the_same_rows(sweep_dir):

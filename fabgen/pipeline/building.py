@@ -19,7 +19,7 @@ from ..design import Design, FingertipTrajectory, load_design
 from ..drawing import report_files
 from ..errors import ChecksFailed, DesignError, ValidationInputError
 from ..fabrication import Progress, finger_files, no_progress
-from ..manifest import ToleranceRecord
+from ..manifest import FingerManifest, ToleranceRecord
 from ..simulation import simulation_files
 from ..solution import FingerSolution, solve_finger
 from ..tolerance import ToleranceResult, analyse_finger, tolerance_record
@@ -55,6 +55,7 @@ class BuildResult:
     out_dir: Path
     files: tuple[Path, ...]
     solutions: tuple[FingerSolution, ...]
+    manifests: tuple[FingerManifest, ...] = ()  # per finger, as written
 
 
 def build(design_path: str | Path, out_dir: str | Path = "out",
@@ -74,16 +75,17 @@ def build(design_path: str | Path, out_dir: str | Path = "out",
 def build_design(design: Design, out_dir: str | Path = "out", progress: Progress = no_progress,
                  report: bool | None = None) -> BuildResult:
     """:func:`build` of a design already loaded (a sweep's, with its overrides)."""
-    files, solutions = design_files(design, progress, report)
+    files, solutions, manifests = design_files(design, progress, report)
     target = Path(out_dir) / design.name
     _write_tree(target, files)
     return BuildResult(out_dir=target, files=tuple(target / r for r in sorted(files)),
-                       solutions=tuple(solutions))
+                       solutions=tuple(solutions), manifests=manifests)
 
 
 def design_files(design: Design, progress: Progress = no_progress,
-                 report: bool | None = None) -> tuple[dict[str, bytes], tuple[FingerSolution, ...]]:
-    """Every file of a loaded design by relative path, checked, and the fingers' solutions.
+                 report: bool | None = None
+                 ) -> tuple[dict[str, bytes], tuple[FingerSolution, ...], tuple[FingerManifest, ...]]:
+    """Every file of a loaded design by relative path, checked; the fingers' solutions and manifests.
 
     Per finger its parts, plates, profiles, manifest, MuJoCo file
     ``<finger>/<finger>.xml`` and (see :func:`build`) report; the hand
@@ -115,7 +117,7 @@ def design_files(design: Design, progress: Progress = no_progress,
         raise ChecksFailed(
             f"{len(checked.failures)} check(s) failed, nothing written; first: {first.finger}/"
             f"{first.item} {first.check}: {first.measured} (required {first.required})")
-    return files, tuple(solutions)
+    return files, tuple(solutions), tuple(manifests)
 
 
 @dataclass(frozen=True, eq=False)

@@ -12,11 +12,14 @@ write it, blank where a design of a list leaves it), then
 - ``required_force_n``: the tendon force the finger needs at its fullest
   target sample (the largest of the fingers');
 - ``infill_min_pct``, ``infill_max_pct``: the span of the flexures' infill;
+- ``tolerance_rms_mm``: the printed fingertip's RMS spread under the design's
+  fabrication errors (the build's own tolerance analysis, ``manifest.tolerance``;
+  the largest of the fingers'), and ``tolerance_dominant``: that finger's largest
+  source (infill, thickness, play, friction, table scatter);
 - ``build_s``: wall time of the design in its worker (the only timing column).
 
 Numbers are written with ``repr`` (the shortest text that reads back to the
-same float), so equal results are equal text. A tolerance spread joins the
-columns once fabgen analyses tolerances.
+same float), so equal results are equal text.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from typing import Any
 
 OUTCOMES = ("built", "refused", "failed checks", "error")
 RESULT_COLUMNS = ("outcome", "message", "rms_error_mm", "max_error_mm", "required_force_n",
-                  "infill_min_pct", "infill_max_pct")
+                  "infill_min_pct", "infill_max_pct", "tolerance_rms_mm", "tolerance_dominant")
 TIMING_COLUMNS = ("build_s",)
 
 
@@ -44,6 +47,8 @@ class Row:
     required_force_n: float | None = None
     infill_min_pct: float | None = None
     infill_max_pct: float | None = None
+    tolerance_rms_mm: float | None = None
+    tolerance_dominant: str = ""
     build_s: float | None = None
 
 
@@ -76,7 +81,8 @@ def row_line(row: Row, paths: tuple[str, ...]) -> str:
     cells = [row.key] + [value_text(given[p]) if p in given else "" for p in paths]
     cells += [row.outcome, " ".join(row.message.splitlines()), _number(row.rms_error_mm),
               _number(row.max_error_mm), _number(row.required_force_n), _number(row.infill_min_pct),
-              _number(row.infill_max_pct), _number(row.build_s, ".3f")]
+              _number(row.infill_max_pct), _number(row.tolerance_rms_mm), row.tolerance_dominant,
+              _number(row.build_s, ".3f")]
     return csv_line(cells)
 
 

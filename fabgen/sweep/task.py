@@ -28,12 +28,17 @@ class Task:
     parts_dir: str | None = None  # write the design's files under parts_dir/<key>/ (--write-parts)
 
 
-def _metrics(solutions) -> dict:
+def _metrics(solutions, manifests) -> dict:
+    """The row's results; for a hand the worst finger's (the largest error, force and spread)."""
     infill = [float(p) for s in solutions for p in s.infill.infill_pct]
+    spread = [m.tolerance for m in manifests if m.tolerance is not None]
+    worst = max(spread, key=lambda t: t.rms_spread_mm, default=None)
     return {"rms_error_mm": max(s.quantised.rms_error_mm for s in solutions),
             "max_error_mm": max(s.quantised.max_error_mm for s in solutions),
             "required_force_n": max(float(s.scaling.max_force_n) for s in solutions),
-            "infill_min_pct": min(infill), "infill_max_pct": max(infill)}
+            "infill_min_pct": min(infill), "infill_max_pct": max(infill),
+            "tolerance_rms_mm": worst.rms_spread_mm if worst else None,
+            "tolerance_dominant": worst.sources[0].name if worst and worst.sources else ""}
 
 
 def evaluate(task: Task) -> Row:
@@ -54,10 +59,11 @@ def _run(task: Task, row: dict) -> None:
     try:
         design = overridden_design(task.base, task.overrides)
         if task.parts_dir is None:
-            _, solutions = design_files(design, report=False)
+            _, solutions, manifests = design_files(design, report=False)
         else:
-            solutions = build_design(design, Path(task.parts_dir) / task.key, report=False).solutions
-        row.update(outcome="built", **_metrics(solutions))
+            built = build_design(design, Path(task.parts_dir) / task.key, report=False)
+            solutions, manifests = built.solutions, built.manifests
+        row.update(outcome="built", **_metrics(solutions, manifests))
     except ChecksFailed as error:
         row.update(outcome="failed checks", message=str(error))
     except FieldError as error:
