@@ -30,6 +30,7 @@ from .manifest import (FRAME, ActuationRecord, ChecksRecord, DesignMethodRecord,
                        PlateRef, PredictionRecord, PrinterRecord, StiffnessSpread, TableProvenance, TendonRecord,
                        ToleranceRecord,
                        frozen, manifest_json, read_manifest)
+from .masses import ORIENTATION, print_transform
 from .mechanics.tendon import routed_delta_length_mm
 from .solution import FingerSolution
 
@@ -53,6 +54,29 @@ class PartPlan:
 
 
 def plan_parts(solution: FingerSolution) -> tuple[PartPlan, ...]:
+    """:func:`plan_finger_parts` of a solution's finger and routing."""
+    return plan_finger_parts(solution.finger, solution.stiffness.sides)
+
+
+def weigher(design: Design, finger):
+    """``weigh(sides, infill_pct)`` for :func:`fabgen.solution.solve_finger`: every part of this
+    finger with that routing and infill weighed from its mesh and print settings
+    (:func:`fabgen.masses.finger_weights`)."""
+    from .masses import finger_weights
+
+    layers = finger.flexure_layers
+    if layers is None:
+        raise ExportError(f"{finger.name}: the design has no whole-layer height for its flexures "
+                          "(load it with load_design)")
+
+    def weigh(sides, infill_pct):
+        return finger_weights(finger, plan_finger_parts(finger, sides), infill_pct,
+                              design.printer.nozzle_mm, layers.layer_height_mm)
+
+    return weigh
+
+
+def plan_finger_parts(finger, sides) -> tuple[PartPlan, ...]:
     """Shapes of the base link, every module's flexure and link, and the tip (proximal first).
 
     Link i's channel enters on joint i's side and leaves on joint i + 1's
@@ -60,8 +84,7 @@ def plan_parts(solution: FingerSolution) -> tuple[PartPlan, ...]:
     between a straight and a switched joint (Remark 3) and is named
     ``link-NN-crossing``.
     """
-    finger = solution.finger
-    sides = tuple(int(s) for s in solution.stiffness.sides)  # LinkShape sides are plain ints
+    sides = tuple(int(s) for s in sides)  # LinkShape sides are plain ints
     n = finger.n_joints
     section = finger.modules[0].flexure
 
@@ -296,22 +319,10 @@ def _method_record(solution: FingerSolution) -> DesignMethodRecord:
     return DesignMethodRecord(method=DesignMethod(solution.method), ik=ik, fit=fit)
 
 
-ORIENTATION = {PartRole.FLEXURE: "flat-flexure", PartRole.BASE: "link-upright",
-               PartRole.LINK: "link-upright", PartRole.TIP: "link-upright"}
 LAYOUTS = (("prusaslicer", "", (Slicer.PRUSASLICER,)), ("components", "-orca", (Slicer.ORCASLICER, Slicer.CURA)))
 """Each plate's two files: PrusaSlicer's ``<name>.3mf``, and ``<name>-orca.3mf`` for Orca, Bambu Studio and Cura."""
 PLATES = (("tpu", "TPU", "flat-flexure"), ("abs", "ABS", "link-upright"), ("multi", "TPU+ABS", "mixed"))
 """Each plate: its file stem's suffix, its material(s) and how its parts lie."""
-
-
-def _print_transform(vertices: np.ndarray, orientation: str) -> np.ndarray:
-    """4 × 4 transform from a part's local frame to its print orientation, resting on z = 0."""
-    from .export.plate import ROTATION
-
-    transform = np.eye(4)
-    transform[:3, :3] = ROTATION[orientation]
-    transform[2, 3] = -float(np.min(vertices @ ROTATION[orientation][2]))
-    return transform
 
 
 @dataclass(frozen=True, eq=False)
@@ -419,7 +430,7 @@ def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
     files: dict[str, bytes] = {}
     transforms = {}
     for name, (plan, part) in parts.items():
-        transform = _print_transform(part.vertices_mm, ORIENTATION[plan.role])
+        transform = print_transform(part.vertices_mm, ORIENTATION[plan.role])
         transforms[name] = transform
         files[f"parts/{name}.stl"] = export_stl(part, transform)
     bed = (float(bed_mm[0]), float(bed_mm[1]))

@@ -20,7 +20,7 @@ from pathlib import Path
 from .design import Design, FingertipTrajectory, load_design
 from .drawing import report_files
 from .errors import ChecksFailed, DesignError, ToleranceExceeded, ValidationInputError
-from .fabrication import Progress, no_progress, finger_files
+from .fabrication import Progress, finger_files, no_progress, weigher
 from .manifest import ToleranceRecord, read_manifest
 from .simulation import simulation_files
 from .solution import FingerSolution, solve_finger
@@ -31,7 +31,13 @@ from .validation import ValidationReport, validate_files
 def solve(design_path: str | Path):
     """Load a design and solve every finger, without meshes (``fabgen solve``)."""
     design = load_design(design_path)
-    return design, tuple(solve_finger(design, f) for f in design.fingers)
+    return design, tuple(solve_weighed(design, f) for f in design.fingers)
+
+
+def solve_weighed(design: Design, finger) -> FingerSolution:
+    """:func:`solve_finger` with its parts weighed (their masses, and the finger's weight under
+    ``loads.gravity``)."""
+    return solve_finger(design, finger, weigher(design, finger))
 
 
 def report(folder: str | Path, progress: Progress = no_progress) -> tuple[Path, ...]:
@@ -130,7 +136,7 @@ def design_files(design: Design, progress: Progress = no_progress,
     solutions, manifests = [], []
     for finger in design.fingers:
         progress(f"{finger.name}: solving", 0, 1)
-        solution = solve_finger(design, finger)
+        solution = solve_weighed(design, finger)
         check_tolerance(solution)
         solutions.append(solution)
         with_report = report if report is not None else isinstance(finger.target, FingertipTrajectory)
@@ -188,7 +194,7 @@ def tolerance(design_path: str | Path, samples: int | None = None, seed: int | N
     out = []
     for done, finger in enumerate(design.fingers):
         progress(f"{finger.name}: solving", done, len(design.fingers))
-        solution = solve_finger(design, finger)
+        solution = solve_weighed(design, finger)
         progress(f"{finger.name}: sampling", done, len(design.fingers))
         result = analyse_finger(design, solution, samples, seed)
         out.append(FingerTolerance(solution, result, tolerance_record(design, solution, result)))

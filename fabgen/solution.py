@@ -11,10 +11,19 @@ The finger's geometry is built once, :func:`finger_chain`. The fit already
 returns the designed finger's motion, eq. (9) along it and its window of
 scales; only the paper's method and joint targets need forward statics for the
 designed finger.
+
+Under gravity (``loads.gravity``, :mod:`fabgen.mechanics.gravity`) the design
+needs the parts' masses, which depend on the routing (a crossing channel) and
+the flexures' infill: :func:`solve_finger` designs the weightless finger first,
+weighs its parts (``weigh``, :mod:`fabgen.masses`), designs again with that
+weight (eq. 9 and the fit account for it), and predicts the printed finger with
+the masses of its own routing and infill. The weightless design's printed finger,
+held the same way, is kept for comparison (``weightless``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from contextlib import contextmanager
 from dataclasses import dataclass
 
@@ -32,10 +41,11 @@ from .mechanics.fitmodel import FitModel
 from .mechanics.quantise import Lattice, QuantisedDesign, quantise
 from .mechanics.fit import WARN_RMS_FRACTION_OF_LENGTH, FitResult, fit_stiffness
 from .mechanics.ik import IKResult
+from .mechanics.loads import FingerLoads, finger_loads
 from .mechanics.paper import paper_method
 from .mechanics.path import FingertipTarget, TrackingError, tracking_error
 from .mechanics.scale import Scaling, material_window
-from .mechanics.statics import equilibrium
+from .mechanics.statics import equilibrium, raise_first_problem
 from .mechanics.stiffness import StiffnessDesign, design_stiffness
 
 
@@ -96,6 +106,10 @@ class FingerSolution:
     method: DesignMethod = DesignMethod.JOINT_TRAJECTORY  # or paper / fit for a fingertip target
     ik: IKResult | None = None  # paper's method: inverse kinematics per sample
     fit: FitResult | None = None  # the constant-stiffness fit
+    weights: object | None = None  # the parts' masses the printed finger has (fabgen.masses), when
+    # weighed; the statics carried them where the finger has weight (chain.gravity)
+    weightless: Prediction | None = None  # with weight: the design that ignores it, printed, held so
+    loads: FingerLoads | None = None  # weight moments, sag, grasp force, actuator (mechanics.loads)
 
     @property
     def stiffness_nmm_per_rad(self) -> np.ndarray:
@@ -108,7 +122,7 @@ class FingerSolution:
 
     @property
     def eq9_nmm_per_rad(self) -> np.ndarray:
-        return self.scaling.factor * self.stiffness.eq9_nmm_per_rad
+        return self.scaling.factor * self.stiffness.eq9_nmm_per_rad + self.stiffness.offset()
 
     @property
     def warnings(self) -> tuple[str, ...]:
@@ -127,6 +141,8 @@ class FingerSolution:
                 and self.printed.max_force_n > act.max_force_n:
             out.append(f"the scaled finger needs {self.printed.max_force_n:.3g} N, more than "
                        f"actuation.max_force_n = {act.max_force_n:g} N")
+        if self.loads is not None:
+            out += list(self.loads.warnings)
         if self.extending is not None and not self.extending.complete:
             first = int(np.argmax(~np.isfinite(self.extending.error_mm)))
             out.append(f"letting the tendon out (friction mu = {self.chain.friction_mu:g}), the "
@@ -204,7 +220,7 @@ def _design_from_target(finger: FingerSpec, chain: Chain, ranges: np.ndarray):
         ik, stiffness = paper_method(chain, target.xy_mm, target.force_n, target.phi_rad,
                                      finger.routing)
     window = material_window(stiffness.stiffness_nmm_per_rad, float(target.force_n[-1]),
-                             ranges[:, 0], ranges[:, 1])
+                             ranges[:, 0], ranges[:, 1], stiffness.offset_nmm_per_rad)
     return stiffness, window, ik, None
 
 
@@ -248,9 +264,87 @@ def extending_branch(chain: Chain, stiffness_nmm_per_rad, sides, checked: Finger
                       error_mm=error * nan)
 
 
-def solve_finger(design: Design, finger: FingerSpec) -> FingerSolution:
-    """Stage 1: stiffness, routing, scale, infill and predicted motion of one finger."""
+def solve_finger(design: Design, finger: FingerSpec, weigh=None) -> FingerSolution:
+    """Stage 1: stiffness, routing, scale, infill and predicted motion of one finger.
+
+    ``weigh(sides, infill_pct)`` gives the parts' weights (:func:`fabgen.masses.finger_weights`
+    for this finger); a finger under gravity needs it (module docstring), one without it is
+    weighed only when it is given (for its manifest).
+    """
     chain = finger_chain(finger)
+    solution = _solve_on(design, finger, chain)
+    gravity = finger.loads.gravity
+    if weigh is None:
+        if gravity is not None:
+            raise SolveError(f"{finger.field}.loads.gravity", (
+                "the finger's weight needs its parts' masses: solve it through fabgen.pipeline "
+                "(solve or build), which weighs them"))
+        return _with_loads(solution)
+    weights = weigh(solution.stiffness.sides, solution.infill.infill_pct)
+    if gravity is None:
+        return _with_loads(dataclasses.replace(solution, weights=weights))
+    from .mechanics.gravity import Gravity
+
+    def held(masses) -> Chain:
+        return chain.replaced(gravity=Gravity(gravity.acceleration_m_per_s2, masses))
+
+    first = held(weights.masses)
+    weightless = _printed_prediction(first, solution)
+    try:
+        weighted = _solve_on(design, finger, first)
+        weights = weigh(weighted.stiffness.sides, weighted.infill.infill_pct)
+        final = held(weights.masses)
+        with _within(finger.field):
+            printed = _printed_prediction(final, weighted, strict=True)
+    except SolveError as error:  # say that the weight is why
+        where = error.field or finger.field
+        raise SolveError(where, f"held with gravity {_gravity_text(gravity)} (loads.gravity): "
+                                f"{error.reason}", error.joint) from None
+    return _with_loads(dataclasses.replace(weighted, chain=final, quantised=printed,
+                               extending=extending_branch(
+                                   final, weighted.printed.stiffness_nmm_per_rad,
+                                   weighted.stiffness.sides, _checked_target(finger, final),
+                                   weighted.force_n),
+                               weights=weights, weightless=weightless))
+
+
+def _with_loads(solution: FingerSolution) -> FingerSolution:
+    """The solution with its printed finger's loads: weight, sag, grasp force and actuator."""
+    act, printed = solution.finger.actuation, solution.printed
+    full = act.max_force_n if act.max_force_n is not None else printed.max_force_n
+    with _within(f"{solution.finger.field}.loads"):
+        loads = finger_loads(solution.chain, printed.stiffness_nmm_per_rad, solution.stiffness.sides,
+                             solution.quantised.angle_rad, solution.force_n, float(full),
+                             solution.finger.loads.grasp_samples, act.spool_radius_mm,
+                             act.closing_time_s, solution.infill.lateral_stiffness_nmm_per_rad,
+                             solution.infill.torsional_stiffness_nmm_per_rad)
+    return dataclasses.replace(solution, loads=loads)
+
+
+def _gravity_text(gravity) -> str:
+    x, y, z = gravity.acceleration_m_per_s2
+    return f"[{x:.4g}, {y:.4g}, {z:.4g}] m/s²"
+
+
+def _printed_prediction(chain: Chain, solution: "FingerSolution", strict: bool = False) -> Prediction:
+    """The printed finger of ``solution`` on ``chain`` (another weight): NaN where it has no
+    equilibrium inside the model's range (``strict``: a :class:`SolveError` naming the joint)."""
+    checked = _checked_target(solution.finger, chain).with_force(solution.force_n)
+    eq = equilibrium(chain, solution.printed.stiffness_nmm_per_rad, solution.stiffness.sides,
+                     solution.force_n, Branch.FLEXING)
+    if strict:
+        raise_first_problem(chain, eq, solution.force_n, Branch.FLEXING)
+    ok = np.all(eq.ok, axis=1)
+    q = np.where(ok[:, None], eq.angle_rad, 0.0)
+    tip, heading = chain.tip_pose_mm(q)
+    nan = np.where(ok, 1.0, np.nan)
+    error = checked.errors(tip, q, heading).error_mm
+    return Prediction(angle_rad=q * nan[:, None], fingertip_mm=tip * nan[:, None],
+                      error_mm=error * nan)
+
+
+def _solve_on(design: Design, finger: FingerSpec, chain: Chain) -> FingerSolution:
+    """:func:`solve_finger` on a given chain (weightless, or with the finger's weight)."""
     material = design.material
     tables = tuple(
         scale_to_geometry(material.table, FlexureGeometry(

@@ -24,11 +24,13 @@ ALLOWED = {
     "solution": LEAVES | {"design", "materials", "mechanics", "geometry"},  # pure shapes only
     "drawing": LEAVES | {"mechanics", "export", "manifest"},
     "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
-    "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest"},
+    "masses": LEAVES | {"geometry", "export", "mechanics"},  # every part's mass: mesh and fill
+    "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest",
+                             "masses"},
     "tolerance": LEAVES | {"design", "materials", "mechanics", "geometry", "solution", "manifest"},
     "simulation": LEAVES | {"simulation", "design", "mechanics", "export", "manifest"},  # MuJoCo
     "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
-                          "manifest", "simulation", "tolerance"},
+                          "manifest", "simulation", "tolerance", "masses"},
     "sweep": LEAVES | {"sweep", "pipeline", "design"},  # runs builds on an engine, rows to a table
     "cli": LEAVES | {"pipeline", "sweep"},
     "__init__": LEAVES | {"design", "pipeline"},

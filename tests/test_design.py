@@ -379,7 +379,7 @@ TWO = "fabgen: 1\nname: x\nfingers: [{name: f, modules: 2, target: {TARGET}}]\n"
      "fingers[0].target.fingertip_trajectory: inline: needs the rest pose and at least two more"),
     (TWO.replace("TARGET", 'joint_trajectory: "\\0"'), {},
      "fingers[0].target.joint_trajectory: cannot read"),
-    ("[]", {}, "design.yaml: must be a mapping of fabgen, name, checks, printer, module, material, fingers, simulation, tolerances, got a list of 0"),
+    ("[]", {}, "design.yaml: must be a mapping of fabgen, name, checks, printer, module, material, fingers, simulation, tolerances, loads, got a list of 0"),
     ("fabgen: 1\nname: x\n? [a, b]\n: 1\n", {}, "design.yaml: not valid YAML at line 3, column 3: found unhashable key"),
     ("fabgen: 1\nname: !!python/object:os.system x\n", {}, "design.yaml: not valid YAML at line 2"),
     ("fabgen: 1\nname: 2001-13-45\n", {}, "design.yaml: a value cannot be read: month must be in 1..12"),

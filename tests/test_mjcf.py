@@ -226,15 +226,15 @@ def test_every_file_loads_in_mujoco_unedited_and_names_every_part(built):
 
 
 def test_gravity_and_hinges_come_from_the_design(tmp_path, design_copy):
-    path = design_copy(SIXTH, {"fingers:\n": "simulation: {hinges_per_flexure: 3, gravity_m_per_s2: "
-                                             "[0, -9.81, 0]}\nfingers:\n",
-                               "    modules: 7\n": "    modules: 7\n    mount: {rpy_deg: [0, 0, 90]}\n"})
+    path = design_copy(SIXTH, {"fingers:\n": "simulation: {hinges_per_flexure: 3}\n"
+                                             "loads: {gravity: {direction: +z}}\nfingers:\n",
+                               "    modules: 7\n": "    modules: 7\n    mount: {rpy_deg: [90, 0, 0]}\n"})
     result = build(path, tmp_path / "out", report=False)
     finger, _ = ms.load(result.out_dir / "sixth" / "sixth.xml")
     hand, _ = ms.load(result.out_dir / "soft-sixthfinger.xml")
     assert finger.njnt == 21 and hand.njnt == 21
-    assert np.allclose(hand.opt.gravity, [0, -9.81, 0])
-    assert np.allclose(finger.opt.gravity, [-9.81, 0, 0])  # in the base frame turned by yaw 90°
+    assert np.allclose(finger.opt.gravity, [0, 0, 9.81])  # the finger's own file: its base frame
+    assert np.allclose(hand.opt.gravity, [0, -9.81, 0])  # the hand's: turned by the mount's roll
 
 
 def test_builds_write_the_same_xml_bytes_and_never_import_mujoco(tmp_path):
@@ -264,10 +264,12 @@ def test_validate_catches_an_edited_mujoco_file(tmp_path):
 @pytest.mark.parametrize("text, modules, message", [
     ("simulation: {hinges_per_flexure: 0}\n", 7,
      "simulation.hinges_per_flexure: must be from 1 to 64 hinges, got 0"),
-    ("simulation: {gravity_m_per_s2: [0, -9.81]}\n", 7,
-     "simulation.gravity_m_per_s2: must be a list of 3 numbers (x, y, z), got a list of 2"),
+    ("simulation: {gravity_m_per_s2: [0, -9.81, 0]}\n", 7,
+     "simulation.gravity_m_per_s2: moved to loads.gravity (a direction in the finger's base frame "
+     "and a magnitude, e.g. loads: {gravity: {direction: -y}}), which the statics and the MuJoCo "
+     "files share"),
     ("simulation: {gravity: [0, 0, -9.81]}\n", 7,
-     "simulation.gravity: unknown field; expected one of hinges_per_flexure, gravity_m_per_s2"),
+     "simulation.gravity: unknown field; expected one of hinges_per_flexure"),
     ("simulation: {hinges_per_flexure: 64}\n", 7, None),  # 1 + 7 x 65 = 456 nested bodies
     ("simulation: {hinges_per_flexure: 64}\n", 8,
      "simulation.hinges_per_flexure: sixth has 8 modules: with 64 hinges per flexure its MuJoCo "

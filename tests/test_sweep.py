@@ -146,7 +146,7 @@ def test_an_unknown_field_path_is_one_line_naming_it_exit_2(sweep_dir):
 
 @pytest.mark.parametrize("path, message", [
     ("modul.flexure.length_mm", "grid.modul.flexure.length_mm: modul: unknown field; expected one of "
-                                "fabgen, name, checks, printer, module, material, fingers, simulation, tolerances"),
+                                "fabgen, name, checks, printer, module, material, fingers, simulation, tolerances, loads"),
     ("fingers[3].routing", "grid.fingers[3].routing: the base design has no fingers[3] (it lists 1)"),
     ("fingers[0].modules[2].link.length_mm", "grid.fingers[0].modules[2].link.length_mm: "
      "fingers[0].modules is not a list in the base design (it is int), so it has no item [2]"),

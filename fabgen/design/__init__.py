@@ -28,14 +28,16 @@ The file (lengths in mm, forces in N, angles in rad)::
         module: {...}              # optional overrides for this finger's modules
         routing: auto              # auto | straight | switched, or a list per joint
         tendon_model: exact        # exact: eqs. (10)-(11); linear: eq. (12)
-        actuation: {max_force_n: 1.0, scale: fit-material}   # or scale: fixed-force
+        actuation: {max_force_n: 1.0, scale: fit-material, spool_radius_mm: 10, closing_time_s: 1}
+        loads: {gravity: {direction: -y}}   # this finger's own loads (.loads)
         target:
           joint_trajectory: first-synergy.csv   # rows f_n, q1..qn; path relative to the design file
           # or fingertip_trajectory: tip.csv    # rows f_n, x_mm, y_mm[, phi_rad], or an inline list
         design_method: fit         # fingertip targets: fit (default) | paper
         match: points              # fit: points (default) | path
         mount: {pos_mm: [0, 0, 0], rpy_deg: [0, 0, 0]}   # in the hand's MuJoCo file (.simulation)
-    simulation: {hinges_per_flexure: 8, gravity_m_per_s2: [0, 0, 0]}   # the MuJoCo files
+    simulation: {hinges_per_flexure: 8}   # the MuJoCo files
+    loads: {gravity: none, masses_g: {}, grasp_samples: [-1]}   # the finger's weight (.loads)
 """
 
 from __future__ import annotations
@@ -50,8 +52,9 @@ from ..materials import BUILTIN_TABLES, builtin_table, parse_table
 from .fields import choice, count, mapping, name, number, quoted, record, shown
 from .printer import PrinterSpec, check_bed, flexure_layers, parse_printer, thickness_field
 from .reading import load_yaml, read_text
+from .loads import GravitySpec, LoadsSpec, check_loads, check_one_gravity, parse_loads
 from .simulation import (MountSpec, SimulationSpec, check_nesting, hinges_for, mount_of,
-                         parse_mount, parse_simulation)
+                         parse_mount, parse_simulation, rpy_rotation)
 from .records import (FORMAT_VERSION, LIMITS, REST_TIP_TOLERANCE_MM, ActuationSpec, Design,
                       FingerSpec, FingertipTrajectory, FlexureSpec, FrictionSpec, JointTrajectory,
                       Limits, LinkSpec, MaterialSpec, ModuleSpec, TendonSpec, ToleranceSpec,
@@ -171,20 +174,24 @@ def _routing(raw: Any, where: str, n: int) -> tuple[Routing, ...]:
 
 
 def _actuation(raw: Any, where: str) -> ActuationSpec:
-    raw = mapping(raw, where, ("max_force_n", "scale"))
+    raw = mapping(raw, where, ("max_force_n", "scale", "spool_radius_mm", "closing_time_s"))
     scale = choice(raw.get("scale", ScaleMode.FIT_MATERIAL.value), f"{where}.scale", ScaleMode)
     force = raw.get("max_force_n")
     force = None if force is None else number(force, f"{where}.max_force_n", *LIMITS.force_n, unit=" N")
     if scale is ScaleMode.FIXED_FORCE and force is None:
         raise DesignError(f"{where}.max_force_n", f"required with scale: {ScaleMode.FIXED_FORCE}")
-    return ActuationSpec(scale=scale, max_force_n=force)
+    spool = number(raw.get("spool_radius_mm", 10.0), f"{where}.spool_radius_mm", *LIMITS.length_mm,
+                   unit=" mm")
+    closing = number(raw.get("closing_time_s", 1.0), f"{where}.closing_time_s", 0.0, 3600.0,
+                     low_open=True, unit=" s")
+    return ActuationSpec(scale=scale, max_force_n=force, spool_radius_mm=spool, closing_time_s=closing)
 
 
 def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
-            min_wall_mm: float, printer: PrinterSpec) -> FingerSpec:
+            min_wall_mm: float, printer: PrinterSpec, loads: LoadsSpec = LoadsSpec()) -> FingerSpec:
     where = f"fingers[{index}]"
     raw = mapping(raw, where, ("name", "modules", "module", "routing", "tendon_model",
-                               "actuation", "target", "design_method", "match", "mount"))
+                               "actuation", "target", "design_method", "match", "mount", "loads"))
     finger_name = name(raw.get("name"), f"{where}.name")
     finger_module = _module(raw.get("module"), defaults, f"{where}.module", min_wall_mm)
     modules = _modules(raw.get("modules"), finger_module, where, min_wall_mm)
@@ -200,7 +207,8 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
         actuation=_actuation(raw.get("actuation"), f"{where}.actuation"), target=None,
         flexure_layers=flexure_layers(printer, modules[0].flexure.thickness_mm, thickness_field(raw, where)),
         mount=parse_mount(raw.get("mount"), f"{where}.mount"),
-        tolerance_mm=target_tolerance(target_raw, f"{where}.target"))
+        tolerance_mm=target_tolerance(target_raw, f"{where}.target"),
+        loads=parse_loads(raw.get("loads"), f"{where}.loads", loads))
     check_bed(printer, spec)
     if "joint_trajectory" in target_raw:
         for key in ("design_method", "match"):
@@ -211,7 +219,9 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
         if not isinstance(source, str) or not source:
             raise DesignError(field, f"must name a CSV file (f_n, q1..qn), got {shown(source)}")
         text = read_text(base_dir / source, field, LIMITS.csv_file_bytes)
-        return dataclasses.replace(spec, target=parse_joint_trajectory(text, len(modules), field, source))
+        spec = dataclasses.replace(spec, target=parse_joint_trajectory(text, len(modules), field, source))
+        check_loads(spec.loads, f"{where}.loads", len(modules), spec.target.force_n.size)
+        return spec
     methods = (DesignMethod.FIT, DesignMethod.PAPER)
     method = choice(raw.get("design_method", DesignMethod.FIT.value), f"{where}.design_method", methods)
     match = choice(raw.get("match", Match.POINTS.value), f"{where}.match", Match)
@@ -219,6 +229,7 @@ def _finger(raw: Any, index: int, defaults: ModuleSpec, base_dir: Path,
         raise DesignError(f"{where}.match", "path matching applies to design_method: fit only")
     target = parse_fingertip_trajectory(target_raw["fingertip_trajectory"],
                                         f"{where}.target.fingertip_trajectory", base_dir, modules)
+    check_loads(spec.loads, f"{where}.loads", len(modules), target.force_n.size)
     return dataclasses.replace(spec, target=target, design_method=method, match=match)
 
 
@@ -226,7 +237,7 @@ def parse_design(text: str, path: Path) -> Design:
     """Validate the text of a design file; relative paths resolve against ``path``'s folder."""
     raw = load_yaml(text, path.name)
     top = ("fabgen", "name", "checks", "printer", "module", "material", "fingers", "simulation",
-           "tolerances")
+           "tolerances", "loads")
     if raw is not None and not isinstance(raw, dict):
         raise DesignError("", f"{path.name}: must be a mapping of {', '.join(top)}, got {shown(raw)}")
     raw = mapping(raw, "", top)
@@ -244,7 +255,9 @@ def parse_design(text: str, path: Path) -> Design:
     if not isinstance(fingers_raw, list):
         raise DesignError("fingers", f"must be a list of fingers, got {shown(fingers_raw)}")
     count(len(fingers_raw), "fingers", 1, LIMITS.fingers, "fingers")
-    fingers = tuple(_finger(f, i, defaults, path.parent, min_wall, printer) for i, f in enumerate(fingers_raw))
+    loads = parse_loads(raw.get("loads"), "loads")
+    fingers = tuple(_finger(f, i, defaults, path.parent, min_wall, printer, loads)
+                    for i, f in enumerate(fingers_raw))
     seen: set[str] = set()
     for i, finger in enumerate(fingers):
         if finger.name in seen:
@@ -252,6 +265,7 @@ def parse_design(text: str, path: Path) -> Design:
         seen.add(finger.name)
     simulation = parse_simulation(raw.get("simulation"))
     check_nesting(fingers, simulation)
+    check_one_gravity(fingers, [rpy_rotation(mount_of(fingers, i).rpy_deg) for i in range(len(fingers))])
     return Design(name=design_name, path=path, sha256=sha256(text), material=material,
                   fingers=fingers, min_wall_mm=min_wall, simulation=simulation, printer=printer,
                   tolerances=parse_tolerances(raw.get("tolerances")))
@@ -264,7 +278,8 @@ def load_design(path: str | Path) -> Design:
 
 
 __all__ = ["ActuationSpec", "Design", "FORMAT_VERSION", "FingerSpec", "FingertipTrajectory",
-           "FlexureSpec", "FrictionSpec", "JointTrajectory", "LIMITS", "Limits", "LinkSpec",
+           "FlexureSpec", "FrictionSpec", "GravitySpec", "JointTrajectory", "LIMITS", "Limits",
+           "LinkSpec", "LoadsSpec",
            "MaterialSpec", "ModuleSpec", "MountSpec", "PrinterSpec", "REST_TIP_TOLERANCE_MM",
            "SimulationSpec", "TendonSpec", "ToleranceSpec", "hinges_for", "mount_of", "load_design",
            "parse_design",

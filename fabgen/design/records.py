@@ -11,6 +11,7 @@ import numpy as np
 from ..enums import DesignMethod, InfillMapping, Match, Routing, ScaleMode, TendonModel
 from ..materials import MaterialTable
 from ..materials.process import WholeLayers
+from .loads import LoadsSpec
 from .printer import PrinterSpec
 from .simulation import MountSpec, SimulationSpec
 
@@ -130,6 +131,8 @@ class MaterialSpec:
 class ActuationSpec:
     scale: ScaleMode = ScaleMode.FIT_MATERIAL
     max_force_n: float | None = None
+    spool_radius_mm: float = 10.0  # the actuator's spool: torque and rotation (design/loads.py)
+    closing_time_s: float = 1.0  # how fast it closes the finger: the power it needs
 
 
 @dataclass(frozen=True, eq=False)
@@ -174,6 +177,7 @@ class FingerSpec:
     flexure_layers: WholeLayers | None = None  # the flexure thickness in whole layers of the printer's
     mount: MountSpec | None = None  # in the hand file; None: beside the previous finger
     tolerance_mm: float | None = None  # target.tolerance_mm: the printed finger's RMS error allowed
+    loads: LoadsSpec = LoadsSpec()  # gravity, measured masses, grasp samples (design/loads.py)
 
     @property
     def friction_mu(self) -> float:

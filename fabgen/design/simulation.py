@@ -5,8 +5,6 @@
     simulation:
       hinges_per_flexure: 8              # N hinges of stiffness N·k model one flexure (default:
                                          # 8, fewer where a long finger would nest too deep)
-      gravity_m_per_s2: [0, -9.81, 0]    # in the hand's frame; default [0, 0, 0]: off, as the
-                                         # paper's statics (and fabgen's prediction) ignore it
     fingers:
       - name: sixth
         mount: {pos_mm: [0, 0, 30], rpy_deg: [0, 0, 90]}   # the finger's base frame in the hand
@@ -14,10 +12,12 @@
 ``mount`` places a finger's base frame (the finger frame of the manifest) in
 the hand file ``<design>.xml``: ``pos_mm`` its origin, ``rpy_deg`` roll, pitch
 and yaw about the hand's fixed x, y and z axes, applied in that order
-(``R = Rz(yaw) Ry(pitch) Rx(roll)``). A finger without a mount stands beside
-the previous one along z (:func:`mount_of`). Gravity is one vector in the
-hand's frame; each finger's own file gets it in that finger's base frame,
-``R^T g``, so both files simulate the same thing.
+(``R = Rz(yaw) Ry(pitch) Rx(roll)``, :func:`rpy_rotation`). A finger without a
+mount stands beside the previous one along z (:func:`mount_of`). Gravity is
+the design's one ``loads.gravity`` (:mod:`.loads`), given in each finger's base
+frame: the hand's file holds ``R g``, the same for every finger, and each
+finger's own file ``g``, so both files simulate the same thing; off when the
+loads have none.
 
 MuJoCo's XML reader (tinyxml2) refuses elements nested 500 deep (measured
 with mujoco 4.0.1: 495 nested bodies load, 497 do not), and each flexure
@@ -29,8 +29,11 @@ modules); one given too many is refused.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
 
 from ..errors import DesignError
 
@@ -40,8 +43,6 @@ from ..errors import DesignError
 MAX_BODY_DEPTH = 490
 #: hinges per flexure; far beyond where the error stops mattering (0.0019 rad at 8)
 MAX_HINGES = 64
-#: largest gravity component, m/s²
-MAX_GRAVITY_M_PER_S2 = 1000.0
 #: largest mount offset, mm
 MAX_MOUNT_MM = 10_000.0
 #: hinges per flexure when the design does not say
@@ -52,10 +53,9 @@ MOUNT_GAP_MM = 5.0
 
 @dataclass(frozen=True)
 class SimulationSpec:
-    """How the MJCF files model the fingers."""
+    """How the MJCF files model the fingers (gravity: the design's ``loads.gravity``)."""
 
     hinges_per_flexure: int | None = None  # None: DEFAULT_HINGES, fewer where too deep (hinges_for)
-    gravity_m_per_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)  # in the hand's frame
 
 
 @dataclass(frozen=True)
@@ -79,16 +79,15 @@ def parse_simulation(raw: Any) -> SimulationSpec:
     """The ``simulation`` mapping (every key optional)."""
     from .fields import count, mapping
 
-    raw = mapping(raw, "simulation", ("hinges_per_flexure", "gravity_m_per_s2"))
-    defaults = SimulationSpec()
+    if isinstance(raw, dict) and "gravity_m_per_s2" in raw:
+        raise DesignError("simulation.gravity_m_per_s2", (
+            "moved to loads.gravity (a direction in the finger's base frame and a magnitude, "
+            "e.g. loads: {gravity: {direction: -y}}), which the statics and the MuJoCo files share"))
+    raw = mapping(raw, "simulation", ("hinges_per_flexure",))
     hinges = raw.get("hinges_per_flexure")
     if hinges is not None:
         hinges = count(hinges, "simulation.hinges_per_flexure", 1, MAX_HINGES, "hinges")
-    gravity = defaults.gravity_m_per_s2
-    if "gravity_m_per_s2" in raw:
-        gravity = _vector(raw["gravity_m_per_s2"], "simulation.gravity_m_per_s2",
-                          MAX_GRAVITY_M_PER_S2, " m/s²")
-    return SimulationSpec(hinges_per_flexure=hinges, gravity_m_per_s2=gravity)
+    return SimulationSpec(hinges_per_flexure=hinges)
 
 
 def parse_mount(raw: Any, where: str) -> MountSpec | None:
@@ -123,6 +122,15 @@ def check_nesting(fingers, simulation: SimulationSpec) -> None:
                 f"{finger.name} has {finger.n_joints} modules: with {simulation.hinges_per_flexure} "
                 f"hinges per flexure its MuJoCo file nests {depth} bodies, more than the "
                 f"{MAX_BODY_DEPTH} MuJoCo's XML reader takes"))
+
+
+def rpy_rotation(rpy_deg) -> np.ndarray:
+    """``Rz(yaw) Ry(pitch) Rx(roll)``: roll, pitch, yaw about the fixed x, y, z axes."""
+    r, p, y = np.radians(np.asarray(rpy_deg, dtype=float))
+    rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
+    ry = np.array([[math.cos(p), 0, math.sin(p)], [0, 1, 0], [-math.sin(p), 0, math.cos(p)]])
+    rz = np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
+    return rz @ ry @ rx
 
 
 def mount_of(fingers, index: int) -> MountSpec:

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -41,6 +42,9 @@ from ..enums import TendonModel
 from ..errors import SolveError
 from ..units import TOLERANCES
 from .tendon import routed_delta_length_mm, routed_jacobian_mm, routed_jacobian_slope_mm
+
+if TYPE_CHECKING:
+    from .gravity import Gravity
 
 # Taylor coefficients of c'(q) / l: odd powers of q for x, even powers for y.
 _DX_COEFFS = (-1.0 / 3.0, 1.0 / 30.0, -1.0 / 840.0, 1.0 / 45360.0, -1.0 / 3991680.0)
@@ -133,6 +137,7 @@ class Chain:
     touch_angle_rad: np.ndarray | None = None  # (n,) where links i - 1 and i first touch
     friction_mu: float = 0.0  # capstan friction of the tendon in its channels (:mod:`.friction`)
     crossing_turn_rad: np.ndarray | None = None  # (n,) link j's channel turning if it crosses
+    gravity: "Gravity | None" = None  # the finger's own weight (:mod:`.gravity`); None: weightless
 
     def __post_init__(self) -> None:
         n = np.asarray(self.flexure_length_mm).size

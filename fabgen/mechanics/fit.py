@@ -24,6 +24,11 @@ record, :class:`Candidate` (RMS, parameters, routing):
    :func:`_result`: its motion, eq. (9) along it, the material's window of scales
    (Remark 1) and what the path determines.
 
+With the finger's weight (``chain.gravity``) the steps after the relaxed search fit the
+physical finger, in the gauge (:class:`.fitmodel.FitModel`), and the result's scale is
+the fit's own: the weight does not scale with the tendon force (Remark 1 no longer
+holds), so its window of scales is the one factor the fit found.
+
 The bounds (:class:`.fitmodel.FitModel`): with ``max_force_n`` (``scale:
 fixed-force``) every joint's own material range at that force, so that the
 scale step never refuses a design the fit returns when a feasible one exists;
@@ -54,6 +59,7 @@ no single ratio is pinned to 1 %; only a few combinations of them are
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -240,7 +246,7 @@ def _global_routing(model: FitModel, starts, total_turn: float, sides0: np.ndarr
                     free: np.ndarray, seed: int):
     """Step 2: the global search of :mod:`.routing`. Returns the best candidate, the best with
     another routing (or None) and the number of routings refined."""
-    relaxed = relaxed_minima(model, sides0, free, starts[:2], total_turn, seed)
+    relaxed = relaxed_minima(model.weightless(), sides0, free, starts[:2], total_turn, seed)
     routings, routing_starts = candidates(model, relaxed, free)
     refined = refine(model, routings, routing_starts)
     found = [Candidate(float(rms), x, tuple(Side(int(v)) for v in routing))
@@ -298,8 +304,13 @@ def _result(model: FitModel, best: Candidate, sides0: np.ndarray, k_range, warn_
     target, sides = model.target, np.array(best.sides, dtype=float)
     k_fit = model.stiffness_of(best.parameters)
     log_k = np.log(k_fit)
-    q, tip, heading, dtip = model.forward(log_k, sides)
+    alpha = float(model.force_factor(best.parameters))
+    q, tip, heading, dtip = model.forward(log_k, sides, alpha)
     tracking = target.errors(tip, q, heading)
+    window = material_window(k_fit, float(target.force_n[-1]), *k_range)
+    if model.weighted:  # the weight fixes the scale: the fit's own (module docstring)
+        window = dataclasses.replace(window, lowest=np.full(model.n, alpha),
+                                     highest=np.full(model.n, alpha))
     jac = dtip.reshape(2 * target.samples, model.n) / np.sqrt(target.samples)  # RMS over samples
     sensitivity_mm = np.linalg.norm(jac, axis=0)
     identifiability_mm = _identifiability(jac)
@@ -307,7 +318,7 @@ def _result(model: FitModel, best: Candidate, sides0: np.ndarray, k_range, warn_
     return FitResult(
         sides=best.sides,
         fitted_nmm_per_rad=k_fit,
-        window=material_window(k_fit, float(target.force_n[-1]), *k_range),
+        window=window,
         design=stiffness_along(model.chain, q, target.force_n, best.sides, k_fit),
         tracking=tracking,
         sensitivity=sensitivity_mm / np.max(sensitivity_mm),

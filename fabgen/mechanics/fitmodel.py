@@ -31,6 +31,19 @@ Parametrisations:
   material range at that force: every design the fit can return is one the
   scale step accepts.
 
+With the finger's weight (``chain.gravity``, :mod:`.gravity`) the motion depends on
+the absolute scale (the weight does not scale with the tendon force): the gauge
+parameters then give the physical finger, stiffness ``K = 1 / w`` at the tendon
+forces ``alpha f``, solved with every joint at once (:mod:`.weighted`), and the
+derivatives use the whole matrix ``A`` of the equilibrium::
+
+    du / dw = A^-1 diag(K u),    du / d alpha = A^-1 (F T / (alpha K))
+
+(``Psi_i = u_i - w_i (alpha f_i T_i + s_i Q_i)``, ``F`` the physical tensions). The
+signed compliance has no absolute scale: its relaxed search (:mod:`.routing`) runs
+weightless (:meth:`FitModel.weightless`), and the refinement, the polish and the
+quantisation, in the gauge, carry the weight.
+
 All are bounded so that every joint stays stable (``k > 2 f dJ/dq``) and inside
 the statics' range (:func:`stiffness_floor`) at the largest force.
 Every evaluation takes a batch of designs (leading dimensions) as well as one.
@@ -87,16 +100,25 @@ class Motion:
     margin: np.ndarray | None  # (..., S, n): the diagonal of A
     tension_n: np.ndarray | None  # (..., S, n)
     sigma: float
+    coupling: np.ndarray | None = None  # (..., S, n, n): A of a finger with weight
+    sides: np.ndarray | None = None  # (..., 1, n) with weight: q = s u, u of either sign
 
     def dq(self, rhs: np.ndarray) -> np.ndarray:
         """``s ⊙ A^-1 rhs`` (..., S, n, m): joint-angle derivatives for equilibrium sources ``rhs``."""
+        if self.coupling is not None:
+            return self.sides[..., None] * np.linalg.solve(self.coupling, rhs)
         u = np.abs(self.angle_rad)
         s = np.where(self.angle_rad < 0, -1.0, 1.0)
         return s[..., None] * solve_lower(self.margin, u, self.sigma, rhs)
 
+    @property
+    def bend_rad(self) -> np.ndarray:
+        """``u = s q`` (..., S, n)."""
+        return np.abs(self.angle_rad) if self.sides is None else self.sides * self.angle_rad
+
     def dq_dlogk(self) -> np.ndarray:
         """``d q / d log k`` (..., S, n, n)."""
-        u = np.abs(self.angle_rad)
+        u = self.bend_rad
         return -self.dq(u[..., :, None] * np.eye(u.shape[-1]))
 
     def chained(self, dq: np.ndarray):
@@ -107,7 +129,7 @@ class Motion:
         """``d tip / d log k`` (..., S, 2, n) and ``d heading / d log k`` (..., S, n).
 
         Without friction ``dq / d log k`` is diagonal, ``-q / margin``: no matrix is formed."""
-        if self.sigma == 0.0:
+        if self.sigma == 0.0 and self.coupling is None:
             diagonal = -self.angle_rad / self.margin
             return self.dtip_dq * diagonal[..., None, :], diagonal
         return self.chained(self.dq_dlogk())
@@ -176,6 +198,18 @@ class FitModel:
     def with_target(self, target: FingertipTarget) -> "FitModel":
         return FitModel(self.chain, target, self.log_lo, self.log_hi, self.k_floor, self.fixed_a)
 
+    @property
+    def weighted(self) -> bool:
+        """The finger has weight in its bending plane: the scale matters (module docstring)."""
+        return self.chain.gravity is not None and self.chain.gravity.in_plane != 0
+
+    def weightless(self) -> "FitModel":
+        """The same fit without the finger's weight (the relaxed routing search)."""
+        if self.chain.gravity is None:
+            return self
+        return FitModel(self.chain.replaced(gravity=None), self.target, self.log_lo, self.log_hi,
+                        self.k_floor, self.fixed_a)
+
     def gauge_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         w_lo, w_hi = np.exp(-self.log_hi), np.exp(-self.log_lo)
         if self.absolute:
@@ -206,9 +240,12 @@ class FitModel:
         w = np.exp(-(log_k + log_a[..., None]))
         return w if self.absolute else np.concatenate([w, np.exp(log_a)[..., None]], axis=-1)
 
-    def motion(self, k, sides, jacobian: bool = True) -> Motion:
-        """Forward statics (flexing) of designs ``k`` (..., n) at the target's forces."""
-        eq = equilibrium(self.chain, k, sides, self.target.force_n, Branch.FLEXING)
+    def motion(self, k, sides, jacobian: bool = True, force_factor=None) -> Motion:
+        """Forward statics (flexing) of designs ``k`` (..., n) at the target's forces (times
+        ``force_factor`` (...,) when given: the physical finger of a weighted fit)."""
+        force = self.target.force_n if force_factor is None else (
+            np.asarray(force_factor, dtype=float)[..., None] * self.target.force_n)
+        eq = equilibrium(self.chain, k, sides, force, Branch.FLEXING)
         ok = np.all(eq.ok, axis=(-2, -1))
         q = np.where(eq.ok, eq.angle_rad, 0.0)
         flat = q.reshape(-1, self.n)
@@ -217,13 +254,21 @@ class FitModel:
             return Motion(ok, q, tip.reshape(q.shape[:-1] + (2,)), heading.reshape(q.shape[:-1]),
                           None, None, None, eq.sigma)
         tip, dtip, heading = self.chain.tip_jacobian_mm(flat)
+        coupling = None if eq.coupling is None else np.where(
+            ok[..., None, None, None], eq.coupling, np.eye(self.n))
+        side = None if eq.coupling is None else np.sign(np.broadcast_to(
+            np.asarray(sides, dtype=float), np.shape(k)))[..., None, :]
         return Motion(ok, q, tip.reshape(q.shape[:-1] + (2,)), heading.reshape(q.shape[:-1]),
                       dtip.reshape(q.shape[:-1] + (2, self.n)), np.where(eq.ok, eq.margin, 1.0),
-                      np.where(eq.ok, eq.tension_n, 0.0), eq.sigma)
+                      np.where(eq.ok, eq.tension_n, 0.0), eq.sigma, coupling, side)
 
-    def forward(self, log_k: np.ndarray, sides):
-        """Angles, tip, heading and ``d tip / d log k`` (samples × 2 × joints) of one design."""
-        m = self.motion(np.exp(log_k), sides)
+    def forward(self, log_k: np.ndarray, sides, force_factor: float = 1.0):
+        """Angles, tip, heading and ``d tip / d log k`` (samples × 2 × joints) of one design
+        (with weight: the physical finger, stiffness and forces times ``force_factor``)."""
+        if self.weighted:
+            m = self.motion(np.exp(log_k) * force_factor, sides, force_factor=force_factor)
+        else:
+            m = self.motion(np.exp(log_k), sides)
         if not np.all(m.ok):
             raise SolveError("", "the design has no equilibrium at a target force")
         return m.angle_rad, m.tip_mm, m.heading_rad, m.by_logk()[0]
@@ -251,6 +296,8 @@ class FitModel:
         fixed, and which designs have an equilibrium (the others' rows are not meaningful)."""
         x = np.asarray(x, dtype=float)
         s = np.broadcast_to(np.asarray(sides, dtype=float), x.shape[:-1] + (self.n,))
+        if self.weighted:
+            return self._weighted_gauge(s, x, jacobian)
         w, alpha = x[..., :self.n], self.force_factor(x)[..., None]
         r, jac, ok = self.by_compliance(s * w * alpha, s, jacobian)
         if not jacobian:
@@ -259,6 +306,23 @@ class FitModel:
         if not self.absolute:
             jw = np.concatenate([jw, np.einsum("...rn,...n->...r", jac, s * w)[..., None]], axis=-1)
         return r, jw, ok
+
+    def _weighted_gauge(self, s, x: np.ndarray, jacobian: bool):
+        """:meth:`gauge_batch` of a finger with weight: the physical finger (module docstring)."""
+        w, alpha = x[..., :self.n], self.force_factor(x)
+        m = self.motion(1.0 / w, s, jacobian, force_factor=alpha)
+        if not jacobian:
+            return self.target.residual(m.tip_mm, m.heading_rad)[0], None, m.ok
+        stiffness = (1.0 / w)[..., None, :]
+        u = m.bend_rad
+        source = (stiffness * u)[..., :, None] * np.eye(self.n)
+        t = jacobian_mm(u, self.chain.flexure_length_mm, self.chain.offset_mm, self.chain.model)
+        if not self.absolute:
+            by_alpha = m.tension_n * t / (alpha[..., None, None] * stiffness)
+            source = np.concatenate([source, by_alpha[..., None]], axis=-1)
+        dtip, dphi = m.chained(m.dq(source))
+        r, jac = self.target.residual(m.tip_mm, m.heading_rad, dtip, dphi)
+        return r, jac, m.ok
 
     def gauge(self, sides, x: np.ndarray, jacobian: bool = True):
         """Residual (and Jacobian) of one design in the gauge parameters; (None, None) where a

@@ -7,6 +7,11 @@ window of scale factors (:func:`material_window`); the scale is then fixed
 either by the actuator's force (``fixed-force``) or by the material
 (``fit-material``: the stiffest joint at the top of the material's range, as
 the paper does), :meth:`ScaleWindow.scaling`.
+
+With the finger's weight the motion is no longer homogeneous: the weight's
+share of the stiffness (``offset``, :mod:`.stiffness`) does not scale, and the
+stiffness at a factor ``alpha`` is ``alpha k + offset``; the window is the
+factors that keep that inside the material's range.
 """
 
 from __future__ import annotations
@@ -48,15 +53,19 @@ class ScaleWindow:
 
     relative_nmm_per_rad: np.ndarray
     reference_max_force_n: float  # the force the relative vector was designed for
-    lowest: np.ndarray  # per joint: the smallest admissible factor, k_min / k
-    highest: np.ndarray  # per joint: the largest, k_max / k
+    lowest: np.ndarray  # per joint: the smallest admissible factor, (k_min - offset) / k
+    highest: np.ndarray  # per joint: the largest, (k_max - offset) / k
+    offset_nmm_per_rad: np.ndarray | None = None  # the weight's share, which does not scale
 
     @property
     def factor_range(self) -> tuple[float, float]:
         return float(self.lowest.max()), float(self.highest.min())
 
     def scaled(self, factor: float) -> Scaling:
-        return Scaling(factor=factor, stiffness_nmm_per_rad=factor * self.relative_nmm_per_rad,
+        stiffness = factor * self.relative_nmm_per_rad
+        if self.offset_nmm_per_rad is not None:
+            stiffness = stiffness + self.offset_nmm_per_rad
+        return Scaling(factor=factor, stiffness_nmm_per_rad=stiffness,
                        max_force_n=factor * self.reference_max_force_n)
 
     def scaling(self, mode: ScaleMode | str, max_force_n: float | None = None) -> Scaling:
@@ -93,16 +102,21 @@ def material_window(
     reference_max_force_n: float,
     min_nmm_per_rad,
     max_nmm_per_rad,
+    offset_nmm_per_rad=None,
 ) -> ScaleWindow:
     """The window of scale factors for a stiffness vector designed at ``reference_max_force_n``.
 
     ``min_nmm_per_rad`` and ``max_nmm_per_rad`` are the material's range, per
-    joint or one for all. Raises :class:`SolveError` when no factor keeps
+    joint or one for all; ``offset_nmm_per_rad`` the weight's share, which does not
+    scale (None: a weightless finger). Raises :class:`SolveError` when no factor keeps
     every joint in range: the ratios span more than the material does.
     """
     k = np.asarray(relative_nmm_per_rad, dtype=float)
     k_lo = np.broadcast_to(np.asarray(min_nmm_per_rad, dtype=float), k.shape)
     k_hi = np.broadcast_to(np.asarray(max_nmm_per_rad, dtype=float), k.shape)
+    if offset_nmm_per_rad is not None:
+        return _weighted_window(k, float(reference_max_force_n), k_lo, k_hi,
+                                np.asarray(offset_nmm_per_rad, dtype=float))
     window = ScaleWindow(relative_nmm_per_rad=k, reference_max_force_n=float(reference_max_force_n),
                          lowest=k_lo / k, highest=k_hi / k)
     factor_lo, factor_hi = window.factor_range
@@ -114,3 +128,20 @@ def material_window(
             f"({k_lo[weak]:.4g} to {k_hi[stiff]:.4g} N·mm/rad)"))
     return window
 
+
+
+def _weighted_window(k, reference_max_force_n, k_lo, k_hi, offset) -> ScaleWindow:
+    """:func:`material_window` of a finger with weight: ``alpha k + offset`` in the range."""
+    window = ScaleWindow(relative_nmm_per_rad=k, reference_max_force_n=reference_max_force_n,
+                         lowest=(k_lo - offset) / k, highest=(k_hi - offset) / k,
+                         offset_nmm_per_rad=offset)
+    factor_lo, factor_hi = window.factor_range
+    if factor_hi <= 0 or factor_lo > factor_hi * (1 + 1e-12):
+        weak, stiff = int(np.argmax(window.lowest)), int(np.argmin(window.highest))
+        raise SolveError("", (
+            f"with the finger's weight no tendon force keeps every joint inside the material's "
+            f"range: joint {weak + 1} needs a factor of at least {window.lowest[weak]:.3g}, joint "
+            f"{stiff + 1} allows at most {window.highest[stiff]:.3g} (the weight's share of their "
+            f"stiffness, dQ/dq = {offset[weak]:.3g} and {offset[stiff]:.3g} N·mm/rad, does not "
+            "scale with the tendon force)"))
+    return window

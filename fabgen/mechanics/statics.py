@@ -65,6 +65,8 @@ class Equilibrium:
     margin: np.ndarray  # (..., S, n): 1 - (f_i / k_i)(T' + sigma T / 2), the diagonal of A
     status: np.ndarray  # (..., S, n) int: OK, PAST_RADIUS, ...
     sigma: float  # -mu flexing, +mu extending
+    coupling: np.ndarray | None = None  # (..., S, n, n): the whole derivative A when the finger
+    # has weight (:mod:`.weighted`); None: A is lower triangular (:mod:`.friction`)
 
     @property
     def ok(self) -> np.ndarray:
@@ -175,11 +177,28 @@ def equilibrium(chain: Chain, stiffness_nmm_per_rad, sides, force_n,
             tension[..., i] = pull * np.exp(0.5 * sigma * u[..., i])
             wrapped = wrapped + u[..., i]
     status = np.where(status == -1, kind, status)
-    bad = status != OK
+    coupling = None
+    if chain.gravity is not None and chain.gravity.in_plane != 0:
+        u, margin, status, tension, coupling = _weighted(chain, kk, s, f, u, status, sigma)
+    bad = np.any(status != OK, axis=-1, keepdims=True) if coupling is not None else status != OK
     nan = np.where(bad, np.nan, 1.0)
     return Equilibrium(angle_rad=np.sign(s)[..., None, :] * u * nan,
                        tension_n=np.broadcast_to(tension, u.shape) * nan, margin=margin * nan,
-                       status=status, sigma=sigma)
+                       status=status, sigma=sigma, coupling=coupling)
+
+
+def _weighted(chain: Chain, kk, s, f, u, status, sigma):
+    """The finger with weight: every joint at once from the weightless pose (:mod:`.weighted`);
+    the whole pose fails where one joint does."""
+    from .weighted import coupled_equilibrium
+
+    n = chain.n_joints
+    before = (chain.turning_before_rad(s) if s.ndim == 1 else np.stack(
+        [chain.turning_before_rad(row) for row in s.reshape(-1, n)]).reshape(s.shape)[..., None, :])
+    sig = np.asarray(sigma, dtype=float)
+    sig = sig[..., None] if sig.ndim else sig
+    start = np.where(status == OK, u, np.nan)
+    return coupled_equilibrium(chain, kk, np.sign(s)[..., None, :], f[..., 0], start, sig, before)
 
 
 _REASONS = {

@@ -24,6 +24,12 @@ not move (``|dq| < TOLERANCES.still_joint_rad``) are left out for that joint.
 The design value per joint is the mean over samples; Remark 2's spread is the
 min, max and coefficient of variation of the per-sample values.
 
+With the finger's weight (:mod:`.gravity`) the equilibrium is ``k_i q_i = f_i J_i(q_i)
++ Q_i(q)``: both forms gain ``dQ_ik / dq_ik`` (``Q`` along the target, in absolute
+units). It does not scale with the tendon force, so it is kept apart, as
+``offset_nmm_per_rad``: the stiffness at a scale ``alpha`` (Remark 1) is then
+``alpha k + offset`` (:func:`.scale.material_window`).
+
 Routing, Remark 3: computed with straight routing, a joint whose mean stiffness
 is negative is turned the other way by switched routing, ``J(q) = -T(-q)``, and
 designed with that Jacobian, which makes its stiffness positive. A design asks
@@ -66,6 +72,18 @@ class StiffnessDesign:
     per_sample_nmm_per_rad: np.ndarray  # consistent, (N-1) × n, NaN where left out
     per_sample_eq9_nmm_per_rad: np.ndarray
     spread: tuple[JointSpread, ...]
+    offset_nmm_per_rad: np.ndarray | None = None  # the weight's share, dQ/dq (mean), absolute
+    per_sample_offset_nmm_per_rad: np.ndarray | None = None  # (N-1) × n, NaN where left out
+
+    def offset(self) -> np.ndarray:
+        """The weight's share of the stiffness per joint (zeros for a weightless finger)."""
+        n = len(self.sides)
+        return np.zeros(n) if self.offset_nmm_per_rad is None else self.offset_nmm_per_rad
+
+    def per_sample_offset(self) -> np.ndarray:
+        if self.per_sample_offset_nmm_per_rad is None:
+            return np.zeros_like(self.per_sample_nmm_per_rad)
+        return self.per_sample_offset_nmm_per_rad
 
     @property
     def routing(self) -> tuple[str, ...]:
@@ -89,6 +107,20 @@ def per_sample_stiffness(
     jac_k = chain.tendon_jacobian_mm(q[1:], sides)
     eq9 = np.where(moving, jac_k * df / safe_dq, np.nan)
     return consistent, eq9
+
+
+def weight_stiffness(chain: Chain, angle_rad: np.ndarray) -> np.ndarray | None:
+    """Per sample, the weight's share ``dQ_i / dq_i`` along the motion, (N-1) × n, NaN where a
+    joint is still; None for a weightless finger (:mod:`.gravity`)."""
+    if chain.gravity is None or chain.gravity.in_plane == 0:
+        return None
+    from .gravity import generalised_force
+
+    q = np.asarray(angle_rad, dtype=float)
+    force, _ = generalised_force(chain, chain.gravity, q, hessian=False)
+    dq = np.diff(q, axis=0)
+    moving = np.abs(dq) >= TOLERANCES.still_joint_rad
+    return np.where(moving, np.diff(force, axis=0) / np.where(moving, dq, 1.0), np.nan)
 
 
 def _spread(values: np.ndarray) -> tuple[JointSpread, ...]:
@@ -120,6 +152,7 @@ def stiffness_along(
     consistent, eq9 = per_sample_stiffness(chain, angle_rad, force_n, np.array(sides))
     designed = (np.nanmean(consistent, axis=0) if stiffness_nmm_per_rad is None
                 else np.array(stiffness_nmm_per_rad, dtype=float))
+    weight = weight_stiffness(chain, angle_rad)
     return StiffnessDesign(
         sides=sides,
         stiffness_nmm_per_rad=designed,
@@ -127,6 +160,8 @@ def stiffness_along(
         per_sample_nmm_per_rad=consistent,
         per_sample_eq9_nmm_per_rad=eq9,
         spread=_spread(consistent),
+        offset_nmm_per_rad=None if weight is None else np.nanmean(weight, axis=0),
+        per_sample_offset_nmm_per_rad=weight,
     )
 
 

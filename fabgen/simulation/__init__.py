@@ -45,28 +45,33 @@ def _model(name: str, comments, gravity, fingers) -> MjcfModel:
                      coupling_solref=COUPLING_SOLREF, coupling_solimp=COUPLING_SOLIMP)
 
 
-def finger_mjcf(manifest: FingerManifest, simulation, mount) -> bytes:
+def finger_mjcf(manifest: FingerManifest, simulation, mount, gravity_m_per_s2=(0.0, 0.0, 0.0)) -> bytes:
     """``<finger>.xml``: the finger alone, its base frame the world's (meshes in ``parts/``).
 
-    Gravity (``simulation.gravity_m_per_s2``, in the hand's frame) is turned into
-    the finger's base frame through its ``mount``.
+    ``gravity_m_per_s2``: the finger's ``loads.gravity`` in its base frame (off by default).
     """
-    rotation = rpy_rotation(mount.rpy_deg)
-    gravity = rotation.T @ np.asarray(simulation.gravity_m_per_s2, dtype=float)
+    del mount  # the finger's own file is in its base frame
     parts = finger_model(manifest, hinges_for(manifest.modules, simulation), "")
     title = f"fabgen: finger {manifest.finger} for MuJoCo"
-    return export_mjcf(_model(manifest.finger, _comments(title, [manifest], simulation), gravity,
-                              [parts]))
+    return export_mjcf(_model(manifest.finger, _comments(title, [manifest], simulation),
+                              np.asarray(gravity_m_per_s2, dtype=float), [parts]))
 
 
-def hand_mjcf(name: str, manifests, simulation, mounts) -> bytes:
-    """``<design>.xml``: every finger, each base fixed at its ``mount`` (meshes in ``<finger>/parts/``)."""
+def hand_mjcf(name: str, manifests, simulation, mounts, gravity_m_per_s2=(0.0, 0.0, 0.0)) -> bytes:
+    """``<design>.xml``: every finger, each base fixed at its ``mount`` (meshes in ``<finger>/parts/``);
+    ``gravity_m_per_s2`` in the hand's frame (every finger's ``R g``: one vector,
+    :func:`fabgen.design.loads.check_one_gravity`)."""
     parts = [finger_model(m, hinges_for(m.modules, simulation), f"{m.finger}/", mount.pos_mm,
                           rotation_quat(rpy_rotation(mount.rpy_deg)))
              for m, mount in zip(manifests, mounts)]
     title = f"fabgen: hand {name} for MuJoCo ({len(manifests)} finger(s))"
     return export_mjcf(_model(name, _comments(title, manifests, simulation),
-                              simulation.gravity_m_per_s2, parts))
+                              np.asarray(gravity_m_per_s2, dtype=float), parts))
+
+
+def _gravity(finger) -> np.ndarray:
+    g = finger.loads.gravity
+    return np.zeros(3) if g is None else np.asarray(g.acceleration_m_per_s2, dtype=float)
 
 
 def simulation_files(design, manifests) -> dict[str, bytes]:
@@ -74,9 +79,10 @@ def simulation_files(design, manifests) -> dict[str, bytes]:
     from ..design import mount_of
 
     mounts = [mount_of(design.fingers, i) for i in range(len(design.fingers))]
-    files = {f"{m.finger}/{m.finger}.xml": finger_mjcf(m, design.simulation, mount)
-             for m, mount in zip(manifests, mounts)}
-    files[f"{design.name}.xml"] = hand_mjcf(design.name, manifests, design.simulation, mounts)
+    files = {f"{m.finger}/{m.finger}.xml": finger_mjcf(m, design.simulation, mount, _gravity(f))
+             for m, mount, f in zip(manifests, mounts, design.fingers)}
+    hand = rpy_rotation(mounts[0].rpy_deg) @ _gravity(design.fingers[0])
+    files[f"{design.name}.xml"] = hand_mjcf(design.name, manifests, design.simulation, mounts, hand)
     return files
 
 

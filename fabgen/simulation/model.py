@@ -71,6 +71,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..design.simulation import rpy_rotation  # noqa: F401 - the mount's rotation, used here
 from ..export.mjcf import (IDENTITY, Body, Coupling, Geom, GeomClass, Hinge, Mesh, Motor, Site,
                            Tendon)
 
@@ -115,15 +116,6 @@ def rotation_quat(rotation: np.ndarray) -> tuple[float, float, float, float]:
     q = np.array(q) * (1 if q[0] >= 0 else -1)
     q = q / np.linalg.norm(q)
     return tuple(0.0 if abs(x) < 1e-15 else float(x) for x in q)
-
-
-def rpy_rotation(rpy_deg) -> np.ndarray:
-    """``Rz(yaw) Ry(pitch) Rx(roll)``: roll, pitch, yaw about the fixed x, y, z axes."""
-    r, p, y = np.radians(np.asarray(rpy_deg, dtype=float))
-    rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
-    ry = np.array([[math.cos(p), 0, math.sin(p)], [0, 1, 0], [-math.sin(p), 0, math.cos(p)]])
-    rz = np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
-    return rz @ ry @ rx
 
 
 def _mesh_geom(name: str, part, offset_x_mm: float) -> Geom:
