@@ -33,7 +33,7 @@ from .design import Design, FingerSpec, FingertipTrajectory, JointTrajectory, Li
 from .enums import Branch, DesignMethod, InfillMapping, ScaleMode
 from .errors import SolveError
 from .materials import (FlexureGeometry, InfillPlan, MaterialTable, plan_infill, scale_to_geometry,
-                        stiffness_range)
+                        stiffness_range, unknown_outputs)
 from .geometry.shapes import crossing_turning_rad
 from .materials.mapping import infill_lattice
 from .mechanics.chain import Chain, flexure_pose
@@ -128,6 +128,8 @@ class FingerSolution:
     def warnings(self) -> tuple[str, ...]:
         """What the user should know although the design went through."""
         out = [] if self.fit is None else [w for w in (self.fit.warning, self.fit.routing_warning) if w]
+        unknown = unknown_outputs(self.tables[0])  # a calibrated table: no E, lateral, torsional
+        out += [unknown] if unknown else []
         length = self.chain.length_mm
         if self.method == DesignMethod.PAPER \
                 and self.designed.rms_error_mm > WARN_RMS_FRACTION_OF_LENGTH * length:

@@ -28,9 +28,12 @@ ALLOWED = {
     "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest",
                              "masses"},
     "tolerance": LEAVES | {"design", "materials", "mechanics", "geometry", "solution", "manifest"},
+    # the calibration stage builds its coupons' plates with fabrication's own print_files
+    "calibration": LEAVES | {"calibration", "design", "materials", "mechanics", "solution", "fabrication",
+                             "geometry", "export", "manifest"},
     "simulation": LEAVES | {"simulation", "design", "mechanics", "export", "manifest"},  # MuJoCo
     "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
-                          "manifest", "simulation", "tolerance", "masses"},
+                          "manifest", "simulation", "calibration", "tolerance", "masses"},
     "sweep": LEAVES | {"sweep", "pipeline", "design"},  # runs builds on an engine, rows to a table
     "cli": LEAVES | {"pipeline", "sweep"},
     "__init__": LEAVES | {"design", "pipeline"},
@@ -43,7 +46,7 @@ ONLY_SUBMODULES = {("manifest", "geometry"): {"fabgen.geometry.shapes"},
 THIRD_PARTY_ONLY_IN = {"manifold3d": {"geometry"}, "typer": {"cli"}, "rich": {"cli"},
                        "yaml": {"design"}, "matplotlib": {"export"}, "trimesh": set(),
                        "scipy": {"mechanics"}, "mujoco": {"simulation"},
-                       "dask": {"sweep"}, "distributed": {"sweep"}}
+                       "dask": {"sweep"}, "distributed": {"sweep"}, "cv2": {"calibration"}}
 
 
 def layer(path: Path) -> str:

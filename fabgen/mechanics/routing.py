@@ -11,7 +11,9 @@ finds the nearest basin, not the best one. The search here:
    fitted at once in the *signed compliance* ``c_i = s_i / k_i`` of
    :class:`.fitmodel.FitModel`, bounded only by ``|c| <= 1 / k_floor``: a joint passes
    through rigid to the other routing, and the material's span is not yet imposed
-   (the relaxation: its minimum is no worse than any routing's). A batched projected
+   (the relaxation: its minimum is no worse than any routing's). With friction the
+   relaxation leaves out the crossing links' turning (it switches on where a sign
+   changes, a jump no gradient sees); the refinement has it. A batched projected
    Levenberg-Marquardt (:func:`.lsq.solve_batched`) on the target thinned to
    :data:`SEARCH_SAMPLES` samples, :data:`RELAXED_ITERATIONS` iterations at most; a
    start :data:`GIVE_UP_FACTOR` times worse (RMS) than the best so far (or than
@@ -29,11 +31,13 @@ finds the nearest basin, not the best one. The search here:
 Checked against an exhaustive search of every routing from several starts each
 (``tests/test_routing.py``: 20 generated targets, 4 to 8 joints). Scaling: the cost
 is that of the starts and candidates, not of the ``2**m`` routings of ``m`` free
-joints: each batched evaluation costs about 25 µs per start on a 7-joint finger at
-15 samples (``bench/bench_fit.py``), and the starts grow linearly with the joints
-(:func:`start_count`), so a 30-joint finger costs about 15 times a 7-joint one per
-iteration. What grows with ``m`` is the chance that some routing's basin is reached
-by no start: above 8 joints the search is no longer checked against an exhaustive one.
+joints: one batched evaluation of the 56 starts of a 7-joint finger at 15 samples costs
+3.2 ms of CPU (``lsq.solve_batched``), the starts grow linearly with the joints
+(:func:`start_count`) and the refined routings not at all. Measured
+(``bench/bench_fit.py``, exact targets): 0.49 s at 10 joints, 1.4 s at 12, 2.4 s at 16,
+1.3 s at 20. What grows with ``m`` is the chance that the best routing's basin is
+reached by no start: at 20 joints the search missed an exact design by 0.12 mm, and
+above 8 joints it is no longer checked against an exhaustive search.
 """
 
 from __future__ import annotations
@@ -56,7 +60,7 @@ RELAXED_ITERATIONS = 80
 GIVE_UP_AFTER, GIVE_UP_FACTOR, GIVE_UP_FLOOR_MM = 10, 4.0, 0.02
 #: routings refined, starts per routing, refinement iterations; a refined start is dropped as
 #: a relaxed one is, but only after REFINE_GIVE_UP_AFTER iterations (it starts at the bounds)
-CANDIDATES, REFINE_STARTS, REFINE_ITERATIONS, REFINE_GIVE_UP_AFTER = 8, 4, 100, 25
+CANDIDATES, REFINE_STARTS, REFINE_ITERATIONS, REFINE_GIVE_UP_AFTER = 6, 4, 80, 25
 #: the refinement stops a fit whose cost fell by less than this fraction over 10 iterations
 STALL_DECREASE = 1e-4
 #: relaxed minima closer than this in every log-compliance are one basin
@@ -127,6 +131,8 @@ def relaxed_minima(model: FitModel, sides0: np.ndarray, free: np.ndarray, starts
     :data:`TURN_RANGE` times ``total_turn_rad`` (what the inverse kinematics bends it by).
     """
     thin = model.with_target(model.target.subsampled(SEARCH_SAMPLES))
+    thin = FitModel(thin.chain.replaced(crossing_turn_rad=np.zeros(model.n)), thin.target,
+                    thin.log_lo, thin.log_hi, thin.k_floor, thin.fixed_a)  # continuous in c
     n, rng = model.n, np.random.default_rng(seed)
     lower, upper = thin.compliance_bounds(sides0, free)
     rows = [sides0 * np.exp(-np.asarray(log_k, dtype=float)) for log_k in starts_log_k]
