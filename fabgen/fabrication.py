@@ -30,6 +30,7 @@ from .manifest import (FRAME, ActuationRecord, ChecksRecord, DesignMethodRecord,
                        PlateRef, PredictionRecord, PrinterRecord, StiffnessSpread, TableProvenance, TendonRecord,
                        ToleranceRecord,
                        frozen, manifest_json, read_manifest)
+from .loads import actuator_lines, loads_record
 from .masses import ORIENTATION, print_transform
 from .mechanics.tendon import routed_delta_length_mm
 from .solution import FingerSolution
@@ -140,6 +141,7 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
     finger = solution.finger
     plan = solution.infill
     act = finger.actuation
+    loads = loads_record(solution)
     return FingerManifest(
         design=DesignRecord(name=design.name, file=design.path.name, sha256=design.sha256,
                             target_file=finger.target.source, target_sha256=finger.target.sha256),
@@ -167,12 +169,13 @@ def finger_manifest(design: Design, solution: FingerSolution, parts: dict,
                               plain_rounding=_metrics(solution.rounded or solution.quantised),
                               extending=_metrics(solution.extending)),
         design_method=_method_record(solution),
-        assembly=ASSEMBLY,
+        assembly=ASSEMBLY + actuator_lines(loads),
         parts=tuple(_part_record(plan_, part, solution, printed) for plan_, part in parts.values()),
         plates=printed.plates,
         profiles=printed.profiles,
         warnings=tuple(solution.warnings),
         tolerance=tolerance,
+        loads=loads,
     )
 
 

@@ -110,6 +110,7 @@ class FingerSolution:
     # weighed; the statics carried them where the finger has weight (chain.gravity)
     weightless: Prediction | None = None  # with weight: the design that ignores it, printed, held so
     loads: FingerLoads | None = None  # weight moments, sag, grasp force, actuator (mechanics.loads)
+    gravity_note: str | None = None  # why the design under gravity fell back to the weightless one
 
     @property
     def stiffness_nmm_per_rad(self) -> np.ndarray:
@@ -143,6 +144,8 @@ class FingerSolution:
                 and self.printed.max_force_n > act.max_force_n:
             out.append(f"the scaled finger needs {self.printed.max_force_n:.3g} N, more than "
                        f"actuation.max_force_n = {act.max_force_n:g} N")
+        if self.gravity_note is not None:
+            out.append(self.gravity_note)
         if self.loads is not None:
             out += list(self.loads.warnings)
         if self.extending is not None and not self.extending.complete:
@@ -290,7 +293,7 @@ def solve_finger(design: Design, finger: FingerSpec, weigh=None) -> FingerSoluti
     def held(masses) -> Chain:
         return chain.replaced(gravity=Gravity(gravity.acceleration_m_per_s2, masses))
 
-    first = held(weights.masses)
+    first, base = held(weights.masses), weights
     weightless = _printed_prediction(first, solution)
     try:
         weighted = _solve_on(design, finger, first)
@@ -298,16 +301,42 @@ def solve_finger(design: Design, finger: FingerSpec, weigh=None) -> FingerSoluti
         final = held(weights.masses)
         with _within(finger.field):
             printed = _printed_prediction(final, weighted, strict=True)
-    except SolveError as error:  # say that the weight is why
-        where = error.field or finger.field
-        raise SolveError(where, f"held with gravity {_gravity_text(gravity)} (loads.gravity): "
-                                f"{error.reason}", error.joint) from None
+    except SolveError as error:  # no design under the weight: the weightless one, held so
+        reason = f"held with gravity {_gravity_text(gravity)} (loads.gravity): {error.reason}"
+        weighted, final, weights, printed = _weightless_held(solution, first, base, reason, error)
+    else:
+        if _rms(weightless) < printed.rms_error_mm:  # the fit under the weight did worse
+            weighted, final, weights, printed = _weightless_held(solution, first, base, (
+                f"held with gravity {_gravity_text(gravity)} (loads.gravity): the design with the "
+                f"weight misses it by {printed.rms_error_mm:.3g} mm RMS, the weightless design "
+                f"by less"), None)
     return _with_loads(dataclasses.replace(weighted, chain=final, quantised=printed,
                                extending=extending_branch(
                                    final, weighted.printed.stiffness_nmm_per_rad,
                                    weighted.stiffness.sides, _checked_target(finger, final),
                                    weighted.force_n),
                                weights=weights, weightless=weightless))
+
+
+def _rms(prediction: Prediction) -> float:
+    error = prediction.error_mm
+    return float(np.sqrt(np.mean(error**2))) if np.all(np.isfinite(error)) else float("inf")
+
+
+def _weightless_held(solution, chain, weights, reason: str, error: SolveError | None):
+    """The weightless design's printed finger held under the weight (``chain``), with a note why;
+    a :class:`SolveError` when it too leaves the model's range."""
+    field = solution.finger.field
+    try:
+        with _within(field):
+            printed = _printed_prediction(chain, solution, strict=True)
+    except SolveError as held_error:
+        raise SolveError((error.field if error else "") or field, (
+            f"{reason}; and the weightless design, held so: {held_error.reason}"),
+            error.joint if error else None) from None
+    note = (f"no design tracks the target {reason}; the parts are the weightless design's, whose "
+            f"printed finger held this way misses the target by {printed.rms_error_mm:.3g} mm RMS")
+    return dataclasses.replace(solution, gravity_note=note), chain, weights, printed
 
 
 def _with_loads(solution: FingerSolution) -> FingerSolution:

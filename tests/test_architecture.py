@@ -25,8 +25,9 @@ ALLOWED = {
     "drawing": LEAVES | {"mechanics", "export", "manifest"},
     "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
     "masses": LEAVES | {"geometry", "export", "mechanics"},  # every part's mass: mesh and fill
+    "loads": LEAVES | {"manifest", "mechanics"},  # the manifest's loads record
     "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest",
-                             "masses"},
+                             "masses", "loads"},
     "tolerance": LEAVES | {"design", "materials", "mechanics", "geometry", "solution", "manifest"},
     # the calibration stage builds its coupons' plates with fabrication's own print_files
     "calibration": LEAVES | {"calibration", "design", "materials", "mechanics", "solution", "fabrication",

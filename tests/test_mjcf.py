@@ -149,7 +149,7 @@ def test_pulled_from_rest_it_settles_where_the_forces_balance(built):
         assert np.ptp(stepped.qpos[addresses]) < 1e-4
 
 
-def test_links_sit_where_the_manifest_says_and_weigh_their_volume(built):
+def test_links_sit_where_the_manifest_says_and_weigh_what_they_print(built):
     folder, (manifest,) = built["second-synergy"]
     model, data = ms.load(folder / "sixth" / "sixth.xml")
     mujoco.mj_forward(model, data)
@@ -164,9 +164,34 @@ def test_links_sit_where_the_manifest_says_and_weigh_their_volume(built):
         assert np.allclose(world.max(axis=0), [x0 + s.length_mm, s.height_mm / 2, s.width_mm / 2],
                            atol=1e-4)
         x0 += s.length_mm + (manifest.flexure_parts[i].shape.length_mm if i < manifest.modules else 0)
+    # the printed parts' masses (manifest loads), below the solid mesh's (sparse infill)
+    assert math.isclose(float(np.sum(model.body_mass)), manifest.loads.total_mass_g / 1000, rel_tol=1e-9)
     abs_kg = sum(p.volume_mm3 for p in manifest.link_parts) * 1e-9 * DENSITY_KG_M3["abs"]
     tpu_kg = sum(p.volume_mm3 for p in manifest.flexure_parts) * 1e-9 * DENSITY_KG_M3["tpu"]
-    assert math.isclose(float(np.sum(model.body_mass)), abs_kg + tpu_kg, rel_tol=1e-5)
+    assert 0.5 * (abs_kg + tpu_kg) < float(np.sum(model.body_mass)) < abs_kg + tpu_kg
+    for i, part in enumerate(manifest.link_parts[1:], start=1):  # each link's centre of mass
+        body = model.body(f"sixth/{part.stem}")
+        if i < manifest.modules:  # with the first half segment of the next flexure
+            continue
+        assert np.allclose(body.ipos * 1000, manifest.loads.bodies.link_com_mm[i], atol=1e-9)
+
+
+def test_with_gravity_on_mujoco_finds_fabgens_equilibria_of_the_weighted_finger(tmp_path, design_copy):
+    """Held with its bending plane vertical (the tendon, pulled from rest, lifts the finger that hangs
+    down): every joint within 0.01 rad of the coupled statics, at forces up to where links touch."""
+    path = design_copy(SIXTH, {"fingers:\n": "loads: {gravity: {direction: -y}}\nfingers:\n",
+                               "actuation: {max_force_n: 1.5, scale: fit-material}":
+                               "actuation: {scale: fit-material}"})
+    folder = build(path, tmp_path / "out", report=False).out_dir / "sixth"
+    manifest = read_manifest((folder / "manifest.json").read_bytes(), "manifest.json")
+    model, data = ms.load(folder / "sixth.xml")
+    assert np.allclose(model.opt.gravity, [0, -9.81, 0])
+    forces = manifest.prediction.force_n[-1] * np.arange(0, 4) / 5
+    result = ms.agreement(model, data, manifest, forces)
+    q, _, _ = ms.fabgen_statics(manifest, forces)
+    assert q[0, 0] < -0.3 and q[-1, 0] > 0.3  # it hangs, then the tendon lifts it past straight
+    assert result.contacts == 0 and result.residual < 1e-10
+    assert result.worst_joint_rad <= 0.01, result.joint_error_rad
 
 
 def test_the_tendon_runs_on_each_joints_side_through_every_route_point(built):

@@ -75,6 +75,16 @@ class Hinge:
 
 
 @dataclass(frozen=True)
+class Inertial:
+    """A body's mass, centre of mass (body frame) and principal moments (about axes along the
+    body's): given, it replaces what MuJoCo would integrate from the geoms."""
+
+    mass_kg: float
+    pos_m: Vec3
+    diag_inertia_kg_m2: Vec3
+
+
+@dataclass(frozen=True)
 class Body:
     name: str
     pos_m: Vec3
@@ -83,6 +93,7 @@ class Body:
     geoms: tuple[Geom, ...] = ()
     sites: tuple[Site, ...] = ()
     children: tuple["Body", ...] = ()
+    inertial: Inertial | None = None
 
 
 @dataclass(frozen=True)
@@ -202,6 +213,10 @@ def _geom(w: _Writer, g: Geom) -> None:
 def _body_open(w: _Writer, b: Body) -> None:
     w.open("body", ("name", b.name), ("pos", nums(b.pos_m)),
            ("quat", None if b.quat == IDENTITY else nums(b.quat)))
+    if b.inertial is not None:
+        i = b.inertial
+        w.leaf("inertial", ("pos", nums(i.pos_m)), ("mass", num(i.mass_kg)),
+               ("diaginertia", nums(i.diag_inertia_kg_m2)))
     if b.hinge is not None:
         h = b.hinge
         w.leaf("joint", ("name", h.name), ("stiffness", num(h.stiffness_nm_per_rad)),

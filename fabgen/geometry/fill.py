@@ -154,8 +154,8 @@ def printed_regions(vertices_mm: np.ndarray, faces: np.ndarray, print_transform:
     """
     t = np.asarray(print_transform, dtype=float)
     points = np.asarray(vertices_mm, dtype=float) @ t[:3, :3].T + t[:3, 3]
-    solid = Manifold(Mesh(vert_properties=np.asarray(points, dtype=np.float32),
-                          tri_verts=np.asarray(faces, dtype=np.uint32)))
+    solid = Manifold(Mesh(vert_properties=np.ascontiguousarray(points, dtype=np.float32),
+                          tri_verts=np.array(faces, dtype=np.uint32, order="C")))  # writable
     h = rules.layer_height_mm
     count = max(int(round(float(np.max(points[:, 2])) / h)), 1)
     heights = (np.arange(count) + 0.5) * h

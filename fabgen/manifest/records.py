@@ -17,6 +17,7 @@ import numpy as np
 from fabgen.enums import (ChannelKind, DesignMethod, InfillMapping, Match, PartRole, PrintMaterial,
                           ScaleMode, Side, Slicer, TendonModel)
 from fabgen.geometry.shapes import FlexureShape, LinkShape
+from fabgen.manifest.loads import LoadsRecord
 
 Floats = tuple[float, ...]
 Vec2 = tuple[float, float]
@@ -329,6 +330,7 @@ class FingerManifest:
     profiles: tuple[str, ...]
     warnings: tuple[str, ...]
     tolerance: ToleranceRecord | None = None  # the build's tolerance analysis
+    loads: LoadsRecord | None = None  # masses, weight, grasp, actuator (manifest/loads.py)
 
     @property
     def sides(self) -> tuple[Side, ...]:

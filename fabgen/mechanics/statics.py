@@ -194,8 +194,7 @@ def _weighted(chain: Chain, kk, s, f, u, status, sigma):
     n = chain.n_joints
     before = (chain.turning_before_rad(s) if s.ndim == 1 else np.stack(
         [chain.turning_before_rad(row) for row in s.reshape(-1, n)]).reshape(s.shape)[..., None, :])
-    sig = np.asarray(sigma, dtype=float)
-    sig = sig[..., None] if sig.ndim else sig
+    sig = np.asarray(sigma, dtype=float)  # a number, or per design (..., 1) against the samples
     start = np.where(status == OK, u, np.nan)
     return coupled_equilibrium(chain, kk, np.sign(s)[..., None, :], f[..., 0], start, sig, before)
 

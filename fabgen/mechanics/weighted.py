@@ -13,17 +13,21 @@ diagonal margin ``1 - (f_i / k_i)(T' + sigma sign(u_i) T / 2)``, friction's lowe
 triangle ``-sigma sign(u_j) f_i T_i / k_i`` (``j < i``) and the weight's full
 ``-s_i s_j H_ij / k_i`` (``H = dQ/dq``, :func:`.gravity.generalised_force`).
 
-The solve: Newton's method on all joints of every design and sample at once, from
+The solve: Newton's method on all joints of every design at once, sample by sample, from
 the weightless pose (:func:`.statics.equilibrium`; a joint that has none there
 starts straight), each step clipped into the model's range and halved until the
 residual falls. The range: ``u`` up to :func:`.statics.limits_rad` (eq. 10's
 radius, the links' contact, half a turn) toward the tendon and down to the
 contact angle (or half a turn) away from it, where eq. 10's radius no longer
 binds (the tendon is on the convex side). Where Newton's steps stall (a pose far
-from the weightless one, or one at a limit while the tendon, pulled on from the
-previous sample, keeps the finger on another branch), the previous sample's pose
-is the start (:func:`_along_force`), and then the weight is applied in
-:data:`CONTINUATION` steps, each solve started from the last. An equilibrium that would pass a limit is
+from the weightless one), the weight is applied in :data:`CONTINUATION` steps,
+each solve started from the last.
+
+Samples are solved in order, each from the previous sample's pose (the first from
+its weightless pose): the finger under its weight can have more than one
+equilibrium at a force (hanging, or curled over the top), and the one a tendon
+pulled on quasi-statically reaches is the one continued from the last; where that
+start finds none, the sample's weightless pose is tried. An equilibrium that would pass a limit is
 reported as such, like the weightless statics'; one whose derivative ``A`` has an
 eigenvalue with a real part <= 0 is unstable (without friction ``k A`` is the
 total potential energy's Hessian: the pose is then no minimum).
@@ -195,12 +199,18 @@ def coupled_equilibrium(chain, k, sides, force_n, u0, sigma, before):
     start = np.broadcast_to(start, shape).reshape(-1, n).copy()
     u, psi = start.copy(), np.zeros_like(start)
     matrix, tension = np.zeros(start.shape + (n,)), np.zeros_like(start)
-    for rows in (np.flatnonzero(p.sigma == 0.0), np.flatnonzero(p.sigma != 0.0)):
-        if rows.size:
-            found = _newton(chain, gravity, p.take(rows), start[rows].copy(), low, high)
-            u[rows], psi[rows], matrix[rows], tension[rows] = found
+    found = (u, psi, matrix, tension)
     samples = shape[-2] if len(shape) > 1 else 1
-    _along_force(chain, gravity, p, (u, psi, matrix, tension), samples, low, high)
+    for s in range(samples):  # along the samples: the tendon pulled on from the last pose
+        rows = np.arange(s, u.shape[0], samples)
+        first = start[rows].copy()
+        if s:
+            ok = _balanced(u[rows - 1], psi[rows - 1], low, high)
+            first[ok] = u[rows - 1][ok]
+        _solve_rows(chain, gravity, p, rows, first, found, low, high)
+        retry = rows[~_balanced(u[rows], psi[rows], low, high)] if s else rows[:0]
+        if retry.size:  # from the weightless pose instead
+            _solve_rows(chain, gravity, p, retry, start[retry].copy(), found, low, high, True)
     lost = np.flatnonzero(~_balanced(u, psi, low, high))
     if lost.size:  # the weight in steps, each solve from the last
         sub, uc = p.take(lost), start[lost]
@@ -215,23 +225,18 @@ def coupled_equilibrium(chain, k, sides, force_n, u0, sigma, before):
     return unflat(u), unflat(out[0]), unflat(out[1]), unflat(tension), unflat(matrix)
 
 
-def _along_force(chain, gravity, p: _Rows, found, samples: int, low, high) -> None:
-    """Where a sample's solve from its weightless pose found no balanced pose inside the range,
-    solve again from the previous sample's (the tendon pulled on from there: the branch the
-    finger follows), in place on ``found`` (u, Psi, A, tensions)."""
+def _solve_rows(chain, gravity, p: _Rows, rows, first, found, low, high, only_better=False) -> None:
+    """:func:`_newton` on ``rows`` from ``first``, frictionless rows apart (they descend the
+    energy), into ``found`` (u, Psi, A, tensions) in place; ``only_better``: only where it
+    balances."""
     u, psi, matrix, tension = found
-    if samples < 2:
-        return
-    for s in range(1, samples):
-        rows = np.arange(s, u.shape[0], samples)
-        ok = _balanced(u, psi, low, high)
-        rows = rows[~ok[rows] & ok[rows - 1]]
-        if not rows.size:
+    for part in (p.sigma[rows] == 0.0, p.sigma[rows] != 0.0):
+        sub = rows[part]
+        if not sub.size:
             continue
-        got = _newton(chain, gravity, p.take(rows), u[rows - 1].copy(), low, high)
-        better = _balanced(got[0], got[1], low, high)
-        keep = rows[better]
-        u[keep], psi[keep], matrix[keep], tension[keep] = (g[better] for g in got)
+        got = _newton(chain, gravity, p.take(sub), first[part].copy(), low, high)
+        keep = _balanced(got[0], got[1], low, high) if only_better else np.ones(sub.size, bool)
+        u[sub[keep]], psi[sub[keep]], matrix[sub[keep]], tension[sub[keep]] = (g[keep] for g in got)
 
 
 def _balanced(u, psi, low, high) -> np.ndarray:

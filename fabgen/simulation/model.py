@@ -42,10 +42,13 @@ whose ``δ q² / 4`` cancels the polygon's error. A motor pulls the tendon
 (``gear`` -1) with up to the design's ``actuation.max_force_n`` (the force
 the finger needs when none was given).
 
-Mass. Links are ABS mesh geoms and the flexure boxes TPU, at the solid
-densities of :data:`DENSITY_KG_M3`; MuJoCo integrates the closed meshes
-(``inertia="exact"``), so a link's mass is its ``volume_mm3`` times the
-density. Collision is one box per link (the link's outer block; the flexure
+Mass. Every body's mass and centre of mass are the printed finger's, the
+manifest's ``loads.bodies`` (:mod:`fabgen.masses`, the statics' own bodies): a
+link with the tabs it holds, and each flexure's free length split among the
+bodies along it (a hinge body spans from its hinge to the next), given as the
+body's ``<inertial>``. A manifest without them falls back to the geoms: links
+ABS meshes and flexure boxes TPU at the solid densities of
+:data:`DENSITY_KG_M3`, integrated by MuJoCo (``inertia="exact"``). Collision is one box per link (the link's outer block; the flexure
 boxes do not collide).
 
 Damping and armature (gravity off, the statics do not depend on either):
@@ -72,8 +75,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..design.simulation import rpy_rotation  # noqa: F401 - the mount's rotation, used here
-from ..export.mjcf import (IDENTITY, Body, Coupling, Geom, GeomClass, Hinge, Mesh, Motor, Site,
-                           Tendon)
+from ..export.mjcf import (IDENTITY, Body, Coupling, Geom, GeomClass, Hinge, Inertial, Mesh, Motor,
+                           Site, Tendon)
 
 #: solid densities (ABS: 1.04 g/cm³, Ineos Styrolution Terluran GP-35 and the usual 1.04-1.06 of
 #: ABS filament data sheets; TPU 95A: 1.21 g/cm³, Ultimaker/NinjaFlex-class TPU data sheets
@@ -190,20 +193,60 @@ def hinge_parameters(manifest, hinges: int) -> tuple[Hinge, ...]:
                        armature_kg_m2=float(arm)) for k_j, b, arm in zip(k, damping, armature))
 
 
+def _box_inertial(mass_g: float, com_mm, size_mm) -> Inertial:
+    """A body's given mass at its centre of mass, with a box's moments (they do not enter the
+    statics; the box: the body's extent)."""
+    a, b, c = (float(v) for v in size_mm)
+    m = mass_g * 1e-3
+    diag = (m * (b * b + c * c) / 12e6, m * (a * a + c * c) / 12e6, m * (a * a + b * b) / 12e6)
+    return Inertial(mass_kg=m, pos_m=_m(com_mm), diag_inertia_kg_m2=diag)
+
+
+def _arc_inertial(arc_g: float, share: float, centre_mm: float, flexure) -> Inertial:
+    s = flexure.shape
+    return _box_inertial(arc_g * share, (centre_mm, 0.0, 0.0),
+                         (s.length_mm * share, s.thickness_mm, s.width_mm))
+
+
 def _hinge_chain(prefix: str, flexure, joint: Hinge, hinges: int, face_x_mm: float,
-                 distal: Body) -> Body:
-    """Bodies of one flexure's hinges, hinge 1 first, the distal link inside the last."""
+                 distal: Body, arc_g: float | None = None) -> Body:
+    """Bodies of one flexure's hinges, hinge 1 first, the distal link inside the last.
+
+    ``arc_g``: the free length's mass (the manifest's bodies), given as each body's inertial: a
+    hinge body spans from its hinge to the next, so it carries ``1/N`` of the arc at its middle
+    (the last one half of that, its other half rides on the proximal link)."""
     l, tab, stem = flexure.shape.length_mm, flexure.shape.tab_mm, flexure.stem
     seg = l / hinges
     body = distal
     for m in range(hinges, 0, -1):
         name = f"{prefix}/{stem}/hinge-{m}"
         end = seg / 2 + tab if m == hinges else seg
+        inertial = None if arc_g is None else (
+            _arc_inertial(arc_g, 0.5 / hinges, seg / 4, flexure) if m == hinges
+            else _arc_inertial(arc_g, 1.0 / hinges, seg / 2, flexure))
         body = Body(name=name, pos_m=_m((face_x_mm + seg / 2 if m == 1 else seg, 0.0, 0.0)),
                     hinge=Hinge(name, joint.stiffness_nm_per_rad, joint.damping_nms_per_rad,
                                 joint.armature_kg_m2),
-                    geoms=(_tpu(f"{name}/tpu", flexure.shape, 0.0, end),), children=(body,))
+                    geoms=(_tpu(f"{name}/tpu", flexure.shape, 0.0, end),), children=(body,),
+                    inertial=inertial)
     return body
+
+
+def _link_inertial(manifest, i: int, face_x_mm: float, hinges: int) -> Inertial | None:
+    """Link ``i`` with the tabs it holds (the manifest's bodies) and the first half segment of the
+    flexure distal of it; None without a loads record (the geoms' solid densities then)."""
+    loads = manifest.loads
+    if loads is None:
+        return None
+    bodies, part = loads.bodies, manifest.link_parts[i]
+    mass = bodies.link_mass_g[i]
+    moment = mass * np.array(bodies.link_com_mm[i], dtype=float)
+    if i < len(manifest.flexure_parts):
+        half = bodies.arc_mass_g[i] * 0.5 / hinges
+        seg = manifest.flexure_parts[i].shape.length_mm / hinges
+        mass, moment = mass + half, moment + half * np.array([face_x_mm + seg / 4, 0.0, 0.0])
+    s = part.shape
+    return _box_inertial(mass, moment / mass, (s.length_mm, s.height_mm, s.width_mm))
 
 
 def finger_body(manifest, hinges: int, pos_mm=(0.0, 0.0, 0.0), quat=IDENTITY):
@@ -239,11 +282,13 @@ def finger_body(manifest, hinges: int, pos_mm=(0.0, 0.0, 0.0), quat=IDENTITY):
         if i == n:
             sites.append(Site(f"{prefix}/fingertip", _m((face, 0.0, 0.0))))
         sites_by_link.append(tuple(s.name for s in sites if not s.name.endswith("/fingertip")))
+        arc = None if manifest.loads is None else manifest.loads.bodies.arc_mass_g[i] if i < n else None
         children = () if child is None else (
-            _hinge_chain(prefix, flexures[i], params[i], hinges, face, child),)
+            _hinge_chain(prefix, flexures[i], params[i], hinges, face, child, arc),)
         pos = _m(pos_mm) if i == 0 else _m((flexures[i - 1].shape.length_mm / (2 * hinges), 0.0, 0.0))
         child = Body(name=name, pos_m=pos, quat=quat if i == 0 else IDENTITY, geoms=tuple(geoms),
-                     sites=tuple(sites), children=children)
+                     sites=tuple(sites), children=children,
+                     inertial=_link_inertial(manifest, i, face, hinges))
     tendon_sites = tuple(s for link in reversed(sites_by_link) for s in link)
     return child, tendon_sites, f"{prefix}/fingertip"
 

@@ -158,6 +158,7 @@ class Agreement:
 def fabgen_statics(manifest, force_n):
     """fabgen's joint angles (F, n), fingertip (F, 2, mm) and tendon shortening (F,, mm) at ``force_n``.
 
+    With the finger's weight where the manifest has gravity (``loads``: its bodies, as the MJCF's).
     With the exact tendon model, eq. (10), whatever the design's: the MJCF's
     tendon is the real one, straight between the link faces. (A design with
     ``tendon_model: linear`` was predicted with eq. (12); MuJoCo then shows
@@ -170,6 +171,13 @@ def fabgen_statics(manifest, force_n):
     chain = Chain.of([p.shape.length_mm for p in manifest.flexure_parts],
                      [p.shape.tendon_offset_mm for p in manifest.link_parts[1:]],
                      [p.shape.length_mm for p in manifest.link_parts[1:]], TendonModel.EXACT)
+    loads = manifest.loads
+    if loads is not None and loads.gravity_m_per_s2 is not None:  # the finger's weight, held so
+        from ..mechanics.gravity import FingerMasses, Gravity
+
+        bodies = loads.bodies
+        chain = chain.replaced(gravity=Gravity(loads.gravity_m_per_s2, FingerMasses(
+            bodies.link_mass_g, bodies.link_com_mm, bodies.arc_mass_g)))
     sides = np.array([int(s) for s in manifest.sides], dtype=float)
     k = np.array([j.stiffness_quantised_nmm_per_rad for j in manifest.joints])
     q = solve_joint_angles_rad(chain, k, sides, np.asarray(force_n, dtype=float))

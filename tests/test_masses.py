@@ -1,0 +1,95 @@
+"""Issue 15 §1: every part's mass from its mesh and print settings, against PrusaSlicer's own filament.
+
+The template is built as a user builds it, and its ABS and TPU plates are sliced
+by PrusaSlicer 2.5 with the build's own profiles; each part's filament (the
+G-code's extrusion under its object label, 1.75 mm filament) is compared with
+the manifest's estimate (``loads.parts[].filament_cm3``, :mod:`fabgen.masses`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from conftest import SIXTH
+from gcode import parse_extrusion
+from slicers import prusa_slicer, slice_file
+
+from fabgen.design import load_design
+from fabgen.fabrication import plan_finger_parts
+from fabgen.geometry.fill import FillRules, printed_regions
+from fabgen.masses import finger_weights
+from fabgen.pipeline import build
+
+FILAMENT_AREA_MM2 = math.pi * (1.75 / 2) ** 2
+#: the issue's tolerance on the estimate against the slicer
+WITHIN = 0.10
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    work = tmp_path_factory.mktemp("masses")
+    folder = build(SIXTH, work / "out", report=False).out_dir / "sixth"
+    return work, folder, json.loads((folder / "manifest.json").read_text())
+
+
+@pytest.mark.parametrize("plate, profile", [("sixth-abs.3mf", "prusaslicer-abs.ini"),
+                                            ("sixth-tpu.3mf", "prusaslicer-tpu-plate.ini")])
+def test_every_parts_filament_is_prusaslicers_within_ten_percent(built, plate, profile):
+    prusa_slicer()
+    work, folder, manifest = built
+    text, _ = slice_file(folder / plate, work / f"{plate}.gcode", "--load", str(folder / "profiles" / profile))
+    extruded = parse_extrusion(text)
+    estimate = {p["part"]: p for p in manifest["loads"]["parts"]}
+    assert extruded.objects and extruded.objects <= set(estimate)
+    for name in sorted(extruded.objects):
+        sliced_cm3 = extruded.of(name) * FILAMENT_AREA_MM2 / 1000.0
+        ratio = estimate[name]["filament_cm3"] / sliced_cm3
+        assert abs(ratio - 1) < WITHIN, f"{name}: {estimate[name]['filament_cm3']:.3f} cm³ estimated, {sliced_cm3:.3f} sliced"
+
+
+def test_the_manifest_carries_every_part_and_the_fingers_total(built):
+    _, _, manifest = built
+    loads = manifest["loads"]
+    names = {p["file"].split("/")[-1][:-4] for p in manifest["parts"]}
+    assert {p["part"] for p in loads["parts"]} == names
+    total = sum(p["mass_g"] for p in loads["parts"])
+    assert loads["total_mass_g"] == pytest.approx(total, rel=1e-9)
+    part = {p["part"]: p["mass_g"] for p in loads["parts"]}
+    held = total - part["link-00-base"] - loads["moving_mass_g"]  # flexure-01's tab in the base
+    assert 0.1 * part["flexure-01"] < held < 0.5 * part["flexure-01"]
+    assert loads["gravity_m_per_s2"] is None and not any(p["measured"] for p in loads["parts"])
+
+
+def test_a_solid_box_prints_its_whole_volume_and_its_centroid():
+    """Walls, solid and 100 % sparse infill together deposit the mesh's volume, centred where it is."""
+    import manifold3d
+
+    box = manifold3d.Manifold.cube((12.0, 7.0, 4.0)).translate((1.0, -2.0, 0.0))
+    mesh = box.to_mesh()
+    rules = FillRules(layer_height_mm=0.2, line_width_mm=0.45, walls=2, top_layers=3, bottom_layers=3)
+    regions = printed_regions(np.asarray(mesh.vert_properties)[:, :3], np.asarray(mesh.tri_verts), np.eye(4), rules)
+    assert sum(regions.volume_mm3.values()) == pytest.approx(12 * 7 * 4, rel=1e-9)
+    moment = sum(regions.moment_mm4.values())
+    assert np.allclose(moment / (12 * 7 * 4), [7.0, 1.5, 2.0], atol=1e-9)
+    assert regions.volume_mm3["", "sparse"] > 0 and regions.volume_mm3["", "wall"] > 0
+
+
+def test_a_measured_mass_replaces_the_estimate_in_the_statics(design_copy):
+    path = design_copy(SIXTH, {"fingers:\n": "loads: {masses_g: {link-03: 5.5, flexure-02: 1.2}}\nfingers:\n"})
+    design = load_design(path)
+    finger = design.fingers[0]
+    plans = plan_finger_parts(finger, np.ones(finger.n_joints))
+    infill = np.full(finger.n_joints, 20.0)
+    args = (plans, infill, design.printer.nozzle_mm, finger.flexure_layers.layer_height_mm)
+    measured = finger_weights(finger, *args)
+    plain = finger_weights(load_design(SIXTH).fingers[0], *args)
+    link = measured.parts["link-03-straight"]
+    assert link.measured and link.mass_g == 5.5 and link.estimated_g == plain.parts["link-03-straight"].mass_g
+    assert measured.parts["flexure-02"].mass_g == 1.2
+    gained = 5.5 - plain.parts["link-03-straight"].mass_g + 1.2 - plain.parts["flexure-02"].mass_g
+    assert measured.masses.total_g == pytest.approx(plain.masses.total_g + gained, rel=1e-12)
+    assert measured.masses.link_mass_g[3] - plain.masses.link_mass_g[3] == pytest.approx(
+        5.5 - plain.parts["link-03-straight"].mass_g, rel=1e-12)
