@@ -91,6 +91,9 @@ def report_data(manifest: FingerManifest):
         ellipses=() if manifest.tolerance is None else tuple(
             (np.array(e.centre_mm), np.array(e.semi_axes_mm), e.angle_rad)
             for e in manifest.tolerance.ellipses),
+        grasps=() if manifest.loads is None else tuple(
+            (g.sample, np.array(g.tendon_force_n), np.array(g.magnitude_n), np.array(g.direction_deg))
+            for g in manifest.loads.grasps),
     )
 
 

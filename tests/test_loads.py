@@ -187,3 +187,18 @@ def test_a_bad_spool_names_its_field(design_copy):
     path = design_copy(SIXTH, {"scale: fit-material}": "scale: fit-material, spool_radius_mm: 0}"})
     with pytest.raises(DesignError, match=r"^fingers\[0\]\.actuation\.spool_radius_mm: "):
         load_design(path)
+
+
+def test_the_fit_under_gravity_tracks_better_than_the_weightless_fit_held_so(tmp_path):
+    """A fingertip target, fitted with the finger's weight in the statics (the gauge of the physical
+    finger): its printed finger, held with the bending plane vertical, misses the target by less than
+    the fit that ignores the weight does held the same way."""
+    path = tmp_path / "small.yaml"
+    path.write_text("fabgen: 1\nname: small\nloads: {gravity: {direction: -y}}\nfingers:\n"
+                    "  - name: f\n    modules: 3\n    actuation: {scale: fit-material}\n    target:\n"
+                    "      fingertip_trajectory: [[0, 81, 0], [0.5, 70, 30], [1, 50, 50]]\n")
+    design = load_design(path)
+    solution = solve_weighed(design, design.fingers[0])
+    assert solution.fit is not None and solution.gravity_note is None
+    weightless_rms = float(np.sqrt(np.mean(solution.weightless.error_mm ** 2)))
+    assert solution.quantised.rms_error_mm < 0.9 * weightless_rms

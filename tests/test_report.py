@@ -93,7 +93,7 @@ def test_fit_beats_the_papers_method_on_the_template(both):
 def test_report_files_exist_with_the_expected_size(both):
     for method, (folder, _) in both.items():
         names = sorted(p.name for p in (folder / "report").iterdir())
-        expected = ["fingertip-path", "stiffness", "tracking-error"] + \
+        expected = ["fingertip-path", "stiffness", "tracking-error", "grasp-force"] + \
             (["per-sample-stiffness"] if method == "paper" else [])
         for stem in expected:
             png = (folder / "report" / f"{stem}.png").read_bytes()
@@ -128,6 +128,9 @@ def test_plotted_data_is_the_manifests(both):
         assert [l.split(" %")[0] for l in labels] == [f"{j['infill_pct']:g}" for j in manifest["joints"]]
         error = figures["tracking-error"]
         assert np.allclose(line(error, "error")[:, 1], prediction["error_mm"])
+        (grasp,) = manifest["loads"]["grasps"]
+        drawn = line(figures["grasp-force"], f"grasp:{grasp['sample']}")
+        assert np.allclose(drawn, np.stack([grasp["tendon_force_n"], grasp["magnitude_n"]], axis=1))
         if method == "paper":
             per_sample = np.array(prediction["per_sample_stiffness_nmm_per_rad"], dtype=float)
             assert np.allclose(line(figures["per-sample-stiffness"], "joint:1")[:, 1], per_sample[:, 0],

@@ -47,6 +47,8 @@ class ReportData:
     errors_text: str = ""  # continuous / plain rounding / printed errors, for the captions
     ellipses: tuple[tuple[np.ndarray, np.ndarray, float], ...] = ()  # per target sample: centre,
     # semi-axes (major, minor), angle of the major axis: the tolerance analysis's 95 % ellipse
+    grasps: tuple[tuple[int, np.ndarray, np.ndarray, np.ndarray], ...] = ()  # per grasp sample: its
+    # index, tendon force (N), the contact force's magnitude (N) and direction (degrees from +x)
 
 
 def _figure():
@@ -173,12 +175,30 @@ def tracking_error_figure(data: ReportData):
     return figure
 
 
+def grasp_figure(data: ReportData):
+    """The fingertip's push on an object held at each grasp sample, against tendon force."""
+    figure, ax = _figure()
+    for sample, force, magnitude, direction in data.grasps:
+        label = f"held at sample {sample}"
+        if len(force):
+            label += f": {magnitude[-1]:.3g} N at {direction[-1]:.0f}° at {force[-1]:.3g} N"
+        ax.plot(force, magnitude, "-o", markersize=3, label=label, gid=f"grasp:{sample}")
+    ax.set_xlabel("tendon force (N)")
+    ax.set_ylabel("contact force on the object (N)")
+    ax.set_title(f"{data.title}: grasp force (direction from +x toward +y)", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(True, linewidth=0.3)
+    return figure
+
+
 def report_figures(data: ReportData) -> dict:
     """The report's figures by file stem."""
     figures = {"fingertip-path": fingertip_path_figure(data), "stiffness": stiffness_figure(data),
                "tracking-error": tracking_error_figure(data)}
     if data.per_sample_nmm_per_rad is not None:
         figures["per-sample-stiffness"] = per_sample_figure(data)
+    if data.grasps:
+        figures["grasp-force"] = grasp_figure(data)
     return figures
 
 

@@ -183,7 +183,8 @@ def solve_batched(evaluate: BatchEvaluate, x0: np.ndarray, lower: np.ndarray, up
         grow[rows] = np.where(better, 2.0, grow[rows] * 2.0)
         history.append(cost.copy())
         if len(history) > stall_iter:
-            active &= ~(history[-1 - stall_iter] - cost <= stall_decrease * cost)
+            with np.errstate(invalid="ignore"):  # inf - inf: a design never balanced, not stalled
+                active &= ~(history[-1 - stall_iter] - cost <= stall_decrease * cost)
         active &= (cost > exact_cost) & (lam < 1e12)
         if give_up is not None:
             active &= ~give_up(done, cost)

@@ -53,7 +53,7 @@ READ_LIMITS = ReadLimits()
 #: MuJoCo model and its assembly; ``{finger}`` is the finger's name
 WRITTEN_AFTER_MANIFEST = tuple(
     [f"report/{stem}.{fmt}" for stem in ("fingertip-path", "stiffness", "tracking-error",
-                                         "per-sample-stiffness") for fmt in ("png", "svg")]
+                                         "per-sample-stiffness", "grasp-force") for fmt in ("png", "svg")]
     + ["report/trajectory.csv", "{finger}.xml", "assembly.glb", "assembly.html"])
 #: files fabgen writes in a design's folder beside its fingers' folders; ``{design}`` is its name
 WRITTEN_BESIDE_FINGERS = ("{design}.xml", "assembly.glb", "assembly.html")
