@@ -200,3 +200,20 @@ def test_the_sag_across_the_plane_of_a_straight_finger_is_cantilever_bending():
         assert sag.lateral_rad[0, i] == pytest.approx(theta, rel=1e-12)
         want_tip -= theta * (x_link[-1] + 14.0 - mid[i])
     assert sag.tip_sag_mm[0] == pytest.approx(want_tip, rel=1e-12) and want_tip < 0
+
+
+def test_eq9_with_the_weights_share_recovers_the_stiffness_of_a_finger_that_made_the_motion():
+    """Round trip: forward statics under the weight give a joint trajectory; eq. (9)'s consistent
+    form plus the weight's share dQ/dq (per sample, both differences along it) is each joint's k."""
+    from fabgen.mechanics.stiffness import design_stiffness
+
+    chain = _held((1.0, -3.0, 0.0))
+    force = np.linspace(0.0, 1.4, 8)
+    eq = equilibrium(chain, K, np.ones(7), force)
+    assert np.all(eq.ok)
+    design = design_stiffness(chain, eq.angle_rad, force, ["straight"] * 7)
+    total = design.per_sample_nmm_per_rad + design.per_sample_offset()
+    assert np.allclose(total, K, rtol=1e-8)
+    assert np.allclose(design.stiffness_nmm_per_rad + design.offset(), K, rtol=1e-8)
+    plain = design_stiffness(TEMPLATE, eq.angle_rad, force, ["straight"] * 7)  # ignoring the weight
+    assert np.max(np.abs(plain.stiffness_nmm_per_rad / K - 1)) > 0.05
