@@ -140,6 +140,7 @@ def build_cli(
                        f"{solution.printed.max_force_n:.3g} N, fingertip RMS error "
                        f"{solution.quantised.rms_error_mm:.3g} mm after quantisation")
             _line(out, f"{solution.finger.name}: {_errors_text(solution)}")
+            _line(out, f"{solution.finger.name}: {_loads_text(solution)}")
             _warn(err, solution)
         _line(out, f"wrote {len(result.files)} files to {result.out_dir}")
 
@@ -171,6 +172,22 @@ def _errors_text(s) -> str:
         f"{name} {p.rms_error_mm:.3g}/{p.max_error_mm:.3g} mm" for name, p in parts if p is not None)
 
 
+def _loads_text(s) -> str:
+    """The parts' weight, the grasp at full tendon force and the actuator it needs."""
+    parts = []
+    if s.weights is not None:
+        parts.append(f"weighs {s.weights.masses.total_g:.3g} g ({s.weights.masses.moving_g:.3g} g moving)")
+    if s.loads is not None:
+        for g in s.loads.grasps:
+            if g.tendon_force_n.size:
+                parts.append(f"grasp at sample {g.sample} {g.magnitude_n[-1]:.3g} N at "
+                             f"{g.tendon_force_n[-1]:.3g} N")
+        a = s.loads.actuator
+        parts.append(f"spool {a.spool_radius_mm:g} mm {a.torque_nmm:.3g} N·mm, {a.rotation_deg:.0f}°, "
+                     f"{a.peak_power_w:.2g} W closing in {a.closing_time_s:g} s")
+    return "; ".join(parts)
+
+
 def _print_solution(out: Console, design, s) -> None:
     """One finger's joint table and its summary lines."""
     from rich import box
@@ -196,6 +213,7 @@ def _print_solution(out: Console, design, s) -> None:
               f"{s.quantised.rms_error_mm:.3g} mm after quantisation "
               f"(max {s.quantised.max_error_mm:.3g} mm)")
     _line(out, _errors_text(s))
+    _line(out, _loads_text(s))
     if s.fit is not None:
         _line(out, "fit sensitivity of the fingertip to each joint's log-stiffness (mm): "
                   + ", ".join(f"{v:.3g}" for v in s.fit.sensitivity_mm))

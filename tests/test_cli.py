@@ -68,8 +68,9 @@ def test_build_summary_lines_never_wrap_in_a_pipe(long_names):
     assert lines[0].startswith(f"{LONG_FINGER}: 7 joints, tendon force ")
     assert lines[0].endswith(" mm after quantisation")
     assert lines[1].startswith(f"{LONG_FINGER}: fingertip error RMS/max continuous ")
-    assert lines[2] == f"wrote 51 files to {out}"
-    assert len(lines) == 3  # no progress display in a pipe
+    assert lines[2].startswith(f"{LONG_FINGER}: weighs ") and " grasp at sample 20 " in lines[2]
+    assert lines[3] == f"wrote 51 files to {out}"
+    assert len(lines) == 4  # no progress display in a pipe
     assert built.stderr.startswith(f"warning: {LONG_FINGER}: ") or built.stderr == ""
 
 
