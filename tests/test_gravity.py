@@ -10,7 +10,8 @@ from fabgen.errors import SolveError
 from fabgen.mechanics.chain import Chain
 from fabgen.mechanics.gravity import (FingerMasses, Gravity, _series_pair, generalised_force,
                                       out_of_plane, potential_nmm)
-from fabgen.mechanics.statics import OK, PAST_CONTACT, UNSTABLE, equilibrium, solve_joint_angles_rad
+from fabgen.mechanics.statics import (NOT_CONVERGED, OK, PAST_CONTACT, UNSTABLE, equilibrium,
+                                     solve_joint_angles_rad)
 from fabgen.mechanics.tendon import jacobian_mm, routed_jacobian_mm
 from fabgen.mechanics.weighted import energy_nmm
 
@@ -179,6 +180,9 @@ def test_a_heavy_finger_is_reported_past_its_range_not_returned():
     eq = equilibrium(chain, K, np.ones(7), [0.0, 1.0], Branch.FLEXING)
     assert np.all(np.isnan(eq.angle_rad[np.any(eq.status != OK, axis=1)]))
     assert np.any(eq.status == PAST_CONTACT)
+    assert not np.any(eq.status == NOT_CONVERGED)  # the others balance: the limit is the reason
+    with pytest.raises(SolveError, match="where its links touch"):
+        solve_joint_angles_rad(chain, K, np.ones(7), [0.0, 1.0])
 
 
 def test_the_sag_across_the_plane_of_a_straight_finger_is_cantilever_bending():

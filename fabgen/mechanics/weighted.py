@@ -247,9 +247,10 @@ def _balanced(u, psi, low, high) -> np.ndarray:
 
 def _classified(u, psi, matrix, low, high, kind_low, kind_high):
     """The margin (A's diagonal) and each joint's status (:mod:`.statics`' codes)."""
-    residual_ok = np.max(np.abs(psi), axis=-1) < FOUND
     at_high = (u >= high * (1 - 1e-12)) & (psi < 0)
     at_low = (u <= low * (1 - 1e-12)) & (psi > 0)
+    # the joints not held by a limit balance: a row that fails does so at its limit, named so
+    residual_ok = np.max(np.where(at_high | at_low, 0.0, np.abs(psi)), axis=-1) < FOUND
     with np.errstate(all="ignore"):
         eigen = np.linalg.eigvals(np.where(np.isfinite(matrix), matrix, 0.0))
     stable = np.min(np.real(eigen), axis=-1) > 0
