@@ -24,14 +24,17 @@ ALLOWED = {
     "solution": LEAVES | {"design", "materials", "mechanics", "geometry"},  # pure shapes only
     "drawing": LEAVES | {"mechanics", "export", "manifest"},
     "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
-    "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest"},
+    "masses": LEAVES | {"geometry", "export", "mechanics"},  # every part's mass: mesh and fill
+    "loads": LEAVES | {"manifest", "mechanics"},  # the manifest's loads record
+    "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest",
+                             "masses", "loads"},
     "tolerance": LEAVES | {"design", "materials", "mechanics", "geometry", "solution", "manifest"},
     # the calibration stage builds its coupons' plates with fabrication's own print_files
     "calibration": LEAVES | {"calibration", "design", "materials", "mechanics", "solution", "fabrication",
                              "geometry", "export", "manifest"},
     "simulation": LEAVES | {"simulation", "design", "mechanics", "export", "manifest"},  # MuJoCo
-    "pipeline": LEAVES | {"pipeline", "design", "solution", "fabrication", "drawing", "validation", "export",
-                          "manifest", "simulation", "calibration", "tolerance"},
+    "pipeline": LEAVES | {"pipeline", "design", "solution", "fabrication", "drawing", "validation",
+                          "export", "manifest", "simulation", "calibration", "tolerance", "masses"},
     "sweep": LEAVES | {"sweep", "pipeline", "design"},  # runs builds on an engine, rows to a table
     "cli": LEAVES | {"cli", "pipeline", "sweep"},
     "__init__": LEAVES | {"design", "pipeline"},

@@ -13,10 +13,11 @@ from .building import (BuildResult, FingerTolerance, build, build_design, design
                        report, tolerance, validate)
 from .calibrating import (Written, calibrate_coupons, calibrate_fit, calibrate_friction,
                           calibrate_photo)
-from .planning import check_tolerance, solve
+from .planning import check_tolerance, solve, solve_weighed
 from .writing import _recover_tree, _write_file, _write_tree, append_line, write_file
 
 __all__ = ["BuildResult", "FingerTolerance", "Written", "append_line", "build", "build_design",
            "calibrate_coupons", "calibrate_fit", "calibrate_friction", "calibrate_photo",
-           "check_tolerance", "design_files", "read_tree", "report", "solve", "tolerance", "validate",
+           "check_tolerance", "design_files", "read_tree", "report", "solve", "solve_weighed", "tolerance",
+           "validate",
            "write_file"]

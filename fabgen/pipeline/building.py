@@ -21,13 +21,13 @@ from ..errors import ChecksFailed, DesignError, ValidationInputError
 from ..fabrication import Progress, finger_files, no_progress
 from ..manifest import FingerManifest, ToleranceRecord
 from ..simulation import simulation_files
-from ..solution import FingerSolution, solve_finger
+from ..solution import FingerSolution
 from ..tolerance import ToleranceResult, analyse_finger, tolerance_record
 from ..validation import ValidationReport, validate_files, validate_folder
 from ..validation.files import open_build
 
 
-from .planning import _solved, check_tolerance
+from .planning import _solved, check_tolerance, solve_weighed
 from .writing import _recover, _recover_tree, _write_file, _write_tree
 
 
@@ -143,7 +143,7 @@ def tolerance(design_path: str | Path, samples: int | None = None, seed: int | N
     out = []
     for done, finger in enumerate(design.fingers):
         progress(f"{finger.name}: solving", done, len(design.fingers))
-        solution = solve_finger(design, finger)
+        solution = solve_weighed(design, finger)
         progress(f"{finger.name}: sampling", done, len(design.fingers))
         result = analyse_finger(design, solution, samples, seed)
         out.append(FingerTolerance(solution, result, tolerance_record(design, solution, result)))

@@ -12,7 +12,7 @@ from ..design import Design, load_design
 from ..design.consistency import check_routed
 from ..enums import PartRole
 from ..errors import DesignError, ExportError, ToleranceExceeded
-from ..fabrication import plan_parts, print_files
+from ..fabrication import plan_parts, print_files, weigher
 from ..solution import FingerSolution, solve_finger
 
 
@@ -24,6 +24,18 @@ def solve(design_path: str | Path):
     return design, tuple(_solved(design, f) for f in design.fingers)
 
 
+def solve_weighed(design: Design, finger) -> FingerSolution:
+    """:func:`solve_finger` with its parts weighed (their masses, and the finger's weight under
+    ``loads.gravity``)."""
+    weigh = weigher(design, finger)
+
+    def checked(sides, infill_pct):  # the routed links first: a refusal names its field
+        check_routed(finger, sides, design.min_wall_mm)
+        return weigh(sides, infill_pct)
+
+    return solve_finger(design, finger, checked)
+
+
 def _solved(design, finger) -> FingerSolution:
     """Stage 1 of a finger, then what its parts would be refused for once routing is known.
 
@@ -31,7 +43,7 @@ def _solved(design, finger) -> FingerSolution:
     crosses the mid-plane is checked (:func:`fabgen.design.consistency.check_routed`)
     before any mesh is made, so ``solve`` and ``build`` refuse the same designs.
     """
-    solution = solve_finger(design, finger)
+    solution = solve_weighed(design, finger)
     check_routed(finger, solution.stiffness.sides, design.min_wall_mm)
     _check_layout(design, solution)
     return solution
