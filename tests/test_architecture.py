@@ -26,19 +26,24 @@ ALLOWED = {
     "validation": LEAVES | {"validation", "geometry", "export", "mechanics", "manifest"},
     "assembly": LEAVES | {"design", "mechanics", "geometry", "manifest"},
     "instructions": LEAVES | {"design", "geometry", "manifest"},
-    "fabrication": LEAVES | {"design", "mechanics", "solution", "geometry", "export", "manifest",
-                             "assembly", "instructions"},
+    "masses": LEAVES | {"geometry", "export", "mechanics"},  # every part's mass: mesh and fill
+    "loads": LEAVES | {"manifest", "mechanics"},  # the manifest's loads record
+    "fabrication": LEAVES | {"fabrication", "design", "mechanics", "solution", "geometry", "export",
+                             "manifest",
+                             "masses", "loads", "assembly", "instructions"},
     # the tolerance stage samples the play the assembly's fit and pins leave (fabgen.assembly)
-    "tolerance": LEAVES | {"design", "materials", "mechanics", "geometry", "solution", "manifest", "assembly"},
+    "tolerance": LEAVES | {"design", "materials", "mechanics", "geometry", "solution", "manifest",
+                           "assembly"},
     # the calibration stage builds its coupons' plates with fabrication's own print_files
     "calibration": LEAVES | {"calibration", "design", "materials", "mechanics", "solution", "fabrication",
                              "geometry", "export", "manifest"},
     "sheet": LEAVES | {"geometry", "export", "manifest", "mechanics"},
     "simulation": LEAVES | {"simulation", "design", "mechanics", "export", "manifest"},  # MuJoCo
-    "pipeline": LEAVES | {"design", "solution", "fabrication", "drawing", "validation", "export",
-                          "manifest", "simulation", "calibration", "sheet", "tolerance"},
+    "pipeline": LEAVES | {"pipeline", "design", "solution", "fabrication", "drawing", "validation",
+                          "export", "manifest", "simulation", "calibration", "sheet", "tolerance",
+                          "masses"},
     "sweep": LEAVES | {"sweep", "pipeline", "design"},  # runs builds on an engine, rows to a table
-    "cli": LEAVES | {"pipeline", "sweep"},
+    "cli": LEAVES | {"cli", "pipeline", "sweep"},
     "__init__": LEAVES | {"design", "pipeline"},
     "__main__": {"cli"},
 }
@@ -112,3 +117,15 @@ def test_only_the_pipeline_writes_files():
                 pytest.fail(f"{path.relative_to(ROOT)} uses .{node.attr}")
             if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "open":
                 pytest.fail(f"{path.relative_to(ROOT)} calls open()")
+
+
+def test_no_module_over_450_lines_and_no_function_over_80():
+    """The code-health rule: every module of fabgen/ fits in 450 lines, every function in 80."""
+    for path in MODULES:
+        text = path.read_text()
+        lines = text.count("\n")
+        assert lines <= 450, f"{path.relative_to(ROOT)} has {lines} lines"
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                length = node.end_lineno - node.lineno + 1
+                assert length <= 80, f"{path.relative_to(ROOT)}: {node.name} has {length} lines"

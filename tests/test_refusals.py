@@ -80,10 +80,11 @@ def _tendon_path_passes(shape: LinkShape, tendon_mm: float) -> bool:
     from fabgen.validation.parts import tendon_checks
 
     from fabgen.geometry.shapes import channel_turning_rad
+    from fabgen.masses import print_transform
 
     part = build_link(shape, "link")
     orientation = "link-side" if shape.printed_on_side else "link-upright"
-    transform = fabrication._print_transform(part.vertices_mm, orientation)  # as fabrication prints it
+    transform = print_transform(part.vertices_mm, orientation)  # as fabrication prints it
     record = PartRecord(file="parts/link.stl", role="link", module=1, material="ABS", infill_pct=None,
                         volume_mm3=part.volume_mm3, bounds_mm=part.bounds_mm, triangles=len(part.faces),
                         shape=shape, print_transform=tuple(map(tuple, transform)),

@@ -73,6 +73,16 @@ def test_a_grid_gives_one_row_per_design_and_failures_get_theirs(sweep_dir):
     assert float(template["rms_error_mm"]) == solution.quantised.rms_error_mm
     assert float(template["required_force_n"]) == float(solution.scaling.max_force_n)
     assert not (result.table.parent / "designs").exists()  # parts only with write_parts
+    # the tolerance spread is the build's own analysis, as its manifest on disk says
+    from fabgen.manifest import read_manifest
+    from fabgen.pipeline import build
+
+    built = build(sweep_dir / "soft-sixthfinger.yaml", sweep_dir / "built", report=False)
+    spread = read_manifest((built.out_dir / solution.finger.name / "manifest.json").read_bytes()).tolerance
+    assert float(template["tolerance_rms_mm"]) == spread.rms_spread_mm > 0
+    assert template["tolerance_dominant"] == spread.sources[0].name
+    assert all(r["tolerance_rms_mm"] == r["tolerance_dominant"] == "" for r in rows
+               if r["outcome"] == "refused")
 
 
 def test_the_process_pool_and_a_dask_local_cluster_give_the_same_rows(sweep_dir):
@@ -145,7 +155,7 @@ def test_an_unknown_field_path_is_one_line_naming_it_exit_2(sweep_dir):
 
 @pytest.mark.parametrize("path, message", [
     ("modul.flexure.length_mm", "grid.modul.flexure.length_mm: modul: unknown field; expected one of "
-                                "fabgen, name, checks, printer, module, material, assembly, fingers, simulation, tolerances"),
+                                "fabgen, name, checks, printer, module, material, assembly, fingers, simulation, tolerances, loads"),
     ("fingers[3].routing", "grid.fingers[3].routing: the base design has no fingers[3] (it lists 1)"),
     ("fingers[0].modules[2].link.length_mm", "grid.fingers[0].modules[2].link.length_mm: "
      "fingers[0].modules is not a list in the base design (it is int), so it has no item [2]"),

@@ -51,7 +51,10 @@ def coupon_id(infill_pct: float, repeat: int) -> str:
 
 def working_range_rad(design: Design) -> float:
     """The design's largest joint angle over every finger (the printed, quantised finger)."""
-    return max(float(np.max(np.abs(solve_finger(design, f).quantised.angle_rad))) for f in design.fingers)
+    from ..fabrication import weigher
+
+    return max(float(np.max(np.abs(solve_finger(design, f, weigher(design, f)).quantised.angle_rad)))
+               for f in design.fingers)
 
 
 def _loading(shape, lever_mass: tuple[float, np.ndarray], infill_pct: float) -> tuple[CouponLoading, dict]:

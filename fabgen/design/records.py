@@ -12,6 +12,7 @@ from ..enums import DesignMethod, InfillMapping, Match, Routing, ScaleMode, Tend
 from ..materials import MaterialTable
 from .assembly import AssemblySpec
 from ..materials.process import WholeLayers
+from .loads import LoadsSpec
 from .printer import PrinterSpec
 from .simulation import MountSpec, SimulationSpec
 
@@ -128,6 +129,8 @@ class MaterialSpec:
 class ActuationSpec:
     scale: ScaleMode = ScaleMode.FIT_MATERIAL
     max_force_n: float | None = None
+    spool_radius_mm: float = 10.0  # the actuator's spool: torque and rotation (design/loads.py)
+    closing_time_s: float = 1.0  # how fast it closes the finger: the power it needs
 
 
 @dataclass(frozen=True, eq=False)
@@ -173,6 +176,7 @@ class FingerSpec:
     mount: MountSpec | None = None  # in the hand file; None: beside the previous finger
     module_fields: tuple[str, ...] = ()  # per module, where it is set: "fingers[0].modules[2]" or ".module"
     tolerance_mm: float | None = None  # target.tolerance_mm: the printed finger's RMS error allowed
+    loads: LoadsSpec = LoadsSpec()  # gravity, measured masses, grasp samples (design/loads.py)
 
     @property
     def friction_mu(self) -> float:
