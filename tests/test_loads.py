@@ -130,6 +130,23 @@ def test_two_joints_held_at_the_tip_solved_by_hand():
         assert np.allclose(grasp.contact_force_n[level], -lam, rtol=1e-7, atol=1e-9)
 
 
+def test_one_joint_held_at_the_tip_takes_the_smallest_contact_force_that_holds_it():
+    """One joint, two constraints: the hold over-constrains the finger (a singular Newton matrix)
+    and the contact force is not unique; fabgen gives the smallest, across the tip's motion:
+    lambda = J (J^T J)^-1 (k q - f J_1(q)), J the tip's derivative by finite differences."""
+    chain = Chain.of([13.0], 6.0, [14.0])
+    k, q = np.array([9.0]), np.array([0.4])
+    h = 1e-6
+    jac = ((chain.tip_pose_mm(q[None] + h)[0][0] - chain.tip_pose_mm(q[None] - h)[0][0]) / (2 * h))[:, None]
+    forces = np.linspace(0.5, 3.0, 6)
+    grasp = hold(chain, k, np.ones(1), q, forces)
+    assert grasp.complete and np.allclose(grasp.angle_rad, q, atol=1e-12)
+    for level, f in enumerate(forces):
+        torque = k * q - f * jacobian_mm(q, chain.flexure_length_mm, chain.offset_mm)
+        lam = jac @ np.linalg.solve(jac.T @ jac, torque)
+        assert np.allclose(grasp.contact_force_n[level], -lam, rtol=1e-7, atol=1e-9)
+
+
 def test_the_grasp_at_full_force_is_in_the_manifest_and_rises_with_the_tendon(design_copy):
     from fabgen.loads import loads_record
 

@@ -100,6 +100,18 @@ def _equations(chain, k, sides, force, q, lam, sigma, before, tip_masses):
     return np.concatenate([r, tip[0]]), matrix
 
 
+def _newton_step(matrix: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """The Newton step of the held finger's equations. Where the hold over-constrains the finger
+    (one joint: two fingertip equations and one angle; or a pose where the fingertip's Jacobian
+    loses rank) the matrix is singular and the contact force is not unique: the least-squares step
+    of smallest norm then gives the smallest contact force that holds it (for one joint: the
+    push across the link, none along it)."""
+    try:
+        return np.linalg.solve(matrix, r)
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(matrix, r, rcond=None)[0]
+
+
 def hold(chain, stiffness_nmm_per_rad, sides, angle_rad, force_levels_n, sample: int = -1) -> Grasp:
     """The grasp of an object that stops the fingertip at the pose ``angle_rad`` (n,), reached freely
     at ``force_levels_n[0]``, as the tendon force rises through ``force_levels_n`` (module docstring)."""
@@ -125,7 +137,7 @@ def hold(chain, stiffness_nmm_per_rad, sides, angle_rad, force_levels_n, sample:
             if np.max(np.abs(r)) < BALANCED:
                 ok = True
                 break
-            step = -np.linalg.solve(matrix, r)
+            step = -_newton_step(matrix, r)
             scale = min(1.0, MAX_STEP_RAD / max(float(np.max(np.abs(step[:n]))), 1e-300))
             q, lam = q + scale * step[:n], lam + scale * step[n:]
         u = s * q
