@@ -146,6 +146,11 @@ def flexure_features(design: Design, finger: FingerSpec, joint: int, infill_pct:
     a = design.assembly
     f = finger.modules[joint - 1].flexure
     pins = _pins(a, finger, design.min_wall_mm)
+    if a.labels.enabled and not a.labels.depth_mm <= f.thickness_mm / 2:
+        raise DesignError("assembly.labels.depth_mm", (
+            f"{a.labels.depth_mm:g} mm is deeper than half of joint {joint}'s {f.thickness_mm:g} mm "
+            "flexure: the label would cut its tab apart (a shallower depth, or labels: "
+            "{enabled: false})"))
     labels = layout.flexure_labels(joint, infill_pct, f.length_mm, f.tab_mm, f.thickness_mm, f.width_mm,
                                    pins, a.labels.depth_mm) if a.labels.enabled else ()
     return dict(pins=pins, labels=labels)

@@ -141,3 +141,16 @@ def test_a_tip_channel_that_jogs_to_its_counterbore_prints_its_bore(design_copy,
           f"bore {bore.measured}")
     clear = float(re.search(r"is ([0-9.]+) mm clear", bore.measured).group(1))
     assert bore.passed and clear >= 1.0 + BORE_MARGIN_MM
+
+
+def test_a_label_deeper_than_half_a_thin_flexure_is_refused_before_any_mesh(design_copy, tmp_path):
+    """A 0.6 mm label in a 1 mm flexure would cut its tab apart (found by the property run as a
+    mesh of several bodies): refused naming the label depth; half the thickness is allowed."""
+    path = design_copy(SIXTH, {"thickness_mm: 2.5": "thickness_mm: 1"})
+    done = runner.invoke(app, ["build", str(path), "--out", str(tmp_path / "out"), "-q"])
+    assert done.exit_code == 2, done.output
+    assert done.output.startswith("error: assembly.labels.depth_mm: 0.6 mm is deeper than half of joint 1's")
+    assert not (tmp_path / "out").exists()
+    path.write_text(path.read_text() + "assembly: {labels: {depth_mm: 0.5}}\n")
+    solved = runner.invoke(app, ["solve", str(path)])
+    assert solved.exit_code == 0, solved.output

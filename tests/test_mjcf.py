@@ -267,7 +267,7 @@ def test_gravity_and_hinges_come_from_the_design(tmp_path, design_copy):
     hand, _ = ms.load(result.out_dir / "soft-sixthfinger.xml")
     assert finger.njnt == 21 and hand.njnt == 21
     assert np.allclose(finger.opt.gravity, [0, 0, 9.81])  # the finger's own file: its base frame
-    assert np.allclose(hand.opt.gravity, [0, -3, 0])  # the hand's: turned by the mount's roll
+    assert np.allclose(hand.opt.gravity, [0, -9.81, 0])  # the hand's: turned by the mount's roll
 
 
 def test_builds_write_the_same_xml_bytes_and_never_import_mujoco(tmp_path):
