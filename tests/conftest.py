@@ -6,6 +6,16 @@ import shutil
 from pathlib import Path
 
 import pytest
+import tempfile
+
+from hypothesis import settings
+from hypothesis.configuration import set_hypothesis_home_dir
+
+# tests never write into the checkout: hypothesis keeps its example database and its constants
+# cache in .hypothesis/ of the working directory unless told otherwise
+set_hypothesis_home_dir(tempfile.mkdtemp(prefix="fabgen-hypothesis-"))
+settings.register_profile("fabgen", database=None)
+settings.load_profile("fabgen")
 
 ROOT = Path(__file__).resolve().parent.parent
 TEMPLATES = ROOT / "templates"
