@@ -26,11 +26,6 @@ from fabgen.pipeline import build
 FILAMENT_AREA_MM2 = math.pi * (1.75 / 2) ** 2
 #: the issue's tolerance on the estimate against the slicer
 WITHIN = 0.10
-#: what the estimate holds today for links with cross-pin holes (issue 10's default): the fill
-#: model makes the infill islands the holes cut off solid (solid_infill_below_area), where
-#: PrusaSlicer leaves less solid; measured 4.9 % (base), 9.3 % (tip) and 11.7-12.2 % (straight
-#: links) high on the template. The issue's 10 % is met with the pins off; a known limit.
-WITH_PINS = 0.15
 
 
 def _built(work, design):
@@ -55,8 +50,8 @@ def built_without_pins(tmp_path_factory):
 
 @pytest.mark.parametrize("plate, profile", [("sixth-abs.3mf", "prusaslicer-abs.ini"),
                                             ("sixth-tpu.3mf", "prusaslicer-tpu-plate.ini")])
-@pytest.mark.parametrize("pins, within", [(False, WITHIN), (True, WITH_PINS)])
-def test_every_parts_filament_is_prusaslicers_within_ten_percent(request, plate, profile, pins, within):
+@pytest.mark.parametrize("pins", [False, True])
+def test_every_parts_filament_is_prusaslicers_within_ten_percent(request, plate, profile, pins):
     prusa_slicer()
     work, folder, manifest = request.getfixturevalue("built" if pins else "built_without_pins")
     text, _ = slice_file(folder / plate, work / f"{plate}.gcode", "--load", str(folder / "profiles" / profile))
@@ -66,7 +61,7 @@ def test_every_parts_filament_is_prusaslicers_within_ten_percent(request, plate,
     for name in sorted(extruded.objects):
         sliced_cm3 = extruded.of(name) * FILAMENT_AREA_MM2 / 1000.0
         ratio = estimate[name]["filament_cm3"] / sliced_cm3
-        assert abs(ratio - 1) < within, f"{name}: {estimate[name]['filament_cm3']:.3f} cm³ estimated, {sliced_cm3:.3f} sliced"
+        assert abs(ratio - 1) < WITHIN, f"{name}: {estimate[name]['filament_cm3']:.3f} cm³ estimated, {sliced_cm3:.3f} sliced"
 
 
 def test_the_manifest_carries_every_part_and_the_fingers_total(built):

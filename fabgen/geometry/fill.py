@@ -13,9 +13,13 @@ perimeter and infill generators split it:
   band is deposited full: its volume is its area times ``h``;
 - **solid**: the part of the rest (the infill region) that is not covered by the
   sections of the ``top_layers`` layers above and the ``bottom_layers`` below
-  (a layer beyond the part covers nothing), and every island of the infill
-  region smaller than ``solid_below_area_mm2`` (PrusaSlicer's
-  ``solid_infill_below_area``): deposited full;
+  (a layer beyond the part covers nothing), and every island smaller than
+  ``solid_below_area_mm2`` (PrusaSlicer's ``solid_infill_below_area``) of the
+  layer's own internal region, the infill region inside the layers just above and
+  below: PrusaSlicer judges the islands before it spreads the top and bottom
+  shells (``prepare_fill_surfaces`` runs before ``discover_horizontal_shells``),
+  so the bands the shells cut do not make islands (judged after the spread,
+  the template's pinned links came out 12 % heavy): deposited full;
 - **sparse**: the rest, at the infill density (:mod:`fabgen.export.print_fill`);
   and every region is split by ``zones`` (boxes in the part's frame: a modifier's
   region, where the sparse infill has a density of its own, e.g. a flexure's tabs
@@ -122,9 +126,12 @@ def _layer(sections: list[CrossSection], k: int, rules: FillRules, zones, suppor
     solid = inner ^ exposed
     sparse = inner - solid
     if rules.solid_below_area_mm2 > 0:
-        small = [p for p in sparse.decompose() if p.area() < rules.solid_below_area_mm2]
+        # the islands judged by area are the layer's own internal surfaces (inside the layers
+        # just above and below), before the shells spread: as PrusaSlicer orders it
+        own = inner ^ _intersection(above[:1] + below[-1:]) if above and below else inner
+        small = [p for p in own.decompose() if p.area() < rules.solid_below_area_mm2]
         if small:
-            tiny = CrossSection.batch_boolean(small, OpType.Add)
+            tiny = CrossSection.batch_boolean(small, OpType.Add) ^ sparse
             solid, sparse = solid + tiny, sparse - tiny
     bridge = solid - supported if k > 0 else empty
     pieces = {"wall": section - inner, "solid": solid - bridge, "bridge": bridge, "sparse": sparse}
