@@ -274,8 +274,11 @@ def _flexure_pins(s: FlexureShape) -> list[Manifold]:
 # ---------------------------------------------------------------- builders
 
 
-#: edges a boolean left shorter than this are collapsed (see :func:`_to_part`), mm
-SLIVER_TOLERANCE_MM = 1e-5
+#: faces a boolean left thinner than this (their least altitude) are removed (see :func:`_to_part`),
+#: mm: an exported STL (float32) moves a vertex by up to half float32's step, 1.5e-5 mm at 250 mm
+#: from the origin (a plate's width), so a face thinner than a few steps can lose all its area
+#: (the property run found 1.3e-7 mm needles that did); 0.1 µm moves no surface a printer sees
+SLIVER_TOLERANCE_MM = 1e-4
 
 
 def _arrays(solid: Manifold) -> tuple[np.ndarray, np.ndarray]:
@@ -284,10 +287,13 @@ def _arrays(solid: Manifold) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _has_slivers(vertices: np.ndarray, faces: np.ndarray) -> bool:
-    from fabgen.geometry.mesh import DEGENERATE_AREA_FRAC, face_areas
+    """Whether any face's least altitude (twice its area over its longest edge) is below
+    :data:`SLIVER_TOLERANCE_MM`."""
+    from fabgen.geometry.mesh import face_areas
 
-    diagonal_sq = float(np.sum(np.ptp(vertices, axis=0) ** 2))
-    return bool(np.any(face_areas(vertices, faces) <= DEGENERATE_AREA_FRAC * diagonal_sq))
+    corners = vertices[faces]
+    longest = np.max(np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2), axis=1)
+    return bool(np.any(2.0 * face_areas(vertices, faces) < SLIVER_TOLERANCE_MM * longest))
 
 
 def _to_part(solid: Manifold, name: str, expected_volume_mm3: float) -> Part:
@@ -299,9 +305,12 @@ def _to_part(solid: Manifold, name: str, expected_volume_mm3: float) -> Part:
         raise GeometryError(f"part {name!r}: the boolean result is empty")
     vertices, faces = _arrays(solid)
     if _has_slivers(vertices, faces):
-        # a boolean's surfaces met almost along an edge and left a zero-area triangle: collapsing
-        # edges shorter than 10 nm removes it (no surface moves by more than that)
+        # a boolean's surfaces met almost along an edge and left a needle or a cap: manifold3d's
+        # simplification collapses and swaps them away, moving no surface by more than 0.1 µm
         vertices, faces = _arrays(solid.simplify(SLIVER_TOLERANCE_MM))
+        if _has_slivers(vertices, faces):
+            raise GeometryError(f"part {name!r}: faces thinner than {SLIVER_TOLERANCE_MM:g} mm remain "
+                                "after simplification (they would vanish in a float32 STL)")
     part = make_part(name, *canonical_order(vertices, faces), expected_volume_mm3)
     check_part(part)
     return part
