@@ -305,33 +305,37 @@ def ruler_check(solution, play_of) -> object:
     band along the path (the tips for the stiffness times 0.9 to 1.1). Across
     it, the tolerance adds the ruler's reading, the shift the fit's play allows
     (``play_of(q)``), and each joint off by the factor on its own (in quadrature,
-    the part across the path).
+    the part across the path). A softer finger whose links would touch (past the
+    statics' range) is left off the band: its tip stops where they touch.
     """
     from .manifest import RulerCheck, RulerPoint
-    from .mechanics.statics import solve_joint_angles_rad
+    from .mechanics.statics import equilibrium, solve_joint_angles_rad
 
     chain, sides = solution.chain, np.array(solution.stiffness.sides, dtype=float)
     k = np.asarray(solution.infill.stiffness_quantised_nmm_per_rad, dtype=float)
     full = float(solution.force_n[-1])
     forces = np.array([full / 3, 2 * full / 3, full])
 
-    def tips(stiffness, f=forces):
-        return chain.tip_pose_mm(solve_joint_angles_rad(chain, stiffness, sides, f))[0]
+    def tips(stiffness, f=forces):  # NaN where a changed finger would leave the model's range
+        eq = equilibrium(chain, stiffness, sides, f)
+        ok = np.all(eq.ok, axis=1)
+        return np.where(ok[:, None], chain.tip_pose_mm(np.where(ok[:, None], eq.angle_rad, 0.0))[0],
+                        np.nan)
 
     q = solve_joint_angles_rad(chain, k, sides, forces)
     at = tips(k)
     tol = STIFFNESS_TOLERANCE_FRAC
     band = np.stack([tips(k * factor) for factor in np.linspace(1 - tol, 1 + tol, 9)], axis=1)
-    along = tips(k, forces * 1.01) - tips(k, forces * 0.99)
+    along = at - tips(k, forces * 0.98)  # below the force: its equilibria exist
     normal = np.stack([-along[:, 1], along[:, 0]], axis=1) / np.linalg.norm(along, axis=1, keepdims=True)
     across = np.zeros(len(forces))
     for joint in range(len(k)):
         one = k.copy()
         one[joint] *= 1 + tol
-        across += np.einsum("si,si->s", tips(one) - at, normal) ** 2
+        across += np.nan_to_num(np.einsum("si,si->s", tips(one) - at, normal) ** 2)
     points = tuple(RulerPoint(force_n=float(f), mass_g=float(f / GRAVITY * 1000), fingertip_mm=(float(x), float(y)),
                               tolerance_mm=float(RULER_READING_MM + play_of(qk) + math.sqrt(a)),
-                              band_mm=tuple((float(u), float(v)) for u, v in b))
+                              band_mm=tuple((float(u), float(v)) for u, v in b if np.isfinite(u)))
                    for f, (x, y), qk, a, b in zip(forces, at, q, across, band))
     setup = ("Lay the finger on its side on a smooth table (the numbered faces up), so gravity acts across "
              "the bending plane and does not bend it; clamp the base at the table's edge with its exit "

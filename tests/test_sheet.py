@@ -178,3 +178,41 @@ def test_solve_shows_the_play(tmp_path):
     assert play.count("0.0000") == 7 and "at rest" in play and "at full force" in play
     assert any(line.startswith("however loose the slots print, the pins hold each joint within 0.0188 rad")
                for line in lines)
+
+
+def test_a_finger_at_its_links_contact_keeps_the_ruler_check_and_drops_only_the_touching_band():
+    """The property run found a finger whose full force leaves its links a hair from touching:
+    10 % softer flexures would bend it past contact, and the ruler check raised after every mesh.
+    The band now ends where the statics' range does; the design's own tips stay on it."""
+    import dataclasses
+
+    from fabgen.assembly import ruler_check
+    from fabgen.errors import SolveError
+    from fabgen.mechanics.statics import solve_joint_angles_rad
+    from fabgen.pipeline import solve
+
+    _, (solution,) = solve(SIXTH)
+    k = np.asarray(solution.infill.stiffness_quantised_nmm_per_rad, dtype=float)
+    sides = np.array(solution.stiffness.sides, dtype=float)
+    full = float(solution.force_n[-1])
+
+    def feasible(scale):
+        try:
+            solve_joint_angles_rad(solution.chain, k * scale, sides, np.array([full]))
+        except SolveError:
+            return False
+        return True
+
+    low, high = 1e-3, 1.0  # the softest scale whose full force still leaves the links apart
+    assert not feasible(low) and feasible(high)
+    for _ in range(50):
+        mid = (low + high) / 2
+        low, high = (low, mid) if feasible(mid) else (mid, high)
+    softened = dataclasses.replace(solution, infill=dataclasses.replace(
+        solution.infill, stiffness_quantised_nmm_per_rad=tuple(k * high * 1.02)))
+    points = ruler_check(softened, lambda q: 0.0).points
+    assert len(points[0].band_mm) == 9  # a third of the force: every factor is in range
+    assert 1 <= len(points[-1].band_mm) < 9  # full force: the softer factors would touch
+    tip = np.array(points[-1].fingertip_mm)
+    assert np.min(np.linalg.norm(np.array(points[-1].band_mm) - tip, axis=1)) < 1e-6
+    assert all(np.isfinite(p.tolerance_mm) for p in points)

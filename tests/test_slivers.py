@@ -3,8 +3,10 @@
 The 1,000-design property run (issue 14 §3) found labelled flexures whose float64
 mesh passed the build's check but whose STL, in print orientation, held faces of
 zero area: needles 1.3e-7 mm thin that float32 rounding flattened. The part
-builder now removes every face thinner than ``SLIVER_TOLERANCE_MM``; these tests
-hold the parts of that design, and of every template, to it in the STL bytes.
+builder now removes every face thinner than ``sliver_tolerance_mm`` (a share of the
+part's reach that float32 rounding cannot cross), and labels drop their outline's
+micron segments; these tests hold that design's parts, and every template's, to it
+in the STL bytes.
 """
 
 from __future__ import annotations
@@ -70,9 +72,15 @@ def test_the_property_runs_flexures_keep_every_face_in_their_stl(found):
 
 def test_without_the_sliver_removal_the_found_design_does_lose_faces(found, monkeypatch):
     """The check above can fail: with the old 10 nm criterion the same parts do lose faces."""
-    monkeypatch.setattr(geometry_parts, "SLIVER_TOLERANCE_MM", 1e-5)
+    from fabgen.geometry import text
+
     monkeypatch.setattr(geometry_parts, "_has_slivers", _old_has_slivers)
-    faults = dict(_stl_faults(found))
+    monkeypatch.setattr(text, "LABEL_SIMPLIFY_MM", 0.0)
+    text.label_section.cache_clear()
+    try:
+        faults = dict(_stl_faults(found))
+    finally:
+        text.label_section.cache_clear()
     assert sum(faults.values()) > 0
 
 

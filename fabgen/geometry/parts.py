@@ -274,11 +274,18 @@ def _flexure_pins(s: FlexureShape) -> list[Manifold]:
 # ---------------------------------------------------------------- builders
 
 
-#: faces a boolean left thinner than this (their least altitude) are removed (see :func:`_to_part`),
-#: mm: an exported STL (float32) moves a vertex by up to half float32's step, 1.5e-5 mm at 250 mm
-#: from the origin (a plate's width), so a face thinner than a few steps can lose all its area
-#: (the property run found 1.3e-7 mm needles that did); 0.1 µm moves no surface a printer sees
-SLIVER_TOLERANCE_MM = 1e-4
+#: a face is a sliver when its least altitude is below this share of the part's reach (its largest
+#: |coordinate| plus its diagonal, which bounds its coordinates in any print placement): an STL
+#: (float32) rounds each coordinate by up to 2^-24 of it, so rounding shifts an altitude by less
+#: than 3.5 x 2^-24 of the reach, under this bound, and no face thicker than it can lose its area
+#: in the file (the property run found needles 1.3e-7 mm thin, at 30 mm, that did)
+SLIVER_REACH_FRAC = 2.0**-22
+
+
+def sliver_tolerance_mm(vertices: np.ndarray) -> float:
+    """The least altitude a face of this mesh keeps (:data:`SLIVER_REACH_FRAC` of its reach), mm."""
+    reach = float(np.max(np.abs(vertices))) + float(np.linalg.norm(np.ptp(vertices, axis=0)))
+    return SLIVER_REACH_FRAC * reach
 
 
 def _arrays(solid: Manifold) -> tuple[np.ndarray, np.ndarray]:
@@ -288,12 +295,12 @@ def _arrays(solid: Manifold) -> tuple[np.ndarray, np.ndarray]:
 
 def _has_slivers(vertices: np.ndarray, faces: np.ndarray) -> bool:
     """Whether any face's least altitude (twice its area over its longest edge) is below
-    :data:`SLIVER_TOLERANCE_MM`."""
+    :func:`sliver_tolerance_mm`."""
     from fabgen.geometry.mesh import face_areas
 
     corners = vertices[faces]
     longest = np.max(np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2), axis=1)
-    return bool(np.any(2.0 * face_areas(vertices, faces) < SLIVER_TOLERANCE_MM * longest))
+    return bool(np.any(2.0 * face_areas(vertices, faces) < sliver_tolerance_mm(vertices) * longest))
 
 
 def _to_part(solid: Manifold, name: str, expected_volume_mm3: float) -> Part:
@@ -306,10 +313,12 @@ def _to_part(solid: Manifold, name: str, expected_volume_mm3: float) -> Part:
     vertices, faces = _arrays(solid)
     if _has_slivers(vertices, faces):
         # a boolean's surfaces met almost along an edge and left a needle or a cap: manifold3d's
-        # simplification collapses and swaps them away, moving no surface by more than 0.1 µm
-        vertices, faces = _arrays(solid.simplify(SLIVER_TOLERANCE_MM))
+        # simplification collapses and swaps them away, moving no surface by more than that tolerance
+        # (about 0.02 µm for a 40 mm part)
+        tolerance = sliver_tolerance_mm(vertices)
+        vertices, faces = _arrays(solid.simplify(tolerance))
         if _has_slivers(vertices, faces):
-            raise GeometryError(f"part {name!r}: faces thinner than {SLIVER_TOLERANCE_MM:g} mm remain "
+            raise GeometryError(f"part {name!r}: faces thinner than {tolerance:.2g} mm remain "
                                 "after simplification (they would vanish in a float32 STL)")
     part = make_part(name, *canonical_order(vertices, faces), expected_volume_mm3)
     check_part(part)

@@ -157,6 +157,10 @@ def arrow_polygon_mm(length_mm: float, em_mm: float) -> np.ndarray:
                      (-half, shaft / 2)])
 
 
+#: how far a label's outline may move when its tiny segments are dropped, mm
+LABEL_SIMPLIFY_MM = 0.005
+
+
 @lru_cache(maxsize=256)
 def label_section(text: str, em_mm: float, arrow_mm: float = 0.0, min_stroke_mm: float = MIN_STROKE_MM):
     """The label as a manifold3d CrossSection (mm), its ink centred on (0, 0); cached.
@@ -176,7 +180,9 @@ def label_section(text: str, em_mm: float, arrow_mm: float = 0.0, min_stroke_mm:
         arrow = arrow_polygon_mm(arrow_mm, em_mm)
         shift = layout.height_mm / 2 + ARROW_GAP_EM * em_mm + (arrow[:, 1].max() - arrow[:, 1].min()) / 2
         pieces.append(CrossSection([arrow - np.array([0.0, shift])], FillRule.EvenOdd))
-    section = CrossSection.batch_boolean(pieces, _add())
+    # manifold3d's advice after an offset: drop the spurious tiny segments it leaves (points
+    # microns apart that fan into needle faces on the debossed floor; 5 µm is nothing at a nozzle)
+    section = CrossSection.batch_boolean(pieces, _add()).simplify(LABEL_SIMPLIFY_MM)
     low, high = np.array(section.bounds()[:2]), np.array(section.bounds()[2:])
     return section.translate(tuple(-(low + high) / 2))
 
