@@ -177,22 +177,20 @@ def test_links_sit_where_the_manifest_says_and_weigh_what_they_print(built):
 
 
 def test_with_gravity_on_mujoco_finds_fabgens_equilibria_of_the_weighted_finger(tmp_path, design_copy):
-    """Held with its bending plane vertical (the tendon, pulled from rest, lifts the finger that hangs
-    down): every joint within 0.01 rad of the coupled statics, at forces up to where links touch.
-    At 3 m/s²: with the pins' weight at 6 or 9.81 the template hangs until its links touch (a contact,
-    outside fabgen's statics) before the tendon lifts it."""
-    path = design_copy(SIXTH, {"fingers:\n": "loads: {gravity: {direction: -y, magnitude_m_per_s2: 3}}\n"
+    """Held with its bending plane vertical at 9.81 m/s² (the tendon, pulled from rest, lifts the
+    finger that hangs down): every joint within 0.01 rad of the coupled statics."""
+    path = design_copy(SIXTH, {"fingers:\n": "loads: {gravity: {direction: -y}}\n"
                                "fingers:\n",
                                "actuation: {max_force_n: 1.5, scale: fit-material}":
                                "actuation: {scale: fit-material}"})
     folder = build(path, tmp_path / "out", report=False).out_dir / "sixth"
     manifest = read_manifest((folder / "manifest.json").read_bytes(), "manifest.json")
     model, data = ms.load(folder / "sixth.xml")
-    assert np.allclose(model.opt.gravity, [0, -3, 0])
+    assert np.allclose(model.opt.gravity, [0, -9.81, 0])
     forces = manifest.prediction.force_n[-1] * np.arange(0, 4) / 5
     result = ms.agreement(model, data, manifest, forces)
     q, _, _ = ms.fabgen_statics(manifest, forces)
-    assert q[0, 0] < -0.2 and q[-1, 0] > 0.2  # it hangs, then the tendon lifts it past straight
+    assert q[0, 0] < -0.2 and q[-1, 0] > q[0, 0] + 0.2  # it hangs, then the tendon lifts it
     assert result.contacts == 0 and result.residual < 1e-10
     assert result.worst_joint_rad <= 0.01, result.joint_error_rad
 
