@@ -360,7 +360,8 @@ DRAWINGS = {"coupon": coupon_drawing, "flexures": flexures_drawing, "pins": pins
 def _bom_rows(manifest: FingerManifest) -> tuple[tuple[str, ...], ...]:
     rows = []
     for item in manifest.bom:
-        rows.append((item.item, str(item.quantity), item.description, item.material, item.plate or "",
+        plate = item.plate or (f"parts/{item.item}.stl (on its own)" if item.kind == "printed" else "")
+        rows.append((item.item, str(item.quantity), item.description, item.material, plate,
                      "" if item.infill_pct is None else f"{item.infill_pct:g} %",
                      "slice to know" if item.kind == "printed" and item.print_time_s is None else
                      ("" if item.print_time_s is None else f"{item.print_time_s / 60:.0f} min")))

@@ -50,6 +50,9 @@ def test_the_bill_of_materials_lists_every_part_pin_screw_nut_and_the_tendon(bui
     assert by_item["flexure-03"][4] == "sixth-tpu.3mf" and by_item["flexure-03"][5] == f"{infill:g} %"
     # each part on its own material's plate, PrusaSlicer's file (not the multi-material or Orca copies)
     assert by_item["link-01-crossing"][4] == "sixth-abs.3mf" and by_item["link-07-tip"][4] == "sixth-abs.3mf"
+    # the fit coupon is on no plate (print it first, alone): the sheet names its STL
+    assert by_item["fit-coupon-pocket"][4] == "parts/fit-coupon-pocket.stl (on its own)"
+    assert (folder / "parts" / "fit-coupon-pocket.stl").is_file()
     assert by_item["pin"][1] == "14" and "cut to 16 mm" in by_item["pin"][2]
     assert "M3 × 10" in by_item["screw"][2] and by_item["nut"][1] == "2"
     tendon = manifest["tendon"]
