@@ -16,6 +16,7 @@ shape (:func:`_regions`, cached): a finger's middle links share one.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -67,20 +68,58 @@ class FingerWeights:
     masses: FingerMasses
 
 
-@lru_cache(maxsize=64)
+def _labels(shape) -> tuple:
+    return tuple(getattr(shape, "labels", ())) or ((shape.label,) if getattr(shape, "label", None) else ())
+
+
+def _unlabelled(shape):
+    return dataclasses.replace(shape, labels=()) if hasattr(shape, "labels") else \
+        dataclasses.replace(shape, label=None)
+
+
+def _zones(shape, role: PartRole) -> tuple:
+    if role is not PartRole.FLEXURE:
+        return ()
+    far, length = 1e3, shape.total_length_mm
+    return ((PROXIMAL_TAB, np.array([-far, -far, -far]), np.array([shape.tab_mm, far, far])),
+            (DISTAL_TAB, np.array([length - shape.tab_mm, -far, -far]), np.array([far, far, far])))
+
+
 def _regions(shape, role: PartRole, rules_key: tuple):
-    """The fill regions of one shape printed under ``rules_key`` (a FillRules' fields)."""
+    """The fill regions of one shape printed under ``rules_key`` (a FillRules' fields).
+
+    Its labels are taken off a label-less shape's regions (:func:`_plain_regions`, cached):
+    a label is debossed 0.6 mm into a wall or a solid tab, deposited full, so it removes its
+    own volume (:func:`fabgen.geometry.parts.label_cut`) from the walls of its zone. The
+    parts of a finger that differ only in their labels (its middle links, its flexures) are
+    then sliced once: weighing was about a third of the template's build.
+    """
+    from .geometry.fill import FillRegions
+    from .geometry.parts import label_cut
+
+    labels = _labels(shape)
+    plain = _plain_regions(_unlabelled(shape) if labels else shape, role, rules_key)
+    if not labels:
+        return plain
+    volume, moment = dict(plain.volume_mm3), {k: np.array(v) for k, v in plain.moment_mm4.items()}
+    for label in labels:
+        cut, centroid = label_cut(label)
+        zone = next((name for name, low, high in _zones(shape, role)
+                     if np.all(centroid >= low) and np.all(centroid <= high)), "")
+        volume[zone, "wall"] -= cut
+        moment[zone, "wall"] = moment[zone, "wall"] - cut * centroid
+    return FillRegions(volume_mm3=volume, moment_mm4=moment, layers=plain.layers)
+
+
+@lru_cache(maxsize=64)
+def _plain_regions(shape, role: PartRole, rules_key: tuple):
     from .geometry import build_flexure, build_link
     from .geometry.fill import FillRules, printed_regions
 
     part = build_flexure(shape, "weighed") if role is PartRole.FLEXURE else build_link(shape, "weighed")
     transform = print_transform(part.vertices_mm, orientation_of(shape, role))
-    zones = ()
-    if role is PartRole.FLEXURE:
-        far, length = 1e3, shape.total_length_mm
-        zones = ((PROXIMAL_TAB, np.array([-far, -far, -far]), np.array([shape.tab_mm, far, far])),
-                 (DISTAL_TAB, np.array([length - shape.tab_mm, -far, -far]), np.array([far, far, far])))
-    return printed_regions(part.vertices_mm, part.faces, transform, FillRules(*rules_key), zones)
+    return printed_regions(part.vertices_mm, part.faces, transform, FillRules(*rules_key),
+                           _zones(shape, role))
 
 
 def _rules_key(fill: PrintFill) -> tuple:

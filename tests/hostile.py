@@ -286,6 +286,9 @@ VALIDATE_CASES = {
         lambda f, g: _tampered(f, g, _zip_bomb), (), 1,
         "plate.objects: zip entry Metadata/zeros-1.bin declares 2147483648 bytes, more than the 4194304",
         BOMB_MEMORY_BYTES),
+    "3MF triangle index beyond 64 bits": (
+        lambda f, g: _tampered(f, g, _huge_index), (), 1,
+        "a triangle refers to a vertex index beyond 64 bits", MEMORY_BYTES),
     "3MF model that inflates past its declared size": (
         lambda f, g: _tampered(f, g, _lying_model), (), 1,
         "plate.objects: zip entry 3D/3dmodel.model", BOMB_MEMORY_BYTES),
@@ -364,6 +367,19 @@ def _big_model(finger: Path) -> None:
                             for i in range(80_000))
             at = text.index(b"</vertices>")
             text = text[:at] + rows[: 4 * 1024 * 1024 - len(text) - 100].rpartition(b"\n")[0] + b"\n" + text[at:]
+            deflate = zlib.compressobj(6, zlib.DEFLATED, -15)
+            data, crc, size = deflate.compress(text) + deflate.flush(), zlib.crc32(text), len(text)
+        entries.append((name, data, crc, size))
+    plate.write_bytes(_zip(entries))
+
+
+def _huge_index(finger: Path) -> None:
+    """A triangle of the TPU plate names vertex 10^30 (a whole number, but beyond 64 bits)."""
+    plate = finger / "sixth-tpu.3mf"
+    entries = []
+    for name, data, crc, size in _entries(plate.read_bytes()):
+        if name == "3D/3dmodel.model":
+            text = zlib.decompressobj(-15).decompress(data).replace(b'v1="0"', b'v1="1' + b"0" * 30 + b'"', 1)
             deflate = zlib.compressobj(6, zlib.DEFLATED, -15)
             data, crc, size = deflate.compress(text) + deflate.flush(), zlib.crc32(text), len(text)
         entries.append((name, data, crc, size))

@@ -91,10 +91,25 @@ def _parse_transform(text: str | None, where: str) -> np.ndarray:
 
 
 def _mesh(element, core: str, where: str) -> tuple[np.ndarray, np.ndarray]:
-    vertices = np.array([[_number(v.get(a), f"{where} vertex {i}", a) for a in "xyz"]
-                         for i, v in enumerate(element.iter(f"{core}vertex"))], dtype=float).reshape(-1, 3)
-    faces = np.array([[_integer(t.get(a), f"{where} triangle {i}", a) for a in ("v1", "v2", "v3")]
-                      for i, t in enumerate(element.iter(f"{core}triangle"))], dtype=np.int64).reshape(-1, 3)
+    """The vertices and triangles of a ``<mesh>``. numpy converts the attribute strings in one
+    call (a third of the cost of converting them one by one, and validate reads every plate);
+    only a mesh with a bad number is walked again, to name the element."""
+    texts = [(v.get("x"), v.get("y"), v.get("z")) for v in element.iter(f"{core}vertex")]
+    try:
+        vertices = np.array(texts, dtype=float).reshape(-1, 3)
+        if not np.all(np.isfinite(vertices)):
+            raise ValueError
+    except (TypeError, ValueError):
+        vertices = np.array([[_number(text, f"{where} vertex {i}", a) for a, text in zip("xyz", row)]
+                             for i, row in enumerate(texts)], dtype=float).reshape(-1, 3)
+    indices = [(t.get("v1"), t.get("v2"), t.get("v3")) for t in element.iter(f"{core}triangle")]
+    try:
+        faces = np.array(indices, dtype=np.int64).reshape(-1, 3)
+    except (TypeError, ValueError, OverflowError):
+        for i, row in enumerate(indices):  # names the bad attribute; else a whole number too large
+            for a, text in zip(("v1", "v2", "v3"), row):
+                _integer(text, f"{where} triangle {i}", a)
+        raise _broken(f"{where}: a triangle refers to a vertex index beyond 64 bits") from None
     if len(faces) and (faces.min() < 0 or faces.max() >= len(vertices)):
         raise _broken(f"{where}: a triangle refers to a vertex outside 0 to {len(vertices) - 1}")
     return vertices, faces

@@ -82,7 +82,7 @@ class FillRegions:
         return tuple(dict.fromkeys(zone for zone, _ in self.volume_mm3))
 
 
-def _area_and_moment(section: CrossSection) -> tuple[float, np.ndarray]:
+def area_and_moment(section: CrossSection) -> tuple[float, np.ndarray]:
     """Area and (x, y) first moment of a cross-section (shoelace over its contours, holes negative)."""
     area, mx, my = 0.0, 0.0, 0.0
     for contour in section.to_polygons():
@@ -140,11 +140,11 @@ def _layer(sections: list[CrossSection], k: int, rules: FillRules, zones, suppor
     for name, z_lo, z_hi, box in zones:
         inside = z_lo <= z <= z_hi
         for kind in KINDS:
-            out[name, kind] = _area_and_moment(pieces[kind] ^ box) if inside else (0.0, np.zeros(2))
+            out[name, kind] = area_and_moment(pieces[kind] ^ box) if inside else (0.0, np.zeros(2))
             if inside:
                 pieces[kind] = pieces[kind] - box
     for kind in KINDS:
-        out["", kind] = _area_and_moment(pieces[kind])
+        out["", kind] = area_and_moment(pieces[kind])
     return out, (section - inner) + solid
 
 

@@ -258,6 +258,18 @@ def label_area_mm2(label: Label) -> float:
     return float(label_section(label.text, label.em_mm, label.arrow_mm).area())
 
 
+def label_cut(label: Label) -> tuple[float, np.ndarray]:
+    """The volume (mm³) a label removes from its face and that volume's centroid (mm, the part's
+    frame): its section's area and centroid, ``depth_mm`` deep, centred ``depth_mm / 2`` under the face."""
+    from fabgen.geometry.fill import area_and_moment
+    from fabgen.geometry.text import label_section
+
+    area, (mx, my) = area_and_moment(label_section(label.text, label.em_mm, label.arrow_mm))
+    in_face = (np.asarray(label.right) * mx + np.asarray(label.up) * my) / area if area > 0 else 0.0
+    centroid = np.asarray(label.centre_mm, dtype=float) - 0.5 * label.depth_mm * label.normal + in_face
+    return area * label.depth_mm, centroid
+
+
 def _flexure_pins(s: FlexureShape) -> list[Manifold]:
     """Round pin holes through each tab (vertical in print), at both ±offset."""
     if s.pins is None:
