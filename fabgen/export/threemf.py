@@ -79,6 +79,7 @@ import json
 import math
 import zipfile
 from collections.abc import Mapping, Sequence
+from functools import lru_cache
 
 import numpy as np
 
@@ -229,12 +230,32 @@ def relationships(thumbnail_path: str | None = None) -> str:
 
 
 def mesh_xml(vertices: np.ndarray, faces: np.ndarray) -> str:
-    """A 3MF ``<mesh>`` element (vertices in full float64 precision)."""
+    """A 3MF ``<mesh>`` element (vertices in full float64 precision).
+
+    Cached on the arrays' bytes: a build writes each part into up to four plate files
+    (PrusaSlicer's and the components flavour, its material's plate and the multi-material
+    one), and formatting the numbers was a sixth of the template's plate export.
+    """
+    v = np.ascontiguousarray(vertices, dtype=np.float64)
+    f = np.ascontiguousarray(faces, dtype=np.int64)
+    if v.ndim != 2 or v.shape[1:] != (3,) or f.ndim != 2 or f.shape[1:] != (3,):
+        return _mesh_text(v.tolist(), f.tolist())
+    return _cached_mesh_xml(v.tobytes(), f.tobytes())
+
+
+@lru_cache(maxsize=128)
+def _cached_mesh_xml(vertex_bytes: bytes, face_bytes: bytes) -> str:
+    vertices = np.frombuffer(vertex_bytes, dtype=np.float64).reshape(-1, 3)
+    faces = np.frombuffer(face_bytes, dtype=np.int64).reshape(-1, 3)
+    return _mesh_text(vertices.tolist(), faces.tolist())
+
+
+def _mesh_text(vertices: list, faces: list) -> str:
     lines = ["   <mesh>", "    <vertices>"]
     lines += [f'     <vertex x="{format_number(x)}" y="{format_number(y)}" z="{format_number(z)}"/>'
-              for x, y, z in np.asarray(vertices, dtype=np.float64).tolist()]
+              for x, y, z in vertices]
     lines += ["    </vertices>", "    <triangles>"]
-    lines += [f'     <triangle v1="{a}" v2="{b}" v3="{c}"/>' for a, b, c in np.asarray(faces).tolist()]
+    lines += [f'     <triangle v1="{a}" v2="{b}" v3="{c}"/>' for a, b, c in faces]
     lines += ["    </triangles>", "   </mesh>"]
     return "\n".join(lines)
 

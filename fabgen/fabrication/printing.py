@@ -72,7 +72,8 @@ def _plate_records(plates, stem: str, material: str, orientation: str, bed_mm) -
 
 def _plates(finger_name: str, parts: dict, infill_by_part: dict[str, float], layer_height_mm: float,
             nozzle_mm: float, bed_mm: tuple[float, float],
-            abs_infill_by_part: Mapping[str, float]) -> tuple[dict[str, bytes], list[PlateRecord]]:
+            abs_infill_by_part: Mapping[str, float], thumbnails: bool = True
+            ) -> tuple[dict[str, bytes], list[PlateRecord]]:
     """The TPU, ABS and multi-material plates (each numbered when the bed needs more than one), both layouts."""
     from ..export.print_plates import (PlatePart, abs_plates, multi_material_plates, plate_files, tpu_plates,
                                       wipe_tower_position_mm)
@@ -105,7 +106,7 @@ def _plates(finger_name: str, parts: dict, infill_by_part: dict[str, float], lay
         plates, config = laid[kind]
         if {p.lies for p in everything if material in ("TPU+ABS", p.material)} - {orientation}:
             orientation = "mixed"  # a crossing link on its side
-        files |= plate_files(plates, f"{finger_name}-{kind}", config, bed_mm=bed_mm)
+        files |= plate_files(plates, f"{finger_name}-{kind}", config, bed_mm=bed_mm, thumbnail=thumbnails)
         records += _plate_records(plates, f"{finger_name}-{kind}", material, orientation, bed_mm)
     return files, records
 
@@ -133,14 +134,15 @@ def _profiles(infill_by_part: dict[str, float], layer_height_mm: float, nozzle_m
 
 def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float], *, layer_height_mm: float,
                 nozzle_mm: float, bed_mm: tuple[float, float],
-                abs_infill_by_part: Mapping[str, float] | None = None) -> PrintFiles:
+                abs_infill_by_part: Mapping[str, float] | None = None, thumbnails: bool = True) -> PrintFiles:
     """STLs in print orientation, the TPU, ABS and multi-material 3MF plates and the slicer profiles of a finger.
 
     ``layer_height_mm`` splits the flexures into whole layers (the design's
     ``FingerSpec.flexure_layers``); ``nozzle_mm`` and ``bed_mm`` are the
     design's printer. ``abs_infill_by_part``: ABS parts that print at their
     own infill (the calibration coupons' levers, solid so that their stated
-    mass holds).
+    mass holds). ``thumbnails=False`` leaves the plates' pictures out (the layout
+    check before any mesh, whose files are not kept).
     """
     from ..export.slicer_profile import flexure_print_settings
     from ..export.stl import export_stl
@@ -153,7 +155,7 @@ def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
         files[f"parts/{name}.stl"] = export_stl(part, transform)
     bed = (float(bed_mm[0]), float(bed_mm[1]))
     plate_bytes, plates = _plates(finger_name, parts, infill_by_part, layer_height_mm, nozzle_mm, bed,
-                                  abs_infill_by_part or {})
+                                  abs_infill_by_part or {}, thumbnails)
     files |= plate_bytes
     files |= _profiles(infill_by_part, layer_height_mm, nozzle_mm, bed)
     return PrintFiles(

@@ -125,11 +125,13 @@ def fit_em_mm(text: str, width_mm: float, height_mm: float, arrow_mm: float = 0.
         width, height = label_box_mm(text, em, arrow_mm, min_stroke_mm)
         return width <= width_mm and height <= height_mm
 
-    low, high = 0.0, max(width_mm, height_mm) * 2
-    for _ in range(40):
-        middle = 0.5 * (low + high)
-        low, high = (middle, high) if fits(middle) else (low, middle)
-    return float(np.floor(low * 100) / 100)
+    # a bisection on the 0.01 mm grid itself: 13 layouts for a 20 mm face, where bisecting the
+    # reals to round-off and flooring took 40 (a tenth of the template's build went here)
+    low, high = 0, int(np.ceil(max(width_mm, height_mm) * 200)) + 1  # fits(low / 100); not high
+    while high - low > 1:
+        middle = (low + high) // 2
+        low, high = (middle, high) if fits(middle / 100) else (low, middle)
+    return low / 100
 
 
 def _arrow_size_mm(length_mm: float, em_mm: float) -> tuple[float, float, float]:

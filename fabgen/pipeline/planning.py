@@ -90,7 +90,7 @@ def _check_layout(design: Design, solution: FingerSolution) -> None:
               for plan, _ in parts.values() if plan.role is PartRole.FLEXURE}
     try:
         print_files(finger.name, parts, infill, layer_height_mm=layers.layer_height_mm,
-                    nozzle_mm=design.printer.nozzle_mm, bed_mm=design.printer.bed_mm)
+                    nozzle_mm=design.printer.nozzle_mm, bed_mm=design.printer.bed_mm, thumbnails=False)
     except ExportError as error:
         raise DesignError(finger.field, f"its parts cannot be laid out for printing: {error}") from None
 
