@@ -232,22 +232,17 @@ def relationships(thumbnail_path: str | None = None) -> str:
 def mesh_xml(vertices: np.ndarray, faces: np.ndarray) -> str:
     """A 3MF ``<mesh>`` element (vertices in full float64 precision).
 
-    Cached on the arrays' bytes: a build writes each part into up to four plate files
-    (PrusaSlicer's and the components flavour, its material's plate and the multi-material
-    one), and formatting the numbers was a sixth of the template's plate export.
+    Cached on the arrays' bytes (checked (N, 3) by ``_check_mesh``): a build writes each part
+    into up to four plate files, and formatting the numbers was a sixth of the plate export.
     """
-    v = np.ascontiguousarray(vertices, dtype=np.float64)
-    f = np.ascontiguousarray(faces, dtype=np.int64)
-    if v.ndim != 2 or v.shape[1:] != (3,) or f.ndim != 2 or f.shape[1:] != (3,):
-        return _mesh_text(v.tolist(), f.tolist())
+    v, f = np.ascontiguousarray(vertices, dtype=np.float64), np.ascontiguousarray(faces, dtype=np.int64)
     return _cached_mesh_xml(v.tobytes(), f.tobytes())
 
 
 @lru_cache(maxsize=128)
 def _cached_mesh_xml(vertex_bytes: bytes, face_bytes: bytes) -> str:
-    vertices = np.frombuffer(vertex_bytes, dtype=np.float64).reshape(-1, 3)
-    faces = np.frombuffer(face_bytes, dtype=np.int64).reshape(-1, 3)
-    return _mesh_text(vertices.tolist(), faces.tolist())
+    return _mesh_text(np.frombuffer(vertex_bytes, dtype=np.float64).reshape(-1, 3).tolist(),
+                      np.frombuffer(face_bytes, dtype=np.int64).reshape(-1, 3).tolist())
 
 
 def _mesh_text(vertices: list, faces: list) -> str:
