@@ -230,6 +230,15 @@ def _zip_bomb(finger: Path) -> None:
     plate.write_bytes(_zip(_entries(plate.read_bytes()) + bombs))
 
 
+def _config_bomb(finger: Path) -> None:
+    """The plate's print config (read for its layer heights) replaced by 2 GiB of zeros."""
+    plate = finger / "sixth-tpu.3mf"
+    entries = [e if e[0] != "Metadata/Slic3r_PE.config" else
+               (e[0], _zeros_deflated(2 * GIB), CRC_2GIB_ZEROS, 2 * GIB) for e in _entries(plate.read_bytes())]
+    assert any(e[0] == "Metadata/Slic3r_PE.config" for e in entries)
+    plate.write_bytes(_zip(entries))
+
+
 def _lying_model(finger: Path) -> None:
     """The model entry says 1000 bytes but its stream inflates to 1 GiB of zeros."""
     plate = finger / "sixth-tpu.3mf"
@@ -289,6 +298,9 @@ VALIDATE_CASES = {
     "3MF triangle index beyond 64 bits": (
         lambda f, g: _tampered(f, g, _huge_index), (), 1,
         "a triangle refers to a vertex index beyond 64 bits", MEMORY_BYTES),
+    "3MF whose print config is 2 GiB of zeros": (
+        lambda f, g: _tampered(f, g, _config_bomb), (), 1,
+        "plate.objects: zip entry Metadata/Slic3r_PE.config declares 2147483648 bytes", BOMB_MEMORY_BYTES),
     "3MF model that inflates past its declared size": (
         lambda f, g: _tampered(f, g, _lying_model), (), 1,
         "plate.objects: zip entry 3D/3dmodel.model", BOMB_MEMORY_BYTES),

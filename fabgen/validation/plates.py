@@ -23,14 +23,13 @@ which. The checks:
 
 from __future__ import annotations
 
-import io
 import json
-import zipfile
 from typing import Iterator
 
 import numpy as np
 
 from ..enums import Slicer
+from ..errors import ExportError
 from ..manifest import PlateObject, PlateRecord, PrinterRecord
 from .model import DIMENSION_TOLERANCE_FRAC, FingerPart, bounds_error, relative_error
 
@@ -219,10 +218,12 @@ def _tabs_row(plate: PlateRecord, objects, records: dict[str, PlateObject], part
 
 def _print_config(data: bytes, layout: str) -> dict[str, str]:
     """The plate's print-wide settings as written (PrusaSlicer's ``; key = value`` lines, Orca's JSON)."""
+    from ..export.zipread import read_entries
+
     path = FIRST_LAYER_KEYS[layout][0]
-    try:
-        text = zipfile.ZipFile(io.BytesIO(data)).read(path).decode("utf-8")
-    except (KeyError, zipfile.BadZipFile, UnicodeDecodeError):
+    try:  # within the zip caps: a bomb in the config is the objects check's FAIL, not a read here
+        text = read_entries(data, (path,))[path].decode("utf-8")
+    except (KeyError, ExportError, UnicodeDecodeError):
         return {}
     if layout == "components":
         try:
