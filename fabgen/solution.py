@@ -376,6 +376,20 @@ def _printed_prediction(chain: Chain, solution: "FingerSolution", strict: bool =
                       error_mm=error * nan)
 
 
+def _check_printed(chain: Chain, stiffness_nmm_per_rad, sides, force_n, field: str, step_pct: float):
+    """Refuse, at solve, a printed finger (the lattice point chosen) that leaves the statics' range
+    at one of the target's forces: the lattice search returns its best point even when every
+    point it tried does (a coarse ``infill_step_pct``), and the build would then refuse it only
+    after every mesh (its ruler check, the property run found)."""
+    eq = equilibrium(chain, stiffness_nmm_per_rad, sides, force_n, Branch.FLEXING)
+    try:
+        raise_first_problem(chain, eq, force_n, Branch.FLEXING)
+    except SolveError as error:
+        raise SolveError(field, f"the printed finger (its infill in {step_pct:g} % steps, "
+                         f"material.infill_step_pct) leaves the model's range: {error.reason}",
+                         error.joint) from None
+
+
 def _solve_on(design: Design, finger: FingerSpec, chain: Chain) -> FingerSolution:
     """:func:`solve_finger` on a given chain (weightless, or with the finger's weight)."""
     material = design.material
@@ -404,6 +418,8 @@ def _solve_on(design: Design, finger: FingerSpec, chain: Chain) -> FingerSolutio
                       max_force_n=chosen.force_factor * float(finger.target.force_n[-1]))
     joint_target = isinstance(finger.target, JointTrajectory)
     force = chosen.force_factor * finger.target.force_n
+    _check_printed(chain, chosen.stiffness_nmm_per_rad, stiffness.sides, force, finger.field,
+                   material.infill_step_pct)
     return FingerSolution(
         finger=finger, chain=chain, stiffness=stiffness, scaling=scaling, tables=tables,
         infill=infill, force_n=force, target_fingertip_mm=checked.xy_mm,

@@ -148,3 +148,32 @@ def test_the_node_budget_never_decides_a_template(monkeypatch, template):
     wider = solve_finger(design, design.fingers[0])
     assert np.array_equal(chosen.infill.infill_pct, wider.infill.infill_pct)
     assert chosen.printed_scaling.factor == wider.printed_scaling.factor
+
+
+def test_a_printed_finger_that_leaves_the_statics_range_is_refused_at_solve(tmp_path, monkeypatch):
+    """The lattice search returns its best point even when every point it tried leaves the
+    model's range (the property run found such designs with a coarse infill_step_pct, built in
+    full and then refused by their ruler check). Such a printed finger is refused at solve,
+    naming the finger, the joint and the step, before any mesh is made."""
+    import dataclasses
+
+    import fabgen.fabrication as fabrication
+    import fabgen.solution as solution
+    from fabgen.errors import SolveError
+    from fabgen.pipeline import build
+
+    real = solution.quantise
+
+    def softened(*args, **kwargs):  # the chosen point a fifth as stiff: the joints pass contact
+        found = real(*args, **kwargs)
+        chosen = dataclasses.replace(found.chosen, stiffness_nmm_per_rad=found.chosen.stiffness_nmm_per_rad / 5)
+        return dataclasses.replace(found, chosen=chosen)
+
+    meshes = []
+    monkeypatch.setattr(solution, "quantise", softened)
+    monkeypatch.setattr(fabrication, "build_part", lambda plan: meshes.append(plan))
+    with pytest.raises(SolveError) as caught:
+        build(SIXTH, tmp_path / "out", report=False)
+    assert caught.value.field == "fingers[0]" and caught.value.joint is not None
+    assert "material.infill_step_pct" in caught.value.reason and "rad" in caught.value.reason
+    assert not meshes and not (tmp_path / "out").exists()

@@ -294,6 +294,10 @@ def _flexure_pins(s: FlexureShape) -> list[Manifold]:
 SLIVER_REACH_FRAC = 2.0**-22
 
 
+#: the farthest a surface may move to simplify slivers away, mm
+SLIVER_SIMPLIFY_MAX_MM = 1e-3
+
+
 def sliver_tolerance_mm(vertices: np.ndarray) -> float:
     """The least altitude a face of this mesh keeps (:data:`SLIVER_REACH_FRAC` of its reach), mm."""
     reach = float(np.max(np.abs(vertices))) + float(np.linalg.norm(np.ptp(vertices, axis=0)))
@@ -326,12 +330,17 @@ def _to_part(solid: Manifold, name: str, expected_volume_mm3: float) -> Part:
     if _has_slivers(vertices, faces):
         # a boolean's surfaces met almost along an edge and left a needle or a cap: manifold3d's
         # simplification collapses and swaps them away, moving no surface by more than that tolerance
-        # (about 0.02 µm for a 40 mm part)
+        # (about 0.02 µm for a 40 mm part); a sliver that outlives it is tried at up to 1 µm,
+        # still nothing a nozzle sees, before the part is refused
         tolerance = sliver_tolerance_mm(vertices)
-        vertices, faces = _arrays(solid.simplify(tolerance))
-        if _has_slivers(vertices, faces):
-            raise GeometryError(f"part {name!r}: faces thinner than {tolerance:.2g} mm remain "
-                                "after simplification (they would vanish in a float32 STL)")
+        while True:
+            vertices, faces = _arrays(solid.simplify(tolerance))
+            if not _has_slivers(vertices, faces):
+                break
+            if tolerance >= SLIVER_SIMPLIFY_MAX_MM:
+                raise GeometryError(f"part {name!r}: faces thinner than {sliver_tolerance_mm(vertices):.2g} "
+                                    "mm remain after simplification (they would vanish in a float32 STL)")
+            tolerance = min(4 * tolerance, SLIVER_SIMPLIFY_MAX_MM)
     part = make_part(name, *canonical_order(vertices, faces), expected_volume_mm3)
     check_part(part)
     return part
