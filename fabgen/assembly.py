@@ -27,6 +27,7 @@ from .geometry.channel import channel_fits, channel_path_mm, channel_reach_z_mm
 from .geometry.features import PinHoles, pocket_play_rad
 from .geometry.shapes import FlexureShape, LinkShape
 from .mechanics.chain import Chain
+from .units import STANDARD_GRAVITY_M_PER_S2
 
 #: layer height of the ABS links' print (fabgen's ABS profile): a level channel's section allows for it
 ABS_LAYER_MM = 0.2
@@ -275,8 +276,6 @@ def _tip_shift_mm(chain: Chain, angle_rad: np.ndarray, pockets, base_length_mm: 
 
 # ---------------------------------------------------------------- what the maker gets
 
-#: standard gravity, for the ruler check's masses (m/s²)
-GRAVITY = 9.80665
 #: reading a fingertip's position off a ruler or a 1:1 print, mm
 RULER_READING_MM = 1.0
 #: how far a printed TPU flexure's stiffness may be from the table's (the ruler check's allowance)
@@ -333,7 +332,7 @@ def ruler_check(solution, play_of) -> object:
         one = k.copy()
         one[joint] *= 1 + tol
         across += np.nan_to_num(np.einsum("si,si->s", tips(one) - at, normal) ** 2)
-    points = tuple(RulerPoint(force_n=float(f), mass_g=float(f / GRAVITY * 1000), fingertip_mm=(float(x), float(y)),
+    points = tuple(RulerPoint(force_n=float(f), mass_g=float(f / STANDARD_GRAVITY_M_PER_S2 * 1000), fingertip_mm=(float(x), float(y)),
                               tolerance_mm=float(RULER_READING_MM + play_of(qk) + math.sqrt(a)),
                               band_mm=tuple((float(u), float(v)) for u, v in b if np.isfinite(u)))
                    for f, (x, y), qk, a, b in zip(forces, at, q, across, band))

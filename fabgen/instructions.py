@@ -11,7 +11,7 @@ import math
 from collections import Counter
 
 from .design.assembly import AssemblySpec
-from .enums import PartRole, PrintMaterial, Side, Termination
+from .enums import PartRole, Side, Termination
 from .geometry.features import Mount
 from .geometry.shapes import FlexureShape, LinkShape
 from .manifest import AssemblyStep, BomItem, PartRecord, PlateRecord, RulerCheck, TendonRecord
@@ -154,8 +154,3 @@ def assembly_steps(parts: tuple[PartRecord, ...], sides: tuple[Side, ...], tendo
     step("Check it with a ruler", f"{ruler.setup} Expected: {masses}. Print the drawing at 100 % (landscape) to "
          "lay the finger on it.", links, "ruler")
     return tuple(steps)
-
-
-def print_material(part_role: PartRole, shape) -> PrintMaterial:
-    """TPU for flexures (the coupon's tab too), ABS for the rest."""
-    return PrintMaterial.TPU if isinstance(shape, FlexureShape) else PrintMaterial.ABS

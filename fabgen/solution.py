@@ -81,10 +81,6 @@ class Prediction:
         """Every sample has an equilibrium."""
         return bool(np.all(np.isfinite(self.error_mm)))
 
-    def metrics(self) -> dict:
-        return {"rms_error_mm": self.rms_error_mm, "max_error_mm": self.max_error_mm,
-                "end_error_mm": self.end_error_mm}
-
 
 @dataclass(frozen=True, eq=False)
 class FingerSolution:

@@ -11,6 +11,8 @@ import math
 from dataclasses import dataclass
 
 DEG_PER_RAD = 180.0 / math.pi
+STANDARD_GRAVITY_M_PER_S2 = 9.80665
+"""Standard gravity: a mass of 1 g weighs 9.80665e-3 N (a hung mass, a weighed coupon)."""
 
 
 def rad_to_deg(angle_rad: float) -> float:

@@ -90,7 +90,7 @@ def test_every_step_has_its_drawing_made_from_the_meshes(built):
 
 
 def test_the_ruler_check_is_fabgens_statics_at_three_forces(built):
-    from fabgen.assembly import GRAVITY
+    from fabgen.units import STANDARD_GRAVITY_M_PER_S2 as GRAVITY
     from fabgen.manifest import read_manifest
     from fabgen.mechanics.statics import solve_joint_angles_rad
 

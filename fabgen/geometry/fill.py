@@ -53,7 +53,6 @@ class FillRules:
     bottom_layers: int
     solid_below_area_mm2: float = 0.0
     solid_margin_mm: float = 0.0  # how far a top or bottom surface's solid reaches into the infill
-    bridge_factor: float = 1.0  # material of a bridging layer over an unsupported area, relative
 
     @property
     def spacing_mm(self) -> float:

@@ -319,6 +319,20 @@ def _has_slivers(vertices: np.ndarray, faces: np.ndarray) -> bool:
     return bool(np.any(2.0 * face_areas(vertices, faces) < sliver_tolerance_mm(vertices) * longest))
 
 
+def _check_float32(vertices: np.ndarray, faces: np.ndarray, name: str) -> None:
+    """A thin face that no simplification removes (a needle manifold3d keeps on a sharp edge) is
+    let through when float32 keeps its area (the bound above is sufficient, not necessary)."""
+    from fabgen.geometry.mesh import DEGENERATE_AREA_FRAC, face_areas
+
+    if not _has_slivers(vertices, faces):
+        return
+    rounded = vertices.astype(np.float32).astype(np.float64)
+    diagonal_sq = float(np.sum(np.ptp(rounded, axis=0) ** 2))
+    if np.any(face_areas(rounded, faces) <= DEGENERATE_AREA_FRAC * diagonal_sq):
+        raise GeometryError(f"part {name!r}: faces thinner than {sliver_tolerance_mm(vertices):.2g} mm "
+                            "remain after simplification and vanish in float32 (an STL)")
+
+
 def _to_part(solid: Manifold, name: str, expected_volume_mm3: float) -> Part:
     """Check manifold3d's status, extract a canonical float64 mesh and validate it."""
     status = solid.status()
@@ -335,12 +349,10 @@ def _to_part(solid: Manifold, name: str, expected_volume_mm3: float) -> Part:
         tolerance = sliver_tolerance_mm(vertices)
         while True:
             vertices, faces = _arrays(solid.simplify(tolerance))
-            if not _has_slivers(vertices, faces):
+            if not _has_slivers(vertices, faces) or tolerance >= SLIVER_SIMPLIFY_MAX_MM:
                 break
-            if tolerance >= SLIVER_SIMPLIFY_MAX_MM:
-                raise GeometryError(f"part {name!r}: faces thinner than {sliver_tolerance_mm(vertices):.2g} "
-                                    "mm remain after simplification (they would vanish in a float32 STL)")
             tolerance = min(4 * tolerance, SLIVER_SIMPLIFY_MAX_MM)
+        _check_float32(vertices, faces, name)
     part = make_part(name, *canonical_order(vertices, faces), expected_volume_mm3)
     check_part(part)
     return part

@@ -200,11 +200,6 @@ class LinkShape:
         return self.exit_side * offset
 
     @property
-    def level_channel(self) -> bool:
-        """Whether the channel runs level in print (a crossing link on its side): a teardrop section."""
-        return self.printed_on_side and self.channel_kind is ChannelKind.CROSSING
-
-    @property
     def pocket_count(self) -> int:
         """Number of flexure pockets (0, 1 or 2)."""
         return int(self.has_proximal_pocket) + int(self.has_distal_pocket)

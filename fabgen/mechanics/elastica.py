@@ -53,8 +53,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-GRAVITY_M_PER_S2 = 9.80665
-"""Standard gravity: a mass of 1 g weighs 9.80665e-3 N."""
+from ..units import STANDARD_GRAVITY_M_PER_S2
+
 
 NODES = 64
 """Gauss-Legendre points of the length integral (E)."""
@@ -71,7 +71,7 @@ _V, _W = 0.5 * (_V + 1.0), 0.5 * _W  # on [0, 1]
 
 def weight_n(mass_g) -> np.ndarray:
     """The weight (N) of a mass in grams."""
-    return np.asarray(mass_g, dtype=float) * GRAVITY_M_PER_S2 * 1e-3
+    return np.asarray(mass_g, dtype=float) * STANDARD_GRAVITY_M_PER_S2 * 1e-3
 
 
 @dataclass(frozen=True, eq=False)

@@ -64,10 +64,6 @@ class Actuator:
     def rotation_deg(self) -> float:
         return math.degrees(self.rotation_rad)
 
-    @property
-    def speed_rpm(self) -> float:
-        return self.rotation_rad / self.closing_time_s * 60.0 / (2.0 * math.pi)
-
 
 @dataclass(frozen=True, eq=False)
 class FingerLoads:

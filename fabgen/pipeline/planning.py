@@ -59,18 +59,12 @@ class _Box:
 
     @classmethod
     def of(cls, name: str, shape) -> "_Box":
+        from ..export.plate import box_mesh
+
         length = getattr(shape, "total_length_mm", getattr(shape, "length_mm", 0.0))
         across = getattr(shape, "height_mm", getattr(shape, "thickness_mm", 0.0))
-        lo, hi = np.array([0.0, -across / 2, -shape.width_mm / 2]), \
-            np.array([length, across / 2, shape.width_mm / 2])
-        corners = np.array([[(hi if (i >> axis) & 1 else lo)[axis] for axis in range(3)]
-                            for i in range(8)])
-        return cls(name, corners, _BOX_FACES)
-
-
-#: the 12 outward triangles of a box whose corner i has bit k set where it is at the high end of axis k
-_BOX_FACES = np.array([[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
-                       [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]])
+        return cls(name, *box_mesh(np.array([0.0, -across / 2, -shape.width_mm / 2]),
+                                   np.array([length, across / 2, shape.width_mm / 2])))
 
 
 def _check_layout(design: Design, solution: FingerSolution) -> None:

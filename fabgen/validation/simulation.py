@@ -44,10 +44,6 @@ def _read(path: str, files: Mapping[str, bytes], check: str):
     return root, None
 
 
-def _folder(path: str) -> str:
-    return path.rsplit("/", 1)[0] + "/" if "/" in path else ""
-
-
 def _mesh_rows(root, manifest: FingerManifest, folder: str, files: Mapping[str, bytes],
                mesh_prefix: str) -> tuple:
     meshes = {m.get("file") for m in root.iter("mesh")}
