@@ -27,14 +27,17 @@ from .export.plate import ROTATION
 from .export.print_fill import PieceMass, PrintFill, abs_link_fill, deposited, flexure_fill
 from .mechanics.gravity import FingerMasses
 
-ORIENTATION = {PartRole.FLEXURE: "flat-flexure", PartRole.BASE: "link-upright",
-               PartRole.LINK: "link-upright", PartRole.TIP: "link-upright"}
+
+def orientation_of(shape) -> str:
+    """How a part lies in print: flexures flat (a coupon's tab too), links upright, a crossing
+    link on its side (:func:`fabgen.fabrication.orientation_of` lays it so on its plate)."""
+    from .geometry.shapes import FlexureShape
+
+    if isinstance(shape, FlexureShape):
+        return "flat-flexure"
+    return "link-side" if getattr(shape, "printed_on_side", False) else "link-upright"
 
 
-def orientation_of(shape, role: PartRole) -> str:
-    """How a part lies in print: flexures flat, links upright, a crossing link on its side (as
-    :func:`fabgen.fabrication.orientation_of` lays it on its plate)."""
-    return "link-side" if getattr(shape, "printed_on_side", False) else ORIENTATION[role]
 #: a flexure's pieces (zones of :mod:`fabgen.geometry.fill`): tabs and the free length ("")
 PROXIMAL_TAB, FREE, DISTAL_TAB = "proximal-tab", "", "distal-tab"
 
@@ -117,7 +120,7 @@ def _plain_regions(shape, role: PartRole, rules_key: tuple):
     from .geometry.fill import FillRules, printed_regions
 
     part = build_flexure(shape, "weighed") if role is PartRole.FLEXURE else build_link(shape, "weighed")
-    transform = print_transform(part.vertices_mm, orientation_of(shape, role))
+    transform = print_transform(part.vertices_mm, orientation_of(shape))
     return printed_regions(part.vertices_mm, part.faces, transform, FillRules(*rules_key),
                            _zones(shape, role))
 

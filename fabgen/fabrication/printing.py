@@ -11,8 +11,8 @@ from typing import Mapping
 import numpy as np
 
 from ..enums import PartRole, Slicer
-from ..geometry.shapes import FlexureShape
 from ..manifest import PlateModifier, PlateObject, PlateRecord, frozen
+from ..masses import orientation_of as lies
 from ..masses import print_transform
 
 from .plan import PartPlan
@@ -28,10 +28,8 @@ PLATES = (("tpu", "TPU", "flat-flexure"), ("abs", "ABS", "link-upright"), ("mult
 
 
 def orientation_of(plan: PartPlan) -> str:
-    """How a part lies in print: flexures flat, links upright, crossing links on their side."""
-    if isinstance(plan.shape, FlexureShape):
-        return "flat-flexure"
-    return "link-side" if getattr(plan.shape, "printed_on_side", False) else "link-upright"  # (calibration's too)
+    """How a part lies in print (:func:`fabgen.masses.orientation_of` of its shape)."""
+    return lies(plan.shape)
 
 
 @dataclass(frozen=True, eq=False)
