@@ -9,7 +9,7 @@ from typing import Callable
 from ..design import Design
 from ..enums import PartRole
 from ..errors import ExportError
-from ..geometry.shapes import FlexureShape, LinkShape, channel_sides
+from ..geometry.shapes import FlexureShape, LinkShape
 from ..solution import FingerSolution
 
 
@@ -68,38 +68,28 @@ def plan_finger_parts(finger, sides, design: Design, infill_pct) -> tuple[PartPl
     """
     from ..assembly import check_crossing, coupon_shapes, flexure_features, link_features, probe_values
 
+    from ..design.consistency import link_shape_fields
+
     sides = tuple(int(s) for s in sides)  # LinkShape sides are plain ints
     n = finger.n_joints
-    section = finger.modules[0].flexure
-    fit = design.assembly.fit
+    links = link_shape_fields(finger, sides, design.assembly)  # (stem, body fields), base to tip
 
-    def link_shape(link, tendon, module: int, proximal: bool, distal: bool, tip: bool, stem: str):
-        entry, exit_ = channel_sides(sides, module)
-        values = dict(
-            length_mm=link.length_mm, height_mm=link.height_mm, width_mm=link.width_mm,
-            flexure_thickness_mm=section.thickness_mm, flexure_width_mm=section.width_mm,
-            tab_mm=section.tab_mm, pocket_clearance_mm=fit.width_clearance_mm,
-            tendon_offset_mm=tendon.offset_mm, channel_diameter_mm=tendon.channel_diameter_mm,
-            chamfer_mm=tendon.chamfer_mm, entry_side=entry, exit_side=exit_,
-            has_proximal_pocket=proximal, has_distal_pocket=distal, has_anchor=tip,
-            **link_features(design, finger, module, entry, exit_))
+    def link_plan(i: int) -> PartPlan:
+        stem, values = links[i]
+        entry, exit_ = values["entry_side"], values["exit_side"]
+        values = {**values, "has_anchor": i == n, **link_features(design, finger, i, entry, exit_)}
         if entry != exit_:
             check_crossing(probe_values(values), stem, design.min_wall_mm)
-        return LinkShape(**values)
+        role = PartRole.BASE if i == 0 else PartRole.TIP if i == n else PartRole.LINK
+        return PartPlan(stem, role, i, LinkShape(**values))
 
-    plans = [PartPlan("link-00-base", PartRole.BASE, 0, link_shape(
-        finger.base_link, finger.modules[0].tendon, 0, False, True, False, "link-00-base"))]
+    plans = [link_plan(0)]
     for i, module in enumerate(finger.modules, start=1):
         f = module.flexure
         plans.append(PartPlan(f"flexure-{i:02d}", PartRole.FLEXURE, i, FlexureShape(
             length_mm=f.length_mm, tab_mm=f.tab_mm, thickness_mm=f.thickness_mm, width_mm=f.width_mm,
             **flexure_features(design, finger, i, float(infill_pct[i - 1])))))
-        tip = i == n
-        entry, exit_ = channel_sides(sides, i)
-        kind = "tip" if tip else ("straight" if entry == exit_ else "crossing")
-        stem = f"link-{i:02d}-{kind}"
-        shape = link_shape(module.link, module.tendon, i, True, not tip, tip, stem)
-        plans.append(PartPlan(stem, PartRole.TIP if tip else PartRole.LINK, i, shape))
+        plans.append(link_plan(i))
     if design.assembly.coupon:
         block, tab = coupon_shapes(design, finger)
         plans += [PartPlan(COUPON_POCKET, PartRole.COUPON, 0, block),
