@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from manifold3d import Manifold
 
+from .channel import SEGMENTS
 from .measure import transform_points
 from .shapes import BORE_MARGIN_MM, BORE_SPACING_MM  # noqa: F401  (kept in shapes: the design stage reads them)
 
@@ -114,7 +115,7 @@ def route_region(route_print_mm: np.ndarray, margin_mm: float):
     return route_print_mm.min(axis=0) - margin_mm, route_print_mm.max(axis=0) + margin_mm
 
 
-def tilted_bore_mm(channel_diameter_mm: float, tilt_rad: float, layer_mm: float, segments: int = 32) -> float:
+def tilted_bore_mm(channel_diameter_mm: float, tilt_rad: float, layer_mm: float, segments: int = SEGMENTS) -> float:
     """The bore a round channel keeps when printed ``tilt_rad`` off the vertical in ``layer_mm`` layers.
 
     Each layer prints its middle's section, an ellipse of semi-axes ``r`` and

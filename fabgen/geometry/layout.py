@@ -14,8 +14,8 @@ import math
 import numpy as np
 
 from ..errors import DesignError
-from .channel import SEGMENTS, s_curve
-from .features import SCREWS, ExitGuide, Label, Mount, PinHoles, screw_length_mm
+from .channel import MIN_RUN_MM, SEGMENTS, s_curve
+from .features import NUT_TRAP_CLEARANCE_MM, SCREWS, ExitGuide, Label, Mount, PinHoles, screw_length_mm
 from .text import fit_em_mm
 
 #: the base material between the mount face and a nut, which the screw clamps, mm
@@ -125,7 +125,7 @@ def base_mount(screw: str, count: int, spacing_mm: float | None, plate_mm: float
     ``pin_reach_x_mm``: how far from the distal face the base's pin hole reaches.
     """
     size = SCREWS[screw]
-    flats = size.nut_flats_mm + 0.2
+    flats = size.nut_flats_mm + NUT_TRAP_CLEARANCE_MM
     z_max = width_mm / 2 - side_room_mm - min_wall_mm - PIN_WALL_MARGIN_MM - flats / 2
     if spacing_mm is None:
         spacing_mm = math.floor(2 * z_max / 0.5) * 0.5 if count > 1 else 0.0
@@ -202,7 +202,7 @@ def termination(knot: bool, size_mm: float, length_mm: float, link_length_mm: fl
 
     def fits(radius: float) -> bool:
         try:
-            s_curve(*jog, radius, None, 0.5)
+            s_curve(*jog, radius, None, MIN_RUN_MM)
         except ValueError:
             return False
         return True
@@ -217,7 +217,7 @@ def termination(knot: bool, size_mm: float, length_mm: float, link_length_mm: fl
         low, high = (middle, high) if fits(middle) else (low, middle)
     # 2 % inside that limit, to 0.01 mm: the manifest's rounded figure must still fit
     low = max(bend_radius_mm, math.floor(0.98 * low * 100) / 100)
-    steps = np.diff(s_curve(*jog, low, None, 0.5).points_mm, axis=0)
+    steps = np.diff(s_curve(*jog, low, None, MIN_RUN_MM).points_mm, axis=0)
     tilt = float(np.max(np.abs(np.arctan2(steps[:, 1], steps[:, 0]))))
     bore = tilted_bore_mm(channel_diameter_mm, tilt, layer_mm)
     if bore < tendon_diameter_mm + BORE_MARGIN_MM:

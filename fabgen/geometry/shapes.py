@@ -18,14 +18,14 @@ import numpy as np
 
 from fabgen.enums import ChannelKind
 from fabgen.errors import GeometryError
-from fabgen.geometry.channel import (chamfer_extra_mm3, channel_fits, channel_path_mm, channel_section,
+from fabgen.geometry.channel import (SEGMENTS, chamfer_extra_mm3, channel_fits, channel_path_mm, channel_section,
                                      polyline_length_mm, polyline_turning_rad, section_area_mm2)
 from fabgen.geometry.features import ExitGuide, Label, Mount, PinHoles, feature_problems, link_feature_volume_mm3
 
 
-#: facets per circle of every round cutter (:mod:`fabgen.geometry.parts` builds with it); fixed so
-#: that output is deterministic
-CIRCULAR_SEGMENTS = 32
+#: facets per circle of every round cutter (:mod:`fabgen.geometry.parts` builds with it; the
+#: channel's :data:`fabgen.geometry.channel.SEGMENTS`); fixed so that output is deterministic
+CIRCULAR_SEGMENTS = SEGMENTS
 #: how much wider than the tendon the printed bore must stay clear. A braided 1 mm line varies by
 #: about ±5 % (0.05 mm), and on a tuned FDM printer a perimeter's outer edge lands within about
 #: 0.05 mm of its sliced contour on each side (0.1 mm on a diameter): 0.15 mm in all. The kinked
@@ -398,7 +398,7 @@ def channel_turning_rad(s: LinkShape) -> float:
 
 def flexure_expected_volume_mm3(s: FlexureShape) -> float:
     """Analytic volume of a flexure plate less its pin holes (its labels are the builder's to subtract)."""
-    n = 32  # the holes circumscribe their circle: a regular n-gon of inradius r has area n r² tan(π/n)
+    n = CIRCULAR_SEGMENTS  # the holes circumscribe their circle: a regular n-gon of inradius r has area n r² tan(π/n)
     holes = 4 * n * (s.pins.tab_diameter_mm / 2) ** 2 * math.tan(math.pi / n) * s.thickness_mm \
         if s.pins is not None else 0.0
     return s.total_length_mm * s.thickness_mm * s.width_mm - holes
