@@ -36,7 +36,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from manifold3d import CrossSection, JoinType, Manifold, Mesh, OpType
+from manifold3d import CrossSection, JoinType, OpType
 
 #: PrusaSlicer's flow model: the round ends of an extrusion take h (1 - pi/4) off its width
 ROUND_END = 1.0 - np.pi / 4.0
@@ -158,10 +158,11 @@ def printed_regions(vertices_mm: np.ndarray, faces: np.ndarray, print_transform:
     region inside one is counted under its name. Layers whose
     neighbourhood of sections repeats (a prismatic stretch) are split once.
     """
+    from .measure import to_manifold, transform_points
+
     t = np.asarray(print_transform, dtype=float)
-    points = np.asarray(vertices_mm, dtype=float) @ t[:3, :3].T + t[:3, 3]
-    solid = Manifold(Mesh(vert_properties=np.ascontiguousarray(points, dtype=np.float32),
-                          tri_verts=np.array(faces, dtype=np.uint32, order="C")))  # writable
+    points = transform_points(vertices_mm, t)
+    solid = to_manifold(points, faces)
     h = rules.layer_height_mm
     count = max(int(round(float(np.max(points[:, 2])) / h)), 1)
     heights = (np.arange(count) + 0.5) * h

@@ -98,8 +98,8 @@ def is_inside(vertices, faces, point) -> bool:
 
 def to_manifold(vertices: np.ndarray, faces: np.ndarray) -> Manifold:
     """A manifold3d solid of a mesh (check ``status()`` before use)."""
-    mesh = Mesh(vert_properties=np.asarray(vertices, dtype=np.float32),
-                tri_verts=np.asarray(faces, dtype=np.uint32))
+    mesh = Mesh(vert_properties=np.array(vertices, dtype=np.float32, order="C"),
+                tri_verts=np.array(faces, dtype=np.uint32, order="C"))  # contiguous, writable copies
     return Manifold(mesh)
 
 
