@@ -190,7 +190,7 @@ def test_with_gravity_on_mujoco_finds_fabgens_equilibria_of_the_weighted_finger(
     forces = manifest.prediction.force_n[-1] * np.arange(0, 4) / 5
     result = ms.agreement(model, data, manifest, forces)
     q, _, _ = ms.fabgen_statics(manifest, forces)
-    assert q[0, 0] < -0.2 and q[-1, 0] > q[0, 0] + 0.2  # it hangs, then the tendon lifts it
+    assert q[0, 0] < -0.2 and q[-1, 0] > 0.2  # it hangs, then the tendon lifts it past straight
     assert result.contacts == 0 and result.residual < 1e-10
     assert result.worst_joint_rad <= 0.01, result.joint_error_rad
 
