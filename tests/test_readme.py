@@ -92,3 +92,20 @@ def test_the_assembly_section_shows_the_sheet_and_its_defaults():
             f"{fit.width_clearance_mm:g}, depth_clearance_mm: {fit.depth_clearance_mm:g}") in text
     for reason in ("slip fit", "zero fit", "ABS shrinks"):
         assert reason in text
+
+
+def test_the_loads_section_draws_the_orientation_convention():
+    """Issue 15: the README explains the orientation convention with a small figure (an SVG in the
+    repository that names the three axes and the origin the text describes)."""
+    from xml.etree import ElementTree as ET
+
+    text = section("Loads: weight, grasp and actuator")
+    images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
+    assert images == ["docs/orientation.svg"]
+    root = ET.fromstring((ROOT / images[0]).read_bytes())
+    assert root.tag == "{http://www.w3.org/2000/svg}svg" and float(root.get("width")) <= 800
+    words = " ".join(t.text or "" for t in root.iter("{http://www.w3.org/2000/svg}text"))
+    for axis in ("+x: along the straight finger", "+y: the side straight routing curls",
+                 "+z: across the width", "O"):
+        assert axis in words
+    assert "`O` is on the flexure mid-plane at the base link's distal face" in text
