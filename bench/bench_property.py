@@ -25,6 +25,10 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from hypothesis import HealthCheck, Phase, given, settings  # noqa: E402
 from hypothesis import seed as hypothesis_seed  # noqa: E402
+from hypothesis.configuration import set_hypothesis_home_dir  # noqa: E402
+
+# as tests/conftest.py: hypothesis would keep its constants cache in .hypothesis/ of the checkout
+set_hypothesis_home_dir(tempfile.mkdtemp(prefix="fabgen-hypothesis-"))
 
 from property_designs import KINDS, designs, outcome  # noqa: E402
 
