@@ -46,7 +46,7 @@ from .mechanics.loads import FingerLoads, finger_loads
 from .mechanics.paper import paper_method
 from .mechanics.path import FingertipTarget, TrackingError, tracking_error
 from .mechanics.scale import Scaling, material_window
-from .mechanics.statics import equilibrium, raise_first_problem
+from .mechanics.statics import equilibrium, raise_first_problem, solve_joint_angles_rad
 from .mechanics.stiffness import StiffnessDesign, design_stiffness
 
 
@@ -258,11 +258,16 @@ def extending_branch(chain: Chain, stiffness_nmm_per_rad, sides, checked: Finger
     tip (:mod:`fabgen.mechanics.friction`). Samples whose equilibrium would leave the model's
     range are NaN (and said so in the warnings), not an error: the flexing branch is the design's."""
     eq = equilibrium(chain, stiffness_nmm_per_rad, sides, force_n, Branch.EXTENDING)
+    return _held(chain, eq, checked.with_force(force_n))
+
+
+def _held(chain: Chain, eq, checked: FingertipTarget) -> Prediction:
+    """The prediction of equilibria ``eq``: NaN at the samples with none inside the model's range."""
     ok = np.all(eq.ok, axis=1)
     q = np.where(ok[:, None], eq.angle_rad, 0.0)
     tip, heading = chain.tip_pose_mm(q)
-    error = checked.with_force(force_n).errors(tip, q, heading).error_mm
     nan = np.where(ok, 1.0, np.nan)
+    error = checked.errors(tip, q, heading).error_mm
     return Prediction(angle_rad=q * nan[:, None], fingertip_mm=tip * nan[:, None],
                       error_mm=error * nan)
 
@@ -363,13 +368,7 @@ def _printed_prediction(chain: Chain, solution: "FingerSolution", strict: bool =
                      solution.force_n, Branch.FLEXING)
     if strict:
         raise_first_problem(chain, eq, solution.force_n, Branch.FLEXING)
-    ok = np.all(eq.ok, axis=1)
-    q = np.where(ok[:, None], eq.angle_rad, 0.0)
-    tip, heading = chain.tip_pose_mm(q)
-    nan = np.where(ok, 1.0, np.nan)
-    error = checked.errors(tip, q, heading).error_mm
-    return Prediction(angle_rad=q * nan[:, None], fingertip_mm=tip * nan[:, None],
-                      error_mm=error * nan)
+    return _held(chain, eq, checked)
 
 
 def _check_printed(chain: Chain, stiffness_nmm_per_rad, sides, force_n, field: str, step_pct: float):
@@ -377,9 +376,8 @@ def _check_printed(chain: Chain, stiffness_nmm_per_rad, sides, force_n, field: s
     at one of the target's forces: the lattice search returns its best point even when every
     point it tried does (a coarse ``infill_step_pct``), and the build would then refuse it only
     after every mesh (its ruler check, the property run found)."""
-    eq = equilibrium(chain, stiffness_nmm_per_rad, sides, force_n, Branch.FLEXING)
     try:
-        raise_first_problem(chain, eq, force_n, Branch.FLEXING)
+        solve_joint_angles_rad(chain, stiffness_nmm_per_rad, sides, force_n, Branch.FLEXING)
     except SolveError as error:
         raise SolveError(field, f"the printed finger (its infill in {step_pct:g} % steps, "
                          f"material.infill_step_pct) leaves the model's range: {error.reason}",

@@ -4,12 +4,11 @@ through a tilted camera (a homography), blurred and noisy."""
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
-import pytest
 
 from fabgen.export.aruco import CELLS, QUIET_CELLS, marker_cells
+from optional import missing
 
 PHOTO_EXTRA = "the photo route needs the optional extra fabgen[photo] (opencv-python-headless)"
 
@@ -19,9 +18,7 @@ def require_cv2():
     try:
         import cv2
     except ImportError:
-        if os.environ.get("CI") == "true":
-            pytest.fail(PHOTO_EXTRA + ", and CI=true requires it", pytrace=False)
-        pytest.skip(PHOTO_EXTRA, allow_module_level=True)
+        missing(PHOTO_EXTRA, module_level=True)
     return cv2
 
 

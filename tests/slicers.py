@@ -13,7 +13,7 @@ import subprocess
 import time
 from pathlib import Path
 
-import pytest
+from optional import missing
 
 TIMEOUT_S = 600
 CURA_DEFINITIONS_ENV = "FABGEN_CURA_DEFINITIONS"
@@ -21,16 +21,10 @@ CURA_DEFINITIONS_ENV = "FABGEN_CURA_DEFINITIONS"
 CURA_DEFINITION_DIRS = (Path("/usr/share/cura/resources"), Path("/opt/cura-definitions/usr/share/cura/resources"))
 
 
-def _missing(message: str):
-    if os.environ.get("CI") == "true":
-        pytest.fail(message + " and CI=true requires it")
-    pytest.skip(message)
-
-
 def prusa_slicer() -> str:
     path = shutil.which("prusa-slicer")
     if path is None:
-        _missing("prusa-slicer not installed (apt-get install --no-install-recommends prusa-slicer); "
+        missing("prusa-slicer not installed (apt-get install --no-install-recommends prusa-slicer); "
                  "the 3MF plates were not sliced")
     return path
 
@@ -53,14 +47,14 @@ def cura_resources() -> Path:
     for folder in candidates + list(CURA_DEFINITION_DIRS):
         if (folder / "definitions" / "fdmprinter.def.json").is_file():
             return folder
-    _missing(f"Cura's definitions not found (set {CURA_DEFINITIONS_ENV}, or unpack Debian's cura package: "
+    missing(f"Cura's definitions not found (set {CURA_DEFINITIONS_ENV}, or unpack Debian's cura package: "
              "apt-get download cura && dpkg -x cura_*.deb DIR)")
 
 
 def cura_engine() -> str:
     path = shutil.which("CuraEngine")
     if path is None:
-        _missing("CuraEngine not installed (apt-get install --no-install-recommends cura-engine)")
+        missing("CuraEngine not installed (apt-get install --no-install-recommends cura-engine)")
     return path
 
 

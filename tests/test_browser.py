@@ -11,7 +11,6 @@ of the page as fabgen writes it, at the same window width.
 from __future__ import annotations
 
 import json
-import os
 import re
 import shutil
 import subprocess
@@ -22,6 +21,7 @@ import pytest
 from fabgen.pipeline import build
 
 from conftest import SECOND
+from optional import missing
 
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--hide-scrollbars")
@@ -43,10 +43,7 @@ addEventListener("load", () => {
 def chromium() -> str:
     path = shutil.which("chromium") or shutil.which("chromium-browser")
     if path is None:
-        message = "chromium not installed (apt-get install chromium); assembly.html was not rendered"
-        if os.environ.get("CI") == "true":
-            pytest.fail(message + " and CI=true requires it")
-        pytest.skip(message)
+        missing("chromium not installed (apt-get install chromium); assembly.html was not rendered")
     return path
 
 

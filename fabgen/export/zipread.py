@@ -38,8 +38,10 @@ class ZipLimits:
 
 ZIP_LIMITS = ZipLimits()
 _METHODS = {zipfile.ZIP_STORED: "stored", zipfile.ZIP_DEFLATED: "deflated"}
+#: what zipfile and zlib raise on damaged data (zipfile raises NotImplementedError for a compression
+#: method it does not support, e.g. a tampered entry's: caught here, not a stub)
 _BROKEN = (zipfile.BadZipFile, zlib.error, EOFError, ValueError, OSError, NotImplementedError,
-           RuntimeError, IndexError, KeyError)  # what zipfile and zlib raise on damaged data
+           RuntimeError, IndexError, KeyError)
 
 
 def _name(info: zipfile.ZipInfo) -> str:

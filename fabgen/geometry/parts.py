@@ -322,13 +322,11 @@ def _has_slivers(vertices: np.ndarray, faces: np.ndarray) -> bool:
 def _check_float32(vertices: np.ndarray, faces: np.ndarray, name: str) -> None:
     """A thin face that no simplification removes (a needle manifold3d keeps on a sharp edge) is
     let through when float32 keeps its area (the bound above is sufficient, not necessary)."""
-    from fabgen.geometry.mesh import DEGENERATE_AREA_FRAC, face_areas
+    from fabgen.geometry.mesh import mesh_topology
 
     if not _has_slivers(vertices, faces):
         return
-    rounded = vertices.astype(np.float32).astype(np.float64)
-    diagonal_sq = float(np.sum(np.ptp(rounded, axis=0) ** 2))
-    if np.any(face_areas(rounded, faces) <= DEGENERATE_AREA_FRAC * diagonal_sq):
+    if mesh_topology(vertices.astype(np.float32).astype(np.float64), faces).degenerate_faces:
         raise GeometryError(f"part {name!r}: faces thinner than {sliver_tolerance_mm(vertices):.2g} mm "
                             "remain after simplification and vanish in float32 (an STL)")
 

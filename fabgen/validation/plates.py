@@ -30,11 +30,10 @@ import numpy as np
 
 from ..enums import Slicer
 from ..errors import ExportError
+from ..export.slicer_profile import INFILL_KEY
 from ..manifest import PlateObject, PlateRecord, PrinterRecord
 from .model import DIMENSION_TOLERANCE_FRAC, FingerPart, bounds_error, relative_error
 
-INFILL_KEYS = {Slicer.PRUSASLICER: "fill_density", Slicer.ORCASLICER: "sparse_infill_density",
-               Slicer.CURA: "infill_sparse_density"}
 TAB_TOLERANCE_MM = 0.02
 """How far a tab modifier's box may be from the tab (the modifiers stay 0.01 mm inside the flexure)."""
 FIRST_LAYER_KEYS = {"prusaslicer": ("Metadata/Slic3r_PE.config", "layer_height", "first_layer_height"),
@@ -196,8 +195,8 @@ def _tabs_row(plate: PlateRecord, objects, records: dict[str, PlateObject], part
             for slicer in plate.slicers:
                 got = region.settings.get(slicer, {})
                 wrong += _differences(modifier.settings.get(slicer, {}), got, f"{obj.name} {modifier.name} {slicer}")
-                if _percent(got.get(INFILL_KEYS[slicer]), slicer) != 100.0:
-                    wrong.append(f"{obj.name} {modifier.name} {slicer} infill {got.get(INFILL_KEYS[slicer])!r}")
+                if _percent(got.get(INFILL_KEY[slicer]), slicer) != 100.0:
+                    wrong.append(f"{obj.name} {modifier.name} {slicer} infill {got.get(INFILL_KEY[slicer])!r}")
             low, high = region.vertices_mm.min(axis=0), region.vertices_mm.max(axis=0)
             half = np.array([part.shape.thickness_mm, part.shape.width_mm]) / 2
             across = float(np.max(np.abs(np.concatenate([half - high[1:], low[1:] + half]))))
