@@ -80,6 +80,19 @@ def _xml(texts: Mapping[str, bytes], path: str, ET):
         raise _broken(f"{path}: {str(error)[:120]}") from None
 
 
+def _model(texts: Mapping[str, bytes], ET):
+    """The model's element tree, with its mesh blocks lifted out (:mod:`fabgen.export.threemf_mesh`).
+
+    A model that does not parse is parsed again as it is, so the error names its own lines."""
+    from fabgen.export.threemf_mesh import lift_meshes
+
+    skeleton, lifted = lift_meshes(texts[MODEL_PATH])
+    try:
+        return _xml({MODEL_PATH: skeleton}, MODEL_PATH, ET), lifted
+    except ExportError:
+        return _xml(texts, MODEL_PATH, ET), []
+
+
 def _parse_transform(text: str | None, where: str) -> np.ndarray:
     matrix = np.eye(4)
     if text:
@@ -90,29 +103,54 @@ def _parse_transform(text: str | None, where: str) -> np.ndarray:
     return matrix
 
 
-def _mesh(element, core: str, where: str) -> tuple[np.ndarray, np.ndarray]:
-    """The vertices and triangles of a ``<mesh>``. numpy converts the attribute strings in one
-    call (a third of the cost of converting them one by one, and validate reads every plate);
-    only a mesh with a bad number is walked again, to name the element."""
-    texts = [(v.get("x"), v.get("y"), v.get("z")) for v in element.iter(f"{core}vertex")]
+def _mesh(element, core: str, where: str, lifted: list[np.ndarray] = ()) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices and triangles of a ``<mesh>`` (every ``<vertex>`` and ``<triangle>`` within
+    ``element``, in document order): blocks lifted by :func:`~fabgen.export.threemf_mesh.lift_meshes`
+    come converted already; the rest is converted here in one numpy call per run of elements, and
+    only a run with a bad number is walked again, to name the element."""
+    from fabgen.export.threemf_mesh import MARK
+
+    chunks: dict[str, list] = {"vertex": [], "triangle": []}
+    for node in element.iter():
+        tag = node.tag[len(core):] if node.tag.startswith(core) else None
+        if tag in ("vertex", "triangle"):
+            run = chunks[tag]
+            if not run or not isinstance(run[-1], list):
+                run.append([])
+            run[-1].append((node.get("x"), node.get("y"), node.get("z")) if tag == "vertex" else
+                           (node.get("v1"), node.get("v2"), node.get("v3")))
+        elif tag in ("vertices", "triangles") and node.get(MARK) is not None and lifted:
+            chunks["vertex" if tag == "vertices" else "triangle"].append(lifted[int(node.get(MARK))])
+    vertices = np.concatenate([np.empty((0, 3))] + [
+        _vertices(c, where, sum(len(d) for d in chunks["vertex"][:i]))
+        if isinstance(c, list) else c for i, c in enumerate(chunks["vertex"])])
+    faces = np.concatenate([np.empty((0, 3), dtype=np.int64)] + [
+        _triangles(c, where, sum(len(d) for d in chunks["triangle"][:i]))
+        if isinstance(c, list) else c for i, c in enumerate(chunks["triangle"])])
+    if len(faces) and (faces.min() < 0 or faces.max() >= len(vertices)):
+        raise _broken(f"{where}: a triangle refers to a vertex outside 0 to {len(vertices) - 1}")
+    return vertices, faces
+
+
+def _vertices(texts: list, where: str, first: int) -> np.ndarray:
     try:
         vertices = np.array(texts, dtype=float).reshape(-1, 3)
         if not np.all(np.isfinite(vertices)):
             raise ValueError
+        return vertices
     except (TypeError, ValueError):
-        vertices = np.array([[_number(text, f"{where} vertex {i}", a) for a, text in zip("xyz", row)]
-                             for i, row in enumerate(texts)], dtype=float).reshape(-1, 3)
-    indices = [(t.get("v1"), t.get("v2"), t.get("v3")) for t in element.iter(f"{core}triangle")]
+        return np.array([[_number(text, f"{where} vertex {first + i}", a) for a, text in zip("xyz", row)]
+                         for i, row in enumerate(texts)], dtype=float).reshape(-1, 3)
+
+
+def _triangles(indices: list, where: str, first: int) -> np.ndarray:
     try:
-        faces = np.array(indices, dtype=np.int64).reshape(-1, 3)
+        return np.array(indices, dtype=np.int64).reshape(-1, 3)
     except (TypeError, ValueError, OverflowError):
         for i, row in enumerate(indices):  # names the bad attribute; else a whole number too large
             for a, text in zip(("v1", "v2", "v3"), row):
-                _integer(text, f"{where} triangle {i}", a)
+                _integer(text, f"{where} triangle {first + i}", a)
         raise _broken(f"{where}: a triangle refers to a vertex index beyond 64 bits") from None
-    if len(faces) and (faces.min() < 0 or faces.max() >= len(vertices)):
-        raise _broken(f"{where}: a triangle refers to a vertex outside 0 to {len(vertices) - 1}")
-    return vertices, faces
 
 
 def _submesh(vertices: np.ndarray, faces: np.ndarray, first: int, last: int,
@@ -170,7 +208,7 @@ def read_3mf(data: bytes) -> tuple[ThreeMFObject, ...]:
     texts = read_entries(data, (MODEL_PATH, PRUSA_MODEL_CONFIG_PATH, ORCA_MODEL_CONFIG_PATH))
     if MODEL_PATH not in texts:
         raise _broken(f"no {MODEL_PATH}")
-    model = _xml(texts, MODEL_PATH, ET)
+    model, lifted = _model(texts, ET)
     prusa, orca = _prusa_volumes(texts, ET), _orca_objects(texts, ET)
     elements = {_integer(e.get("id"), f"{MODEL_PATH} object #{i + 1}", "id"): e
                 for i, e in enumerate(model.iter(f"{core}object"))}
@@ -185,7 +223,7 @@ def read_3mf(data: bytes) -> tuple[ThreeMFObject, ...]:
         components = element.find(f"{core}components")
         orca_object, orca_parts = orca.get(object_id, ({}, {}))
         if components is None:
-            vertices, faces = _mesh(element, core, mesh_at)
+            vertices, faces = _mesh(element, core, mesh_at, lifted)
             prusa_object, volumes = prusa.get(object_id, ({}, [(0, len(faces) - 1, {"volume_type": "ModelPart"})]))
             body = next((v for v in volumes if v[2].get("volume_type", "ModelPart") == "ModelPart"), None)
             if body is None:
@@ -206,7 +244,7 @@ def read_3mf(data: bytes) -> tuple[ThreeMFObject, ...]:
                 if part is None:
                     raise _broken(f"{mesh_at}: component of a missing object {part_id}")
                 subtype, meta = orca_parts.get(part_id, ("normal_part", {}))
-                mv, mf = _mesh(part, core, f"{MODEL_PATH} object {part_id}")
+                mv, mf = _mesh(part, core, f"{MODEL_PATH} object {part_id}", lifted)
                 if subtype == "normal_part" and vertices is None:
                     vertices, faces, body_cura = mv, mf, _cura(part, core)
                 else:
