@@ -70,6 +70,29 @@ def test_resample_keeps_vertices_and_spacing():
     assert np.max(np.linalg.norm(np.diff(points, axis=0), axis=1)) <= 0.3 + 1e-12
 
 
+def _square(half: float, clockwise: bool = False) -> np.ndarray:
+    corners = np.array([[-half, -half], [half, -half], [half, half], [-half, half]])
+    corners = corners[::-1] if clockwise else corners
+    return np.stack([corners, np.roll(corners, -1, axis=0)], axis=1)
+
+
+def test_the_distance_in_a_layer_is_the_closed_form_of_a_square_ring():
+    """Between squares of half-sides 2 and 5: 0 on the ring, the inner square's nearer side in the
+    hole, and the distance to the outer square (corners included) outside it."""
+    from fabgen.geometry.bore import _plane_distance
+
+    rng = np.random.default_rng(7)
+    points = np.vstack([rng.uniform(-8, 8, (4000, 2)), [[0.0, 0.0], [6.0, 6.0], [5.0, 0.0], [3.0, 0.0]]])
+    edges = np.concatenate([_square(5.0), _square(2.0, clockwise=True)])
+    ax, ay = np.abs(points).T
+    ring = np.maximum(ax, ay)
+    want = np.where(ring <= 2, 2 - ring, np.where(ring <= 5, 0.0, np.hypot(np.maximum(ax - 5, 0),
+                                                                                  np.maximum(ay - 5, 0))))
+    got = _plane_distance(points, edges)
+    assert np.max(np.abs(got - want)) < 1e-12
+    assert got[-4] == 2.0 and got[-1] == 0.0 and abs(got[-3] - math.sqrt(2)) < 1e-12
+
+
 @pytest.fixture(scope="module")
 def second(tmp_path_factory):
     folder = build(SECOND, tmp_path_factory.mktemp("second"), report=False).out_dir / "sixth"

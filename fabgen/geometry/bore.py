@@ -62,17 +62,25 @@ def layer_sections(solid: Manifold, to_print: np.ndarray, layer_mm: float, regio
 
 
 def _plane_distance(points: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    """Per point (P × 2), its distance in the plane to the region the edges bound (0 inside; even-odd)."""
-    a, b = edges[:, 0], edges[:, 1]
-    ab = b - a
-    ap = points[:, None, :] - a[None]
-    t = np.clip(np.einsum("pei,ei->pe", ap, ab) / np.maximum(np.einsum("ei,ei->e", ab, ab), 1e-300), 0, 1)
-    distance = np.linalg.norm(ap - t[..., None] * ab[None], axis=2).min(axis=1)
-    y = points[:, 1:2]
-    spans = (a[None, :, 1] > y) != (b[None, :, 1] > y)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        x_cross = a[None, :, 0] + (y - a[None, :, 1]) * ab[None, :, 0] / ab[None, :, 1]
-    inside = np.count_nonzero(spans & (x_cross > points[:, :1]), axis=1) % 2 == 1
+    """Per point (P × 2), its distance in the plane to the region the edges bound (0 inside; even-odd).
+
+    Written out per coordinate on P × E arrays: einsum and norm over a last axis of 2 took
+    2.6 times as long (measured on the template's 586 layer calls, 0.18 s against 0.07 s).
+    A point is inside when a ray along +x crosses an odd number of edges; the edge from
+    ``a`` to ``b`` spanning the point's y is crossed to its right when
+    ``((p - a) × (b - a))_z`` has the sign of ``b_y - a_y``.
+    """
+    ax, ay = edges[:, 0, 0], edges[:, 0, 1]
+    dx, dy = edges[:, 1, 0] - ax, edges[:, 1, 1] - ay
+    inv = 1.0 / np.maximum(dx * dx + dy * dy, 1e-300)
+    px, py = points[:, :1], points[:, 1:2]
+    apx, apy = px - ax, py - ay
+    t = np.clip((apx * dx + apy * dy) * inv, 0.0, 1.0)
+    ex, ey = apx - t * dx, apy - t * dy
+    distance = np.sqrt((ex * ex + ey * ey).min(axis=1))
+    spans = (ay > py) != (edges[:, 1, 1] > py)
+    right = (apy * dx - apx * dy) * dy > 0
+    inside = np.count_nonzero(spans & right, axis=1) % 2 == 1
     return np.where(inside, 0.0, distance)
 
 
