@@ -17,7 +17,7 @@ from fabgen.cli import app
 from fabgen.design import load_design
 from fabgen.export.aruco import marker_cells, marker_svg
 from fabgen.export.stl import read_stl
-from fabgen.export.threemf import read_3mf
+from fabgen.export.threemf_read import read_3mf
 from fabgen.manifest.coupons import read_coupon_manifest
 from fabgen.pipeline import build, calibrate_coupons
 

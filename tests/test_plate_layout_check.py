@@ -7,7 +7,8 @@ import numpy as np
 
 from conftest import SIXTH
 
-from fabgen.export.threemf import MODEL_PATH, format_transform, read_3mf
+from fabgen.export.threemf import MODEL_PATH, format_transform
+from fabgen.export.threemf_read import read_3mf
 from fabgen.pipeline import build, read_tree
 from fabgen.validation import validate_files
 

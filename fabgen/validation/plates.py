@@ -59,7 +59,7 @@ def _percent(text: str | None, slicer: str) -> float | None:
 def plate_checks(plate: PlateRecord, data: bytes, parts: dict[str, FingerPart],
                  infill_by_name: dict[str, float], printer: PrinterRecord | None = None) -> Iterator[tuple]:
     """Every ``plate.*`` check of one plate file (rows of check, passed, measured, required, figures)."""
-    from ..export.threemf import read_3mf
+    from ..export.threemf_read import read_3mf
 
     objects = read_3mf(data)
     records = {o.name: o for o in plate.objects}
