@@ -91,6 +91,12 @@ def test_the_distance_in_a_layer_is_the_closed_form_of_a_square_ring():
     got = _plane_distance(points, edges)
     assert np.max(np.abs(got - want)) < 1e-12
     assert got[-4] == 2.0 and got[-1] == 0.0 and abs(got[-3] - math.sqrt(2)) < 1e-12
+    for within in (0.3, 1.0, 4.0):  # the edges left out are farther than that; the parity keeps all
+        for chosen in (slice(None), slice(0, 40), slice(-4, None)):
+            near = _plane_distance(points[chosen], edges, within)
+            close = want[chosen] <= within
+            assert np.max(np.abs(near[close] - want[chosen][close]), initial=0) < 1e-12
+            assert np.all(near[~close] >= within)
 
 
 @pytest.fixture(scope="module")

@@ -108,3 +108,17 @@ def test_read_stl_round_trip_merges_corners():
     assert np.allclose(trimesh.Trimesh(vertices, faces, process=False).volume, 6.0)
     with pytest.raises(ExportError, match="not a binary STL"):
         read_stl(data[:-10])
+
+
+@pytest.mark.parametrize("count", [1, 2, 17, 3000])
+def test_unique_rows_is_numpys_unique_over_rows(count):
+    """The lexsort merge gives what ``np.unique(axis=0, return_inverse=True)`` gives, ties included."""
+    from fabgen.export.stl import unique_rows
+
+    rng = np.random.default_rng(count)
+    rows = rng.integers(-2, 3, (count, 3)) * 0.25  # few values: many repeated rows and ties per column
+    rows[::5, 1] = -0.0
+    distinct, inverse = unique_rows(rows)
+    want, want_inverse = np.unique(rows, axis=0, return_inverse=True)
+    assert np.array_equal(distinct, want) and np.array_equal(inverse, want_inverse.reshape(-1))
+    assert np.array_equal(distinct[inverse], rows)

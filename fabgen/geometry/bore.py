@@ -61,25 +61,36 @@ def layer_sections(solid: Manifold, to_print: np.ndarray, layer_mm: float, regio
     return tuple(layers)
 
 
-def _plane_distance(points: np.ndarray, edges: np.ndarray) -> np.ndarray:
+def _plane_distance(points: np.ndarray, edges: np.ndarray, within: float = math.inf) -> np.ndarray:
     """Per point (P × 2), its distance in the plane to the region the edges bound (0 inside; even-odd).
 
-    Written out per coordinate on P × E arrays: einsum and norm over a last axis of 2 took
-    2.6 times as long (measured on the template's 586 layer calls, 0.18 s against 0.07 s).
-    A point is inside when a ray along +x crosses an odd number of edges; the edge from
-    ``a`` to ``b`` spanning the point's y is crossed to its right when
-    ``((p - a) × (b - a))_z`` has the sign of ``b_y - a_y``.
+    A distance over ``within`` may come out as any larger value (inf): the edges whose box
+    lies farther than that from the points' box are left out of the distances, and the
+    edges that cannot cross a point's ray to +x out of the parity. Written out per coordinate
+    on P × E arrays: einsum and norm over a last axis of 2 took 2.6 times as long (measured on
+    the template's 586 layer calls, 0.18 s against 0.07 s). A point is inside when that ray
+    crosses an odd number of edges; the edge from ``a`` to ``b`` spanning the point's y is
+    crossed to its right when ``((p - a) × (b - a))_z`` has the sign of ``b_y - a_y``.
     """
-    ax, ay = edges[:, 0, 0], edges[:, 0, 1]
-    dx, dy = edges[:, 1, 0] - ax, edges[:, 1, 1] - ay
-    inv = 1.0 / np.maximum(dx * dx + dy * dy, 1e-300)
+    low, high = points.min(axis=0), points.max(axis=0)
+    e_low, e_high = np.minimum(edges[:, 0], edges[:, 1]), np.maximum(edges[:, 0], edges[:, 1])
+    gap = np.maximum(np.maximum(e_low - high, low - e_high), 0.0)
+    near = edges[np.hypot(gap[:, 0], gap[:, 1]) <= within]
+    distance = np.full(len(points), math.inf)
+    if len(near):
+        ax, ay = near[:, 0, 0], near[:, 0, 1]
+        dx, dy = near[:, 1, 0] - ax, near[:, 1, 1] - ay
+        inv = 1.0 / np.maximum(dx * dx + dy * dy, 1e-300)
+        apx, apy = points[:, :1] - ax, points[:, 1:2] - ay
+        t = np.clip((apx * dx + apy * dy) * inv, 0.0, 1.0)
+        ex, ey = apx - t * dx, apy - t * dy
+        distance = np.sqrt((ex * ex + ey * ey).min(axis=1))
+    ray = edges[(e_high[:, 0] > low[0]) & (e_high[:, 1] > low[1]) & (e_low[:, 1] <= high[1])]
+    ax, ay = ray[:, 0, 0], ray[:, 0, 1]
+    dx, dy = ray[:, 1, 0] - ax, ray[:, 1, 1] - ay
     px, py = points[:, :1], points[:, 1:2]
-    apx, apy = px - ax, py - ay
-    t = np.clip((apx * dx + apy * dy) * inv, 0.0, 1.0)
-    ex, ey = apx - t * dx, apy - t * dy
-    distance = np.sqrt((ex * ex + ey * ey).min(axis=1))
-    spans = (ay > py) != (edges[:, 1, 1] > py)
-    right = (apy * dx - apx * dy) * dy > 0
+    spans = (ay > py) != (ray[:, 1, 1] > py)
+    right = ((py - ay) * dx - (px - ax) * dy) * dy > 0
     inside = np.count_nonzero(spans & right, axis=1) % 2 == 1
     return np.where(inside, 0.0, distance)
 
@@ -108,7 +119,7 @@ def clear_bore_mm(layers: tuple[Layer, ...], route_print_mm: np.ndarray, largest
         near = dz < radius
         if not np.any(near):
             continue
-        d = _plane_distance(samples[near, :2], layer.edges)
+        d = _plane_distance(samples[near, :2], layer.edges, float(radius[near].max()))
         radius[near] = np.minimum(radius[near], np.hypot(d, dz[near]))
     return float(max(0.0, min(2 * (radius.min() - spacing_mm / 2), largest_mm)))
 

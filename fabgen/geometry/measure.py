@@ -16,7 +16,7 @@ from .mesh import MeshTopology, mesh_topology
 from .parts import tube
 
 _RAY_EPS = 1e-9
-#: ray-face pairs tested in one batch by :func:`ray_hits` (about 6 MB per R × F × 3 array)
+#: ray-face pairs tested in one batch by :func:`ray_hits` (about 2 MB per R × F array)
 RAY_FACE_PAIRS = 1 << 18
 
 
@@ -32,7 +32,7 @@ def ray_hits(vertices: np.ndarray, faces: np.ndarray, origins, directions) -> li
     d = np.atleast_2d(np.asarray(directions, dtype=float))
     o, d = np.broadcast_arrays(o, d)
     d = d / np.linalg.norm(d, axis=1, keepdims=True)
-    # rays in batches of at most RAY_FACE_PAIRS ray-face pairs: a few R × F × 3 arrays at a time
+    # rays in batches of at most RAY_FACE_PAIRS ray-face pairs: a score of R × F arrays at a time
     # (a dense 1 MiB STL has 20 000 faces; all probes of one part at once took over 300 MB)
     step = max(1, RAY_FACE_PAIRS // max(len(faces), 1))
     if len(o) > step:
@@ -40,15 +40,19 @@ def ray_hits(vertices: np.ndarray, faces: np.ndarray, origins, directions) -> li
                 for hits in ray_hits(vertices, faces, o[start:start + step], d[start:start + step])]
     v0 = vertices[faces[:, 0]]
     e1, e2 = vertices[faces[:, 1]] - v0, vertices[faces[:, 2]] - v0
-    p = np.cross(d[:, None, :], e2[None, :, :])  # R × F × 3
-    det = np.einsum("fi,rfi->rf", e1, p)
+    # written out per coordinate on R × F arrays: np.cross and einsum on R × F × 3 took 1.5 times
+    # as long (measured on the template's 91 validation calls, 0.070 s against 0.049 s)
+    (dx, dy, dz), (ox, oy, oz) = (c[:, None] for c in d.T), (c[:, None] for c in o.T)
+    (ax, ay, az), (bx, by, bz), (cx, cy, cz) = v0.T, e1.T, e2.T
+    px, py, pz = dy * cz - dz * cy, dz * cx - dx * cz, dx * cy - dy * cx  # d × e2
+    det = bx * px + by * py + bz * pz
     ok = np.abs(det) > _RAY_EPS
     inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    tvec = o[:, None, :] - v0[None, :, :]
-    u = np.einsum("rfi,rfi->rf", tvec, p) * inv
-    q = np.cross(tvec, e1[None, :, :])
-    v = np.einsum("rfi,ri->rf", q, d) * inv
-    dist = np.einsum("fi,rfi->rf", e2, q) * inv
+    tx, ty, tz = ox - ax, oy - ay, oz - az  # origin - v0
+    u = (tx * px + ty * py + tz * pz) * inv
+    qx, qy, qz = ty * bz - tz * by, tz * bx - tx * bz, tx * by - ty * bx  # (origin - v0) × e1
+    v = (qx * dx + qy * dy + qz * dz) * inv
+    dist = (cx * qx + cy * qy + cz * qz) * inv
     hit = ok & (u >= -1e-12) & (v >= -1e-12) & (u + v <= 1 + 1e-12) & (dist > _RAY_EPS)
     out = []
     for row, mask in zip(dist, hit):
