@@ -32,31 +32,34 @@ class _Views:
 
     def __init__(self, manifest: FingerManifest, meshes: dict):
         from .geometry import views
+        from .geometry.measure import to_manifold
 
-        self.views, self.meshes, self.cache = views, meshes, {}
+        self.views, self.to_manifold, self.meshes, self.cache, self.solids = views, to_manifold, meshes, {}, {}
         self.parts = {p.stem: p for p in manifest.parts}
 
     def _get(self, stem: str, kind: str):
         key = (stem, kind)
         if key not in self.cache:
-            v, f = self.meshes[stem]
+            if stem not in self.solids:
+                self.solids[stem] = self.to_manifold(*self.meshes[stem])
+            v = self.solids[stem]
             s = self.parts[stem].shape
             frames = self.views.FRAMES
             if kind == "cut":
-                self.cache[key] = self.views.section(v, f, frames["side"], 0.0)
+                self.cache[key] = self.views.section(v, frames["side"], 0.0)
             elif kind == "top":
-                self.cache[key] = self.views.outline(v, f, frames["top"])
+                self.cache[key] = self.views.outline(v, frames["top"])
             elif kind == "side":
-                self.cache[key] = self.views.outline(v, f, frames["side"])
+                self.cache[key] = self.views.outline(v, frames["side"])
             elif kind == "face":  # the labelled face, cut half the label's depth in
                 if hasattr(s, "labels"):
                     depth = s.labels[0].depth_mm if s.labels else 0.0
-                    self.cache[key] = self.views.section(v, f, frames["top"], s.thickness_mm / 2 - depth / 2)
+                    self.cache[key] = self.views.section(v, frames["top"], s.thickness_mm / 2 - depth / 2)
                 else:
                     depth = s.label.depth_mm if s.label is not None else 0.0
-                    self.cache[key] = self.views.section(v, f, frames["side"], s.width_mm / 2 - depth / 2)
+                    self.cache[key] = self.views.section(v, frames["side"], s.width_mm / 2 - depth / 2)
             elif kind == "front":  # the proximal face, cut just inside it: blind holes show too
-                self.cache[key] = self.views.section(v, f, frames["front"], -0.5)
+                self.cache[key] = self.views.section(v, frames["front"], -0.5)
         return self.cache[key]
 
     def cut(self, stem: str):
@@ -257,7 +260,7 @@ def mount_drawing(manifest, views: _Views) -> Drawing:
     notes = [Note(0.0, -s.height_mm / 2 - 4.0, "proximal face (mounting side)", "small")]
     offset = s.width_mm + GAP_MM + 6.0
     z = m.positions_z_mm[-1]
-    section = views.views.section(*views.meshes[base.stem], views.views.FRAMES["side"], z)
+    section = views.views.section(views.meshes[base.stem], views.views.FRAMES["side"], z)
     shapes.append(Shape2D(_moved(section, offset, 0.0), "abs"))
     plate = manifest_plate_mm(manifest)
     shapes.append(Shape2D((np.array([[offset - plate, -s.height_mm / 2], [offset, -s.height_mm / 2],

@@ -56,8 +56,10 @@ def _batches(chosen: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[tuple[n
         return []
     spans = 1 << np.ceil(np.log2(hi[chosen] - lo[chosen] + 1)).astype(int)  # (n, 2): columns, rows
     batches = []
-    for span_x, span_y in np.unique(spans, axis=0):
-        members = chosen[(spans[:, 0] == span_x) & (spans[:, 1] == span_y)]
+    keys = spans[:, 0] * (1 << 32) + spans[:, 1]  # one whole number per box: unique over rows sorts records
+    for key in np.unique(keys, return_index=True)[0]:
+        span_x, span_y = int(key) >> 32, int(key) & 0xFFFFFFFF
+        members = chosen[keys == key]
         step = max(1, BATCH_PIXELS // int(span_x * span_y))
         batches += [(members[i:i + step], int(span_x), int(span_y)) for i in range(0, len(members), step)]
     return batches

@@ -246,9 +246,11 @@ def _cached_mesh_xml(vertex_bytes: bytes, face_bytes: bytes) -> str:
 
 
 def _mesh_text(vertices: list, faces: list) -> str:
+    """Each distinct coordinate formatted once (:func:`format_number`): a part's coordinates
+    repeat, and a call per coordinate was two thirds of this (measured)."""
+    text = {value: format_number(value) for value in {c for row in vertices for c in row}}
     lines = ["   <mesh>", "    <vertices>"]
-    lines += [f'     <vertex x="{format_number(x)}" y="{format_number(y)}" z="{format_number(z)}"/>'
-              for x, y, z in vertices]
+    lines += [f'     <vertex x="{text[x]}" y="{text[y]}" z="{text[z]}"/>' for x, y, z in vertices]
     lines += ["    </vertices>", "    <triangles>"]
     lines += [f'     <triangle v1="{a}" v2="{b}" v3="{c}"/>' for a, b, c in faces]
     lines += ["    </triangles>", "   </mesh>"]
