@@ -77,6 +77,25 @@ def test_the_manifest_carries_every_part_and_the_fingers_total(built):
     assert loads["gravity_m_per_s2"] is None and not any(p["measured"] for p in loads["parts"])
 
 
+def test_area_and_first_moment_of_sections_with_holes_are_the_closed_form():
+    """A 10 x 6 plate at (1, 2) with a 2 x 2 hole at (4, 3) and a separate unit square at (20, 0):
+    area and first moment by subtraction and addition of rectangles."""
+    from manifold3d import CrossSection
+
+    from fabgen.geometry.fill import area_and_moment
+
+    def box(x, y, w, h):
+        return CrossSection.square((w, h)).translate((x, y))
+
+    section = (box(1, 2, 10, 6) - box(4, 3, 2, 2)) + box(20, 0, 1, 1)
+    rectangles = [(1, 2, 10, 6, 1), (4, 3, 2, 2, -1), (20, 0, 1, 1, 1)]
+    area = sum(sign * w * h for _, _, w, h, sign in rectangles)
+    moment = sum(sign * w * h * np.array([x + w / 2, y + h / 2]) for x, y, w, h, sign in rectangles)
+    got_area, got_moment = area_and_moment(section)
+    assert abs(got_area - area) < 1e-12 and np.allclose(got_moment, moment, rtol=0, atol=1e-10)
+    assert area_and_moment(CrossSection()) == (0.0, pytest.approx(np.zeros(2)))
+
+
 def test_a_solid_box_prints_its_whole_volume_and_its_centroid():
     """Walls, solid and 100 % sparse infill together deposit the mesh's volume, centred where it is."""
     import manifold3d
