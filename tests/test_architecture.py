@@ -129,3 +129,33 @@ def test_no_module_over_450_lines_and_no_function_over_80():
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 length = node.end_lineno - node.lineno + 1
                 assert length <= 80, f"{path.relative_to(ROOT)}: {node.name} has {length} lines"
+
+
+def _loaded_after(statement: str) -> set[str]:
+    import subprocess
+    import sys
+
+    script = f"import sys; sys.path.insert(0, {str(ROOT)!r}); {statement}; print(' '.join(sys.modules))"
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    return {name for name in done.stdout.split() if name.startswith("fabgen")}
+
+
+def test_validate_loads_the_checks_but_no_stage_that_makes_files():
+    """``fabgen validate`` (the package's lazy names, PEP 562) imports no solve, mesh or plate stage."""
+    loaded = _loaded_after("import fabgen; from fabgen.pipeline import validate; fabgen.validate")
+    assert {"fabgen.validation", "fabgen.pipeline.checking"} <= loaded
+    makers = {"fabgen.solution", "fabgen.fabrication", "fabgen.design", "fabgen.sheet", "fabgen.simulation",
+              "fabgen.pipeline.building", "fabgen.masses", "fabgen.drawing"}
+    assert not loaded & makers, sorted(loaded & makers)
+
+
+def test_every_public_name_of_the_package_and_the_pipeline_resolves():
+    import fabgen
+    import fabgen.pipeline
+
+    for module in (fabgen, fabgen.pipeline):
+        for name in module.__all__:
+            assert getattr(module, name) is not None, f"{module.__name__}.{name}"
+        with pytest.raises(AttributeError):
+            module.no_such_name  # noqa: B018
+    assert fabgen.build is fabgen.pipeline.build and fabgen.validate is fabgen.pipeline.validate

@@ -23,7 +23,6 @@ Choices, with their reasons:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from xml.sax.saxutils import quoteattr
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]  # w, x, y, z
@@ -154,8 +153,14 @@ _SPECIAL = frozenset('&<>"\n\r\t')
 
 
 def _quoted(value: str) -> str:
-    """An attribute value in double quotes; escaped only when it holds a character XML reserves."""
-    return quoteattr(value) if _SPECIAL.intersection(value) else f'"{value}"'
+    """An attribute value in double quotes; escaped only when it holds a character XML reserves
+    (:mod:`xml.sax.saxutils` is imported only then: it imports urllib.request and http.client,
+    16 ms of every command's start-up, measured)."""
+    if not _SPECIAL.intersection(value):
+        return f'"{value}"'
+    from xml.sax.saxutils import quoteattr
+
+    return quoteattr(value)
 
 
 class _Writer:

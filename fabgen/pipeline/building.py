@@ -26,7 +26,7 @@ from ..manifest import FingerManifest, ToleranceRecord
 from ..simulation import simulation_files
 from ..solution import FingerSolution
 from ..tolerance import ToleranceResult, analyse_finger, tolerance_record
-from ..validation import ValidationReport, validate_files, validate_folder
+from ..validation import validate_files
 from ..validation.files import open_build
 
 
@@ -160,35 +160,3 @@ def tolerance(design_path: str | Path, samples: int | None = None, seed: int | N
         result = analyse_finger(design, solution, samples, seed)
         out.append(FingerTolerance(solution, result, tolerance_record(design, solution, result)))
     return tuple(out)
-
-
-def read_tree(folder: str | Path) -> dict[str, bytes]:
-    """The files of a build folder that validate reads, every finger's at once, by relative POSIX path.
-
-    Each manifest and only what it lists, each file within its cap
-    (:mod:`fabgen.validation.files`); ``fabgen validate`` reads them one finger
-    at a time.
-    """
-    return open_build(folder).read_all()
-
-
-def validate(folder: str | Path, json_path: str | Path | None = None,
-             junit_path: str | Path | None = None,
-             progress: Progress = no_progress, strict: bool = False) -> ValidationReport:
-    """``fabgen validate``: check a build's output folder (a design's or one finger's).
-
-    Reads what :func:`read_tree` reads, one finger at a time. A file in a finger's folder that its
-    manifest does not list is a warning, or with ``strict`` a failed check.
-    Writes the report as JSON and/or JUnit XML when paths are given.
-    """
-    from ..export.jsondoc import export_json
-    from ..export.junit import export_junit
-
-    _recover_tree(Path(folder))
-    report = validate_folder(folder, progress, strict=strict)
-    outputs = {json_path: lambda: export_json(report.as_dict()),
-               junit_path: lambda: export_junit(report.ordered())}
-    for path, render in outputs.items():
-        if path is not None:
-            _write_file(Path(path), render())
-    return report
