@@ -66,11 +66,16 @@ def span_tensions_n(force_n, bend_rad, turning_before_rad, mu: float,
     ``force_n`` (..., S) is the actuator's pull ``f0``; ``turning_before_rad`` (n,)
     the channel turning in the links before each joint (:meth:`.chain.Chain.turning_before_rad`).
     """
+    return signed_span_tensions_n(force_n, bend_rad, turning_before_rad, friction_sign(mu, branch))
+
+
+def signed_span_tensions_n(force_n, bend_rad, turning_before_rad, sigma) -> np.ndarray:
+    """:func:`span_tensions_n` with ``sigma`` (a number, or (..., S) one per row) given:
+    ``f0 exp(sigma (sum_{k<i} u_k + turning_i + u_i / 2))``."""
     u = np.abs(np.asarray(bend_rad, dtype=float))
-    sigma = friction_sign(mu, branch)
     before = np.cumsum(u, axis=-1) - u  # sum over the proximal joints
     wrap = before + np.asarray(turning_before_rad, dtype=float) + 0.5 * u
-    return np.asarray(force_n, dtype=float)[..., None] * np.exp(sigma * wrap)
+    return np.asarray(force_n, dtype=float)[..., None] * np.exp(np.asarray(sigma, dtype=float)[..., None] * wrap)
 
 
 def solve_lower(margin: np.ndarray, bend_rad: np.ndarray, sigma: float,

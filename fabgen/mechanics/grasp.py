@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .friction import friction_sign
+from .friction import friction_sign, signed_span_tensions_n
 from .gravity import FingerMasses, Gravity, generalised_force
 from .tendon import jacobian_and_slope_mm
 
@@ -78,8 +78,7 @@ def _equations(chain, k, sides, force, q, lam, sigma, before, tip_masses):
     """The residual (n + 2,) and its Jacobian (n + 2, n + 2) at ``q`` (n,) and ``lambda`` (2,)."""
     n = chain.n_joints
     u = sides * q
-    a = np.abs(u)
-    tension = force * np.exp(sigma * (np.cumsum(a) - 0.5 * a + before))
+    tension = signed_span_tensions_n(force, u, before, sigma)
     t, dt = jacobian_and_slope_mm(u, chain.flexure_length_mm, chain.offset_mm, chain.model)
     j = sides * t  # J_i(q_i) = s T(s q)
     contact = Gravity(np.array([1000.0 * lam[0], 1000.0 * lam[1], 0.0]), tip_masses)

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..units import TOLERANCES
+from .friction import signed_span_tensions_n
 from .gravity import generalised_force, potential_nmm
 from .statics import HALF_TURN_RAD, NOT_CONVERGED, OK, PAST_CONTACT, PAST_TURN, UNSTABLE, limits_rad
 from .tendon import delta_length_mm, jacobian_and_slope_mm
@@ -87,9 +88,7 @@ def residual(chain, gravity, p: _Rows, u, derivative: bool = True):
     n = chain.n_joints
     s, k = p.sides, p.k
     q = s * u
-    a = np.abs(u)
-    wrapped = np.cumsum(a, axis=-1) - 0.5 * a + p.before
-    tension = p.force_n[:, None] * np.exp(p.sigma[:, None] * wrapped)
+    tension = signed_span_tensions_n(p.force_n, u, p.before, p.sigma)
     t, dt = jacobian_and_slope_mm(u, chain.flexure_length_mm, chain.offset_mm, chain.model)
     force, h = generalised_force(chain, gravity, q, hessian=derivative)
     psi = u - (tension * t + s * force) / k
