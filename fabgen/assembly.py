@@ -23,9 +23,9 @@ from .design.assembly import AssemblySpec
 from .enums import Termination
 from .errors import DesignError
 from .geometry import layout
-from .geometry.channel import channel_fits, channel_path_mm, channel_reach_z_mm
+from .geometry.channel import channel_fits, channel_reach_z_mm
 from .geometry.features import PinHoles, pocket_play_rad
-from .geometry.shapes import FlexureShape, LinkShape
+from .geometry.shapes import FlexureShape, LinkShape, channel_pocket_wall_mm
 from .mechanics.chain import Chain
 from .units import STANDARD_GRAVITY_M_PER_S2
 
@@ -86,15 +86,18 @@ def check_crossing(shape_values: dict, stem: str, min_wall_mm: float) -> None:
     The smallest radius is what the design asks; the message gives the
     largest that fits this link.
     """
-    probe = _Probe(**shape_values)
-    if channel_fits(probe) and _pocket_gap_mm(probe) >= min_wall_mm:
+    def passes(values: dict) -> bool:
+        probe = _Probe(**values)
+        return channel_fits(probe) and channel_pocket_wall_mm(probe) >= min_wall_mm
+
+    if passes(shape_values):
         return
+    probe = _Probe(**shape_values)
     radius = probe.bend_radius_mm
     low, high = 0.0, radius
     for _ in range(40):
         middle = 0.5 * (low + high)
-        trial = _Probe(**{**shape_values, "bend_radius_mm": middle})
-        low, high = (middle, high) if channel_fits(trial) and _pocket_gap_mm(trial) >= min_wall_mm else (low, middle)
+        low, high = (middle, high) if passes({**shape_values, "bend_radius_mm": middle}) else (low, middle)
     best = f"at most {math.floor(low * 100) / 100:g} mm fits" if low > 0.01 else "none fits"
     raise DesignError("assembly.channel.min_bend_radius_mm", (
         f"{stem}'s crossing channel cannot bend at {radius:g} mm and keep checks.min_wall_mm = "
@@ -116,6 +119,12 @@ class _Probe:
     bend_radius_mm: float
     pocket_half_y_mm: float
     exit_y_mm: float
+    has_proximal_pocket = has_distal_pocket = True  # a crossing link sits between two flexures
+
+    @property
+    def pocket_half_mm(self) -> tuple[float, float]:
+        """The pocket's half-height (the bending plane's y) as LinkShape gives it first."""
+        return self.pocket_half_y_mm, math.nan
 
 
 def probe_values(s: dict) -> dict:
@@ -127,19 +136,6 @@ def probe_values(s: dict) -> dict:
                 bend_radius_mm=s["bend_radius_mm"],
                 pocket_half_y_mm=s["flexure_thickness_mm"] / 2 + s["thickness_clearance_mm"],
                 exit_y_mm=s["exit_side"] * s["tendon_offset_mm"])
-
-
-def _pocket_gap_mm(p: _Probe) -> float:
-    """Wall between the channel (its radius off the axis) and the pockets' inner corners."""
-    path = channel_path_mm(p)
-    corners = np.array([(x, y) for x in (p.pocket_depth_mm, p.length_mm - p.pocket_depth_mm)
-                        for y in (-p.pocket_half_y_mm, p.pocket_half_y_mm)])
-    a, b = path[:-1], path[1:]
-    ab = b - a
-    t = np.clip(np.einsum("cki,ki->ck", corners[:, None, :] - a[None], ab) / np.einsum("ki,ki->k", ab, ab),
-                0.0, 1.0)
-    distance = np.linalg.norm(corners[:, None, :] - (a[None] + t[..., None] * ab[None]), axis=2)
-    return float(distance.min()) - p.channel_diameter_mm / 2
 
 
 def flexure_features(design: Design, finger: FingerSpec, joint: int, infill_pct: float) -> dict:
