@@ -27,17 +27,18 @@ def solved(path=SIXTH):
     return design, solve_finger(design, design.fingers[0])
 
 
-def test_enumeration_is_the_brute_force_optimum():
+@pytest.mark.parametrize("n, kept", [(4, 5), (7, 5), (7, 40)])  # 7: siblings batched into the arrays
+def test_enumeration_is_the_brute_force_optimum(n, kept):
     rng = np.random.default_rng(4)
-    for trial in range(6):
-        n = 4
-        b = rng.standard_normal((9, n)) @ np.diag([3.0, 1.0, 0.1, 0.01])  # ill-conditioned
+    for trial in range(6 if n == 4 else 3):
+        b = rng.standard_normal((9, n)) @ np.diag(np.geomspace(3.0, 0.01, n))  # ill-conditioned
         y = rng.standard_normal(9)
         values = [np.sort(rng.uniform(-2, 2, 6)) for _ in range(n)]
-        best = enumerate_lattice(y, b, values, kept=5)
-        costs = sorted(float(np.sum((y + b @ np.array([v[i] for v, i in zip(values, idx)])) ** 2))
-                       for idx in itertools.product(range(6), repeat=n))
-        assert np.allclose([c for c, _ in best], costs[:5], rtol=1e-9, atol=1e-12)
+        best = enumerate_lattice(y, b, values, kept=kept)
+        choices = np.array(list(itertools.product(range(6), repeat=n)))
+        d = np.stack([np.asarray(values[j])[choices[:, j]] for j in range(n)], axis=1)
+        costs = np.sort(np.sum((y + d @ b.T) ** 2, axis=1))
+        assert np.allclose([c for c, _ in best], costs[:kept], rtol=1e-9, atol=1e-12)
         for cost, idx in best:  # each reported cost is its choice's
             d = np.array([v[i] for v, i in zip(values, idx)])
             assert cost == pytest.approx(float(np.sum((y + b @ d) ** 2)), rel=1e-9, abs=1e-12)
