@@ -57,6 +57,22 @@ def test_record_to_json_to_record_is_equal(builds):
         assert json.loads(data)["fabgen_manifest"] == MANIFEST_VERSION == 5
 
 
+def test_a_manifest_read_again_is_the_same_frozen_record_and_a_changed_one_is_read_anew(builds):
+    data = builds["sixth"].files["manifest.json"]
+    first = read_manifest(data, NAME)
+    assert read_manifest(bytearray(data), NAME) is first  # kept by its bytes
+    changed = data.replace(b'"modules": 7', b'"modules": 6', 1)
+    assert changed != data
+    with pytest.raises(ManifestError):  # an error is raised every time, never kept
+        read_manifest(changed, NAME)
+    with pytest.raises(ManifestError):
+        read_manifest(changed, NAME)
+    with pytest.raises((AttributeError, TypeError, dataclasses.FrozenInstanceError)):
+        first.parts[0].shape.length_mm = 1.0  # what is kept cannot be changed in place
+    with pytest.raises(TypeError):
+        first.plates[0].objects[0].settings["prusaslicer"] = {}
+
+
 def test_records_come_back_as_their_types(builds):
     m = builds["second"].manifest
     assert isinstance(m, FingerManifest) and m.tendon_model is TendonModel.EXACT

@@ -255,7 +255,17 @@ def _no_constants(text: str) -> None:
 
 
 def read_manifest(data: bytes, name: str = "manifest.json") -> FingerManifest:
-    """The records of a ``manifest.json``; :class:`ManifestError` names ``name`` and the bad field."""
+    """The records of a ``manifest.json``; :class:`ManifestError` names ``name`` and the bad field.
+
+    The records are frozen all through (tuples, read-only mappings), so the last few manifests
+    read are kept by their bytes: a build reads each one it writes twice (the stage returns
+    the manifest as written, and the checks read the file), 0.03 s a finger (measured).
+    """
+    return _read_manifest(bytes(data), name)
+
+
+@lru_cache(maxsize=16)
+def _read_manifest(data: bytes, name: str) -> FingerManifest:
     try:
         document = json.loads(data.decode("utf-8"), parse_constant=_no_constants)
     except (UnicodeDecodeError, ValueError, RecursionError) as error:
