@@ -96,6 +96,23 @@ def test_area_and_first_moment_of_sections_with_holes_are_the_closed_form():
     assert area_and_moment(CrossSection()) == (0.0, pytest.approx(np.zeros(2)))
 
 
+def test_layers_are_told_apart_by_their_outlines_not_by_area_and_bounds():
+    """A hole moved inside the same outline keeps area, vertex count and bounds, and is another
+    layer; the same outline with a collinear vertex more, started elsewhere, is the same one."""
+    from manifold3d import CrossSection
+
+    from fabgen.geometry.fill import SIGNATURE_MM, _signature
+
+    def ring(hole_x: float) -> CrossSection:
+        return CrossSection.square((20.0, 10.0)) - CrossSection.square((2.0, 2.0)).translate((hole_x, 4.0))
+
+    assert _signature(ring(4.0)) != _signature(ring(12.0))
+    assert _signature(ring(4.0)) != _signature(ring(4.0 + 5 * SIGNATURE_MM))
+    square = [(0.0, 0.0), (20.0, 0.0), (20.0, 10.0), (0.0, 10.0)]
+    again = [(20.0, 10.0), (10.0, 10.0), (0.0, 10.0), (0.0, 0.0), (20.0, 0.0)]  # a midpoint, another start
+    assert _signature(CrossSection([square])) == _signature(CrossSection([again]))
+
+
 def test_a_solid_box_prints_its_whole_volume_and_its_centroid():
     """Walls, solid and 100 % sparse infill together deposit the mesh's volume, centred where it is."""
     import manifold3d

@@ -33,6 +33,7 @@ Deterministic: the same mesh gives the same figures.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -108,10 +109,27 @@ def _intersection(sections: list[CrossSection]) -> CrossSection:
     return out
 
 
+#: two layers' sections are split alike when their outlines agree to this (mm): a thousandth of
+#: a line; a stretch of the same outline makes different vertices on its flat faces' diagonals
+SIGNATURE_MM = 1e-3
+
+
 def _signature(section: CrossSection) -> tuple:
-    """What tells two layers' sections apart: their area, vertex count and bounds (to 1 nm)."""
-    return (round(section.area(), 6), section.num_vert(),
-            tuple(round(float(v), 6) for v in section.bounds()))
+    """What tells two layers' sections apart: their contours without collinear vertices, each
+    started at its least vertex, to :data:`SIGNATURE_MM`.
+
+    Not their area, vertex count and bounds: a hole that moves inside the outline from layer to
+    layer (a channel across the layers) keeps all three, and layers with the same signature
+    are split once (:func:`printed_regions`).
+    """
+    contours = []
+    for contour in section.simplify(SIGNATURE_MM / 10).to_polygons():
+        c = np.round(np.asarray(contour, dtype=float) / SIGNATURE_MM).astype(np.int64)
+        first = int(np.lexsort(c.T[::-1])[0])
+        contours.append(np.roll(c, -first, axis=0))
+    contours.sort(key=lambda c: (len(c), c[0].tolist()))
+    return (tuple(len(c) for c in contours), hashlib.blake2b(b"".join(c.tobytes() for c in contours),
+                                                             digest_size=16).digest())
 
 
 def _layer(sections: list[CrossSection], k: int, rules: FillRules, zones, supported: CrossSection):
