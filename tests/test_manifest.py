@@ -73,6 +73,15 @@ def test_a_manifest_read_again_is_the_same_frozen_record_and_a_changed_one_is_re
         first.plates[0].objects[0].settings["prusaslicer"] = {}
 
 
+def test_a_manifest_over_the_kept_size_is_read_every_time(builds, monkeypatch):
+    from fabgen.manifest import codec
+
+    data = builds["sixth"].files["manifest.json"]
+    monkeypatch.setattr(codec, "KEPT_MANIFEST_BYTES", len(data) - 1)
+    first, second = read_manifest(data, NAME), read_manifest(data, NAME)
+    assert first == second and first is not second
+
+
 def test_records_come_back_as_their_types(builds):
     m = builds["second"].manifest
     assert isinstance(m, FingerManifest) and m.tendon_model is TendonModel.EXACT

@@ -261,10 +261,19 @@ def read_manifest(data: bytes, name: str = "manifest.json") -> FingerManifest:
     read are kept by their bytes: a build reads each one it writes twice (the stage returns
     the manifest as written, and the checks read the file), 0.03 s a finger (measured).
     """
-    return _read_manifest(bytes(data), name)
+    data = bytes(data)
+    return _kept_manifest(data, name) if len(data) <= KEPT_MANIFEST_BYTES else _read_manifest(data, name)
+
+
+#: a manifest is kept (16 at most) only up to this size: a 50-module finger's is 1.7 MB
+KEPT_MANIFEST_BYTES = 4 << 20
 
 
 @lru_cache(maxsize=16)
+def _kept_manifest(data: bytes, name: str) -> FingerManifest:
+    return _read_manifest(data, name)
+
+
 def _read_manifest(data: bytes, name: str) -> FingerManifest:
     try:
         document = json.loads(data.decode("utf-8"), parse_constant=_no_constants)
