@@ -181,16 +181,17 @@ class Chain:
         return dataclasses.replace(self, **changes)
 
     @property
-    def angle_limit_rad(self) -> np.ndarray:
-        """Per joint, the largest ``|q|`` the statics may return (:mod:`.statics`).
-
-        The smaller of ``l / h`` (bent further, the tendon on the concave side would
-        sit beyond the arc's centre and eq. 10's geometry no longer holds) and the
-        angle at which the links first touch.
-        """
+    def radius_limit_rad(self) -> np.ndarray:
+        """Per joint, ``l / h``: bent further, the tendon on the concave side would sit beyond
+        the arc's centre and eq. 10's geometry no longer holds (inf without an offset)."""
         with np.errstate(divide="ignore"):
-            radius = np.where(self.offset_mm > 0, self.flexure_length_mm / self.offset_mm, np.inf)
-        return np.minimum(radius, self.touch_angle_rad)
+            return np.where(self.offset_mm > 0, self.flexure_length_mm / self.offset_mm, np.inf)
+
+    @property
+    def angle_limit_rad(self) -> np.ndarray:
+        """Per joint, the largest ``|q|`` the model holds for (:mod:`.statics`): the smaller of
+        :attr:`radius_limit_rad` and the angle at which the links first touch."""
+        return np.minimum(self.radius_limit_rad, self.touch_angle_rad)
 
     def turning_before_rad(self, sides) -> np.ndarray:
         """Per joint i, the total turning of the channels in links 0 to i - 1 (1-based joints).

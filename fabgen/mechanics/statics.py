@@ -74,11 +74,10 @@ class Equilibrium:
 
 
 def limits_rad(chain: Chain) -> tuple[np.ndarray, np.ndarray]:
-    """Per joint, the largest bend the statics return and which limit it is."""
-    with np.errstate(divide="ignore"):
-        radius = np.where(chain.offset_mm > 0, chain.flexure_length_mm / chain.offset_mm, np.inf)
-    limit = np.minimum(np.minimum(radius, chain.touch_angle_rad), HALF_TURN_RAD)
-    kind = np.where(limit == radius, PAST_RADIUS,
+    """Per joint, the largest bend the statics return (the chain's :attr:`~.chain.Chain.angle_limit_rad`,
+    and at most half a turn) and which limit it is."""
+    limit = np.minimum(chain.angle_limit_rad, HALF_TURN_RAD)
+    kind = np.where(limit == chain.radius_limit_rad, PAST_RADIUS,
                     np.where(limit == chain.touch_angle_rad, PAST_CONTACT, PAST_TURN))
     return limit, kind
 
