@@ -84,7 +84,8 @@ def check_crossing(shape_values: dict, stem: str, min_wall_mm: float) -> None:
     """Refuse a crossing channel that cannot be smooth, or comes closer than ``min_wall_mm`` to a pocket.
 
     The smallest radius is what the design asks; the message gives the
-    largest that fits this link.
+    largest that fits this link, by 40 halvings of the yes/no test (scipy's
+    root finders need a signed function, and :func:`channel_fits` gives none).
     """
     def passes(values: dict) -> bool:
         probe = _Probe(**values)
