@@ -110,8 +110,8 @@ def unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The distinct rows of a finite float array in lexicographic order, and each row's index among them.
 
     What ``np.unique(rows, axis=0, return_inverse=True)`` gives, by a ``lexsort`` of the
-    columns: ``unique`` sorts the rows as one structured field each, 1.2 ms against 0.3 ms
-    for a 1,000-face part (measured), and validate merges the corners of every STL it reads.
+    columns: ``unique`` sorts the rows as one structured field each, 1.26 ms against 0.40 ms
+    for an 812-face link (measured), and validate merges the corners of every STL it reads.
     """
     order = np.lexsort(rows.T[::-1])
     ordered = rows[order]
