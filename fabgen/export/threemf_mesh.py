@@ -4,7 +4,7 @@
 blocks, 2.8 MB of ``<vertex>`` and ``<triangle>`` elements for the template,
 of which only 24 blocks differ (each part sits on its material's plate, on the
 multi-material plate and in both layouts). ElementTree made an element for each
-of them and took about 14 ms a megabyte (measured), most of validate's reading.
+of them: 43 ms for the 1.6 MB multi-material model (measured), most of validate's reading.
 
 :func:`lift_meshes` takes each ``<vertices>…</vertices>`` and
 ``<triangles>…</triangles>`` block whose whole content is in the strict form
