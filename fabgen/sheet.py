@@ -37,12 +37,16 @@ class _Views:
         self.views, self.to_manifold, self.meshes, self.cache, self.solids = views, to_manifold, meshes, {}, {}
         self.parts = {p.stem: p for p in manifest.parts}
 
+    def solid(self, stem: str):
+        """The part's mesh as a manifold3d solid, made once: every view turns it."""
+        if stem not in self.solids:
+            self.solids[stem] = self.to_manifold(*self.meshes[stem])
+        return self.solids[stem]
+
     def _get(self, stem: str, kind: str):
         key = (stem, kind)
         if key not in self.cache:
-            if stem not in self.solids:
-                self.solids[stem] = self.to_manifold(*self.meshes[stem])
-            v = self.solids[stem]
+            v = self.solid(stem)
             s = self.parts[stem].shape
             frames = self.views.FRAMES
             if kind == "cut":
@@ -260,7 +264,7 @@ def mount_drawing(manifest, views: _Views) -> Drawing:
     notes = [Note(0.0, -s.height_mm / 2 - 4.0, "proximal face (mounting side)", "small")]
     offset = s.width_mm + GAP_MM + 6.0
     z = m.positions_z_mm[-1]
-    section = views.views.section(views.meshes[base.stem], views.views.FRAMES["side"], z)
+    section = views.views.section(views.solid(base.stem), views.views.FRAMES["side"], z)
     shapes.append(Shape2D(_moved(section, offset, 0.0), "abs"))
     plate = manifest_plate_mm(manifest)
     shapes.append(Shape2D((np.array([[offset - plate, -s.height_mm / 2], [offset, -s.height_mm / 2],

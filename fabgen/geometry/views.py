@@ -24,32 +24,25 @@ FRAMES = {
 }
 
 
-def _viewed(part, frame: np.ndarray) -> Manifold:
-    """``part``, a solid or a (vertices, faces) mesh, turned into the view's frame.
-
-    A solid is turned by manifold3d (exact for the signed permutations of :data:`FRAMES`),
-    so one made once serves every view of a part: converting a mesh took 1.1 ms, 56 times
-    for the template's sheet (measured)."""
-    matrix = np.asarray(frame, dtype=float)
-    if isinstance(part, Manifold):
-        return part.transform(np.column_stack([matrix, np.zeros(3)]))
-    vertices, faces = part
-    return to_manifold(np.asarray(vertices, dtype=float) @ matrix.T, faces)
+def _viewed(solid: Manifold, frame: np.ndarray) -> Manifold:
+    """``solid`` turned into the view's frame by manifold3d (exact for the signed permutations of
+    :data:`FRAMES`), so one solid made once serves every view of a part: converting the mesh
+    for each view took 1.1 ms, 56 times for the template's sheet (measured)."""
+    return solid.transform(np.column_stack([np.asarray(frame, dtype=float), np.zeros(3)]))
 
 
 def _polygons(section) -> list[np.ndarray]:
     return [np.asarray(p, dtype=float) for p in section.to_polygons() if len(p) >= 3]
 
 
-def section(part, frame: np.ndarray, depth_mm: float) -> list[np.ndarray]:
-    """The part (a solid, or a (vertices, faces) mesh) cut at ``w = depth_mm`` of the view: its
-    material's polygons (u, v), holes included."""
-    return _polygons(_viewed(part, frame).slice(depth_mm))
+def section(solid: Manifold, frame: np.ndarray, depth_mm: float) -> list[np.ndarray]:
+    """The part's solid cut at ``w = depth_mm`` of the view: its material's polygons (u, v), holes included."""
+    return _polygons(_viewed(solid, frame).slice(depth_mm))
 
 
-def outline(part, frame: np.ndarray) -> list[np.ndarray]:
+def outline(solid: Manifold, frame: np.ndarray) -> list[np.ndarray]:
     """The part's shadow along the view (u, v): outer outlines and the holes that go right through."""
-    return _polygons(_viewed(part, frame).project())
+    return _polygons(_viewed(solid, frame).project())
 
 
 def bent_flexure(vertices: np.ndarray, faces: np.ndarray, length_mm: float, tab_mm: float,
