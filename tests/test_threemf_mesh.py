@@ -17,6 +17,7 @@ from conftest import SIXTH
 
 from fabgen.errors import ExportError
 from fabgen.export import threemf_mesh, threemf_read
+from fabgen.export.memo import SizedMemo
 from fabgen.export.threemf import MODEL_PATH
 from fabgen.export.threemf_mesh import lift_meshes
 from fabgen.pipeline import build
@@ -138,14 +139,14 @@ def test_a_block_seen_before_is_converted_once_and_the_cache_is_bounded(monkeypa
     calls = []
     convert = threemf_mesh._convert
     monkeypatch.setattr(threemf_mesh, "_convert", lambda kind, body: calls.append(kind) or convert(kind, body))
-    monkeypatch.setattr(threemf_mesh, "_cache", {})
-    monkeypatch.setattr(threemf_mesh, "_cached_bytes", [0])
+    monkeypatch.setattr(threemf_mesh, "_cache", SizedMemo(threemf_mesh.CACHE_BYTES, lambda key, array: len(key)))
     data = _model(*_cube_blocks())
     first, second = lift_meshes(data)[1], lift_meshes(data)[1]
     assert len(calls) == 2 and all(a is b for a, b in zip(first, second))
     assert not first[0].flags.writeable  # shared: nobody may change it in place
-    monkeypatch.setattr(threemf_mesh, "CACHE_BYTES", 4 * len(data))
+    threemf_mesh._cache.limit = 4 * len(data)
     for scale in range(2, 40):
         lift_meshes(_model(*_cube_blocks()).replace(b'"10.0"', f'"{scale}.0"'.encode()))
-    assert threemf_mesh._cached_bytes[0] == sum(map(len, threemf_mesh._cache)) <= threemf_mesh.CACHE_BYTES
-    assert 0 < len(threemf_mesh._cache) < 2 * 38
+    kept = threemf_mesh._cache.entries
+    assert threemf_mesh._cache.held == sum(map(len, kept)) <= threemf_mesh._cache.limit
+    assert 0 < len(kept) < 2 * 38

@@ -79,11 +79,11 @@ import json
 import math
 import zipfile
 from collections.abc import Mapping, Sequence
-from functools import lru_cache
 
 import numpy as np
 
 from fabgen.errors import ExportError
+from fabgen.export.memo import SizedMemo
 from fabgen.export.plate import PlateItem
 from fabgen.export.print_intent import format_infill, slicer_settings
 
@@ -232,29 +232,30 @@ def relationships(thumbnail_path: str | None = None) -> str:
 def mesh_xml(vertices: np.ndarray, faces: np.ndarray) -> str:
     """A 3MF ``<mesh>`` element (vertices in full float64 precision).
 
-    Cached on the arrays' bytes (checked (N, 3) by ``_check_mesh``): a build writes each part
-    into up to four plate files, and formatting the numbers was a sixth of the plate export.
+    Kept by the arrays' bytes (checked (N, 3) by ``_check_mesh``), up to 48 M characters
+    (:mod:`fabgen.export.memo`): a build writes each part into up to four plate files, and
+    formatting the numbers was a sixth of the plate export.
     """
     v, f = np.ascontiguousarray(vertices, dtype=np.float64), np.ascontiguousarray(faces, dtype=np.int64)
-    return _cached_mesh_xml(v.tobytes(), f.tobytes())
+    return _MESH_TEXT.get(v.tobytes() + b"|" + f.tobytes(), lambda: _mesh_text(v, f))
 
 
-@lru_cache(maxsize=128)
-def _cached_mesh_xml(vertex_bytes: bytes, face_bytes: bytes) -> str:
-    return _mesh_text(np.frombuffer(vertex_bytes, dtype=np.float64).reshape(-1, 3).tolist(),
-                      np.frombuffer(face_bytes, dtype=np.int64).reshape(-1, 3).tolist())
+_MESH_TEXT: SizedMemo[str] = SizedMemo(48 << 20, lambda key, text: len(text))
 
 
-def _mesh_text(vertices: list, faces: list) -> str:
-    """Each distinct coordinate formatted once (:func:`format_number`): a part's coordinates
-    repeat, and a call per coordinate was two thirds of this (measured)."""
-    text = {value: format_number(value) for value in {c for row in vertices for c in row}}
-    lines = ["   <mesh>", "    <vertices>"]
-    lines += [f'     <vertex x="{text[x]}" y="{text[y]}" z="{text[z]}"/>' for x, y, z in vertices]
-    lines += ["    </vertices>", "    <triangles>"]
-    lines += [f'     <triangle v1="{a}" v2="{b}" v3="{c}"/>' for a, b, c in faces]
-    lines += ["    </triangles>", "   </mesh>"]
-    return "\n".join(lines)
+def _mesh_text(vertices: np.ndarray, faces: np.ndarray) -> str:
+    """Each distinct coordinate formatted once (:func:`format_number`), and each block's lines
+    by one ``%`` over the whole block: a part's coordinates repeat, a call per coordinate was two
+    thirds of this, and a line per f-string took 0.074 s against 0.045 s for the template's 27
+    meshes (measured)."""
+    distinct, where = np.unique(vertices.reshape(-1), return_inverse=True)
+    texts = [format_number(value) for value in distinct.tolist()]
+    coordinates = tuple([texts[i] for i in where.tolist()])
+    return ("   <mesh>\n    <vertices>\n"
+            + ('     <vertex x="%s" y="%s" z="%s"/>\n' * len(vertices)) % coordinates
+            + "    </vertices>\n    <triangles>\n"
+            + ('     <triangle v1="%d" v2="%d" v3="%d"/>\n' * len(faces)) % tuple(faces.reshape(-1).tolist())
+            + "    </triangles>\n   </mesh>")
 
 
 def cura_metadata(settings: Mapping[str, str]) -> list[str]:

@@ -29,6 +29,8 @@ import re
 
 import numpy as np
 
+from fabgen.export.memo import SizedMemo
+
 #: the attribute that marks a lifted block; a model that holds it is not lifted
 MARK = "fabgen-block"
 
@@ -46,8 +48,7 @@ _UTF8 = re.compile(rb'<\?xml[^>]*encoding=["\']utf-8["\']', re.I)
 
 #: blocks kept by their bytes: at most this many bytes of blocks, each at most a quarter of it
 CACHE_BYTES = 32 << 20
-_cache: dict[bytes, np.ndarray] = {}
-_cached_bytes = [0]
+_cache: SizedMemo[np.ndarray] = SizedMemo(CACHE_BYTES, lambda key, array: len(key))
 
 
 def _convert(kind: bytes, body: bytes) -> np.ndarray | None:
@@ -70,17 +71,7 @@ def _convert(kind: bytes, body: bytes) -> np.ndarray | None:
 
 
 def _block(kind: bytes, body: bytes) -> np.ndarray | None:
-    key = kind + b":" + body
-    array = _cache.get(key)
-    if array is None:
-        array = _convert(kind, body)
-        if array is not None and len(key) <= CACHE_BYTES // 4:
-            while _cache and _cached_bytes[0] + len(key) > CACHE_BYTES:
-                _cached_bytes[0] -= len(next(iter(_cache)))
-                del _cache[next(iter(_cache))]
-            _cache[key] = array
-            _cached_bytes[0] += len(key)
-    return array
+    return _cache.get(kind + b":" + body, lambda: _convert(kind, body))
 
 
 def lift_meshes(data: bytes) -> tuple[bytes, list[np.ndarray]]:
