@@ -132,3 +132,24 @@ def test_mappings_are_the_enum_and_accept_its_text():
         assert plan.mapping is mapping
     with pytest.raises(ValueError):
         stiffness_at(TABLE, x, "cubic")
+
+
+@pytest.mark.parametrize("chosen", [None, [40.0, 55.0, 30.0, 70.0, 45.0]])
+def test_joints_on_equal_tables_are_planned_together_with_each_joints_own_figures(chosen):
+    from fabgen.enums import InfillMapping
+    from fabgen.solution import _plan_per_joint
+
+    g = TABLE.geometry
+    wide = FlexureGeometry(g.length_mm, g.thickness_mm, 1.5 * g.width_mm)
+    tables = [scale_to_geometry(TABLE, g), scale_to_geometry(TABLE, wide), scale_to_geometry(TABLE, g),
+              scale_to_geometry(TABLE, wide), scale_to_geometry(TABLE, g)]
+    stiffness = np.array([20.0, 90.0, 35.0, 60.0, 50.0])
+    together = _plan_per_joint(tables, stiffness, InfillMapping.PCHIP, 1.0, chosen)
+    for j, table in enumerate(tables):  # one joint at a time, as it was planned before
+        alone = plan_infill(table, stiffness[j:j + 1], InfillMapping.PCHIP, 1.0,
+                            None if chosen is None else np.array(chosen[j:j + 1]))
+        for name in ("infill_exact_pct", "infill_pct", "infill_rounded_pct",
+                     "stiffness_quantised_nmm_per_rad", "young_modulus_mpa",
+                     "lateral_stiffness_nmm_per_rad", "torsional_stiffness_nmm_per_rad"):
+            assert getattr(together, name)[j] == getattr(alone, name)[0], (name, j)
+    assert together.infill_pct[0] != together.infill_pct[1]  # the wide tables really differ
