@@ -84,7 +84,7 @@ class LabelLayout:
     min_counter_mm: float | None  # narrowest counter left (None: no glyph has one)
 
 
-@lru_cache(maxsize=256)
+@lru_cache(maxsize=4096)  # a few hundred bytes each; 256 thrashed on a 50-module finger's 1,755 layouts
 def label_layout(text: str, em_mm: float, min_stroke_mm: float = MIN_STROKE_MM) -> LabelLayout:
     """Glyphs side by side on their advances, the whole ink box centred on (0, 0)."""
     if not text or unknown_characters(text):
@@ -114,6 +114,7 @@ def label_layout(text: str, em_mm: float, min_stroke_mm: float = MIN_STROKE_MM) 
         min_counter_mm=float(min(counters)) if counters else None)
 
 
+@lru_cache(maxsize=1024)  # a finger asks each label's size about three times (135 of 453, 50 modules)
 def fit_em_mm(text: str, width_mm: float, height_mm: float, arrow_mm: float = 0.0,
               min_stroke_mm: float = MIN_STROKE_MM) -> float:
     """The largest em (mm, to 0.01 mm) at which the emboldened label fits ``width_mm × height_mm``.
