@@ -28,6 +28,7 @@ import numpy as np
 from manifold3d import Manifold
 
 from .channel import SEGMENTS
+from .fill import joined_contours
 from .measure import transform_points
 from .shapes import BORE_MARGIN_MM, BORE_SPACING_MM  # noqa: F401  (kept in shapes: the design stage reads them)
 
@@ -54,11 +55,17 @@ def layer_sections(solid: Manifold, to_print: np.ndarray, layer_mm: float, regio
     box = printed.bounding_box()
     layers = []
     for k in range(int(math.floor(box[2] / layer_mm)), int(math.ceil(box[5] / layer_mm))):
-        polygons = printed.slice((k + 0.5) * layer_mm).to_polygons()
-        edges = [np.stack([p, np.roll(p, -1, axis=0)], axis=1) for p in map(np.asarray, polygons) if len(p) >= 2]
-        if edges:
-            layers.append(Layer(k * layer_mm, (k + 1) * layer_mm, np.concatenate(edges)))
+        polygons = [p for p in printed.slice((k + 0.5) * layer_mm).to_polygons() if len(p) >= 2]
+        if polygons:
+            layers.append(Layer(k * layer_mm, (k + 1) * layer_mm, _edges(polygons)))
     return tuple(layers)
+
+
+def _edges(polygons: list) -> np.ndarray:
+    """Every contour's edges (E × 2 × 2), each point to its successor, in one pass: a roll and a
+    stack per contour were half of :func:`layer_sections` (0.13 of 0.26 s, 50 modules)."""
+    points, following = joined_contours(polygons)
+    return np.stack([points, points[following]], axis=1)
 
 
 def _plane_distance(points: np.ndarray, edges: np.ndarray, within: float = math.inf) -> np.ndarray:

@@ -82,19 +82,25 @@ class FillRegions:
         return tuple(dict.fromkeys(zone for zone, _ in self.volume_mm3))
 
 
+def joined_contours(contours: list) -> tuple[np.ndarray, np.ndarray]:
+    """Every contour's points in one array, and each point's successor (a contour closes on its
+    first point): a pass per contour (``np.roll``) took four times as long (measured)."""
+    points = np.concatenate([np.asarray(c, dtype=float) for c in contours])
+    lengths = np.array([len(c) for c in contours])
+    ends = np.cumsum(lengths)
+    following = np.arange(1, len(points) + 1)
+    following[ends - 1] = ends - lengths
+    return points, following
+
+
 def area_and_moment(section: CrossSection) -> tuple[float, np.ndarray]:
     """Area and (x, y) first moment of a cross-section (shoelace over its contours, holes negative).
 
-    All contours in one numpy pass, each point's successor taken by index: a pass per contour
-    (``np.roll``) took four times as long on the template's 802 sections (measured)."""
-    contours = [np.asarray(c, dtype=float) for c in section.to_polygons() if len(c) >= 3]
+    All contours in one numpy pass (:func:`joined_contours`), on the template's 802 sections."""
+    contours = [c for c in section.to_polygons() if len(c) >= 3]
     if not contours:
         return 0.0, np.zeros(2)
-    p = np.concatenate(contours)
-    lengths = np.array([len(c) for c in contours])
-    ends = np.cumsum(lengths)
-    following = np.arange(1, len(p) + 1)
-    following[ends - 1] = ends - lengths  # each contour closes on its first point
+    p, following = joined_contours(contours)
     x, y = p[:, 0], p[:, 1]
     xn, yn = x[following], y[following]
     cross = x * yn - xn * y
