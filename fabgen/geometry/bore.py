@@ -119,16 +119,15 @@ def clear_bore_mm(layers: tuple[Layer, ...], route_print_mm: np.ndarray, largest
     At most ``largest_mm`` (layers farther than that are not looked at).
     """
     samples = resample(route_print_mm, spacing_mm)
-    cap = largest_mm / 2 + spacing_mm
-    radius = np.full(len(samples), cap)
+    radius = largest_mm / 2 + spacing_mm  # the least clearance so far, over every sample
     for layer in layers:
         dz = np.maximum(np.maximum(layer.z_low - samples[:, 2], samples[:, 2] - layer.z_high), 0.0)
         near = dz < radius
         if not np.any(near):
             continue
-        d = _plane_distance(samples[near, :2], layer.edges, float(radius[near].max()))
-        radius[near] = np.minimum(radius[near], np.hypot(d, dz[near]))
-    return float(max(0.0, min(2 * (radius.min() - spacing_mm / 2), largest_mm)))
+        d = _plane_distance(samples[near, :2], layer.edges, radius)
+        radius = min(radius, float(np.min(np.hypot(d, dz[near]))))
+    return float(max(0.0, min(2 * (radius - spacing_mm / 2), largest_mm)))
 
 
 def route_in_print(route_mm: np.ndarray, to_print: np.ndarray) -> np.ndarray:
