@@ -10,8 +10,9 @@ link that holds it and the free length spreads along the bending arc
 replaces a part's estimated mass by a measured one (its centre of mass stays the
 estimate's; a flexure's pieces scale together).
 
-The regions depend on the shape only, so they are computed once per distinct
-shape (:func:`_regions`, cached): a finger's middle links share one.
+The regions depend on the shapes only, so they are computed once per distinct
+shape of a finger, its shapes together (:func:`_plain_regions`, cached per
+finger): a finger's middle links share one, and its parts share layer splits.
 """
 
 from __future__ import annotations
@@ -88,11 +89,10 @@ def _zones(shape, role: PartRole) -> tuple:
             (DISTAL_TAB, np.array([length - shape.tab_mm, -far, -far]), np.array([far, far, far])))
 
 
-def _regions(shape, role: PartRole, rules_key: tuple):
-    """The fill regions of one shape printed under ``rules_key`` (a FillRules' fields).
+def _regions(shape, role: PartRole, plain):
+    """The fill regions of one shape, from those of its label-less shape (``plain``).
 
-    Its labels are taken off a label-less shape's regions (:func:`_plain_regions`, cached):
-    a label is debossed 0.6 mm into a wall or a solid tab, deposited full, so it removes its
+    A label is debossed 0.6 mm into a wall or a solid tab, deposited full, so it removes its
     own volume (:func:`fabgen.geometry.parts.label_cut`) from the walls of its zone. The
     parts of a finger that differ only in their labels (its middle links, its flexures) are
     then sliced once: weighing was about a third of the template's build.
@@ -101,7 +101,6 @@ def _regions(shape, role: PartRole, rules_key: tuple):
     from .geometry.parts import label_cut
 
     labels = _labels(shape)
-    plain = _plain_regions(_unlabelled(shape) if labels else shape, role, rules_key)
     if not labels:
         return plain
     volume, moment = dict(plain.volume_mm3), {k: np.array(v) for k, v in plain.moment_mm4.items()}
@@ -114,15 +113,30 @@ def _regions(shape, role: PartRole, rules_key: tuple):
     return FillRegions(volume_mm3=volume, moment_mm4=moment, layers=plain.layers)
 
 
-@lru_cache(maxsize=64)
-def _plain_regions(shape, role: PartRole, rules_key: tuple):
+def _plain(shape):
+    return _unlabelled(shape) if _labels(shape) else shape
+
+
+@lru_cache(maxsize=16)
+def _plain_regions(weighed: tuple) -> tuple:
+    """The fill regions of each label-less ``(shape, role, rules_key)`` of ``weighed``, in order.
+
+    One finger's shapes at once, sharing their layer splits (:func:`~fabgen.geometry.fill.
+    printed_regions`): the template's base, link and tip share 45 of their 199 (measured). The
+    split of each is a function of this whole tuple only, so a finger weighs the same whatever
+    was weighed before it in the process (kept: a hand's equal fingers are weighed once).
+    """
     from .geometry import build_flexure, build_link
     from .geometry.fill import FillRules, printed_regions
 
-    part = build_flexure(shape, "weighed") if role is PartRole.FLEXURE else build_link(shape, "weighed")
-    transform = print_transform(part.vertices_mm, orientation_of(shape))
-    return printed_regions(part.vertices_mm, part.faces, transform, FillRules(*rules_key),
-                           _zones(shape, role))
+    splits: dict = {}
+    out = []
+    for shape, role, rules_key in weighed:
+        part = build_flexure(shape, "weighed") if role is PartRole.FLEXURE else build_link(shape, "weighed")
+        transform = print_transform(part.vertices_mm, orientation_of(shape))
+        out.append(printed_regions(part.vertices_mm, part.faces, transform, FillRules(*rules_key),
+                                   _zones(shape, role), splits))
+    return tuple(out)
 
 
 def _rules_key(fill: PrintFill) -> tuple:
@@ -131,9 +145,12 @@ def _rules_key(fill: PrintFill) -> tuple:
             r["bottom_layers"], r["solid_below_area_mm2"], r["solid_margin_mm"])
 
 
-def weigh_part(shape, role: PartRole, fill: PrintFill) -> PartWeight:
-    """A part's estimated weight (a flexure's three pieces at 100 % tabs)."""
-    regions = _regions(shape, role, _rules_key(fill))
+def weigh_part(shape, role: PartRole, fill: PrintFill, plain=None) -> PartWeight:
+    """A part's estimated weight (a flexure's three pieces at 100 % tabs); ``plain``, the regions
+    of its label-less shape when they are known (:func:`finger_weights`)."""
+    if plain is None:
+        plain = _plain_regions(((_plain(shape), role, _rules_key(fill)),))[0]
+    regions = _regions(shape, role, plain)
     if role is not PartRole.FLEXURE:
         whole = deposited(regions.volume_mm3, regions.moment_mm4, fill)
         return PartWeight(whole.mass_g, whole.com_mm, whole.filament_cm3, whole.mass_g, False)
@@ -162,11 +179,14 @@ def finger_weights(finger, plans, infill_pct, nozzle_mm: float, layer_height_mm:
     """Every part of ``plans`` (:func:`fabgen.fabrication.plan_finger_parts`) weighed, the flexures at
     ``infill_pct`` (n,), and the bodies they make (module docstring)."""
     links = abs_link_fill(nozzle_mm)
+    fills = [links if plan.role is not PartRole.FLEXURE else flexure_fill(
+        float(infill_pct[plan.index - 1]), layer_height_mm, nozzle_mm) for plan in plans]
+    weighed = [(_plain(plan.shape), plan.role, _rules_key(fill)) for plan, fill in zip(plans, fills)]
+    distinct = tuple(dict.fromkeys(weighed))
+    regions = dict(zip(distinct, _plain_regions(distinct)))
     parts = {}
-    for plan in plans:
-        fill = links if plan.role is not PartRole.FLEXURE else flexure_fill(
-            float(infill_pct[plan.index - 1]), layer_height_mm, nozzle_mm)
-        parts[plan.name] = _measured(weigh_part(plan.shape, plan.role, fill),
+    for plan, fill, key in zip(plans, fills, weighed):
+        parts[plan.name] = _measured(weigh_part(plan.shape, plan.role, fill, regions[key]),
                                      finger.loads.measured_g(_key(plan)))
     return FingerWeights(parts=parts, masses=_bodies(plans, parts))
 

@@ -144,3 +144,52 @@ def test_a_measured_mass_replaces_the_estimate_in_the_statics(design_copy):
     assert measured.masses.total_g == pytest.approx(plain.masses.total_g + gained, rel=1e-12)
     assert measured.masses.link_mass_g[3] - plain.masses.link_mass_g[3] == pytest.approx(
         5.5 - plain.parts["link-03-straight"].mass_g, rel=1e-12)
+
+
+def _template_weighing():
+    from fabgen import masses
+
+    design = load_design(SIXTH)
+    finger = design.fingers[0]
+    infill = np.full(finger.n_joints, 20.0)
+    plans = tuple(p for p in plan_finger_parts(finger, np.ones(finger.n_joints), design, infill)
+                  if p.role != "coupon")
+    args = (finger, plans, infill, design.printer.nozzle_mm, finger.flexure_layers.layer_height_mm)
+    return masses, args
+
+
+def test_a_fingers_parts_share_layer_splits_and_weigh_as_each_does_alone(monkeypatch):
+    from fabgen.geometry import fill
+
+    masses, args = _template_weighing()
+    masses._plain_regions.cache_clear()
+    calls = []
+    layer = fill._layer
+    monkeypatch.setattr(fill, "_layer", lambda *a: calls.append(1) or layer(*a))
+    together = masses.finger_weights(*args)
+    shared = len(calls)
+    weighed = list(dict.fromkeys((masses._plain(p.shape), p.role, masses._rules_key(
+        masses.abs_link_fill(args[3]) if p.role != "flexure" else masses.flexure_fill(20.0, args[4], args[3])))
+        for p in args[1]))
+    calls.clear()
+    alone = [masses._plain_regions((key,))[0] for key in weighed]  # each shape with its own splits
+    assert len(weighed) == 4 and shared < len(calls)  # the base, links and tip shared splits
+    for key, regions in zip(weighed, masses._plain_regions(tuple(weighed))):
+        single = alone[weighed.index(key)]
+        for name, volume in regions.volume_mm3.items():
+            assert volume == pytest.approx(single.volume_mm3[name], rel=1e-9, abs=1e-9)
+            assert np.allclose(regions.moment_mm4[name], single.moment_mm4[name], rtol=1e-9, atol=1e-9)
+    assert together.masses.total_g > 0
+
+
+def test_a_finger_weighs_the_same_whatever_was_weighed_before_it():
+    masses, args = _template_weighing()
+    masses._plain_regions.cache_clear()
+    fresh = masses.finger_weights(*args)
+    masses._plain_regions.cache_clear()
+    masses.finger_weights(args[0], args[1][::-1], *args[2:])  # its parts weighed tip first
+    assert masses._plain_regions.cache_info().currsize == 1  # and the reverse order is another key
+    after = masses.finger_weights(*args)
+    for name, part in fresh.parts.items():
+        assert after.parts[name].mass_g == part.mass_g
+        assert np.array_equal(after.parts[name].com_mm, part.com_mm)

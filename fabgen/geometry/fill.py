@@ -176,15 +176,17 @@ def _layer(sections: list[CrossSection], k: int, rules: FillRules, zones, suppor
 
 
 def printed_regions(vertices_mm: np.ndarray, faces: np.ndarray, print_transform: np.ndarray,
-                    rules: FillRules, zones: tuple[tuple[str, np.ndarray, np.ndarray], ...] = ()
-                    ) -> FillRegions:
+                    rules: FillRules, zones: tuple[tuple[str, np.ndarray, np.ndarray], ...] = (),
+                    splits: dict | None = None) -> FillRegions:
     """The wall, solid, bridge, sparse and zone regions of a part printed at ``print_transform``.
 
     ``vertices_mm`` are in the part's frame; ``print_transform`` (4 × 4) takes them to
     the print's (z up, the part on z = 0). ``zones`` are ``(name, low, high)`` boxes
     in the part's frame (a modifier's region, or a piece to weigh apart): every
     region inside one is counted under its name. Layers whose
-    neighbourhood of sections repeats (a prismatic stretch) are split once.
+    neighbourhood of sections repeats (a prismatic stretch) are split once; ``splits``, a dict
+    handed to the calls for several parts, shares them between those parts too (the parts of
+    one finger: :mod:`fabgen.masses`).
     """
     from .measure import to_manifold, transform_points
 
@@ -206,12 +208,13 @@ def printed_regions(vertices_mm: np.ndarray, faces: np.ndarray, print_transform:
     volume = dict.fromkeys(keys, 0.0)
     moment = {key: np.zeros(3) for key in keys}
     signatures = [_signature(section) for section in sections]
-    done: dict[tuple, tuple] = {}
+    done = {} if splits is None else splits
+    zoning = (rules,) + tuple((name, float(z_lo), float(z_hi), box.bounds()) for name, z_lo, z_hi, box in boxes)
     supported = CrossSection()
     for k, z in enumerate(heights):
         key = tuple(signatures[j] if 0 <= j < count else None
                     for j in range(k - rules.bottom_layers - 1, k + rules.top_layers + 1))
-        key += tuple(bool(z_lo <= z <= z_hi) for _, z_lo, z_hi, _ in boxes) + (k == 0,)
+        key += tuple(bool(z_lo <= z <= z_hi) for _, z_lo, z_hi, _ in boxes) + (k == 0, zoning)
         if key not in done:  # its own neighbourhood, and the previous layer's: the same split
             done[key] = _layer(sections, k, rules, boxes, supported)
         regions, supported = done[key]
