@@ -31,6 +31,10 @@ class FieldError(FabgenError):
         self.joint = joint
         super().__init__(self.message)
 
+    def __reduce__(self):
+        """Pickled by its fields (a finger built in a worker process raises it in the caller)."""
+        return type(self), (self.field, self.reason, self.joint)
+
     @property
     def message(self) -> str:
         text = self.reason if self.joint is None else f"joint {self.joint}: {self.reason}"

@@ -118,6 +118,8 @@ def build_cli(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress display"),
     report: bool = typer.Option(None, "--report/--no-report",
                                 help="draw the report (default: for fingertip targets)"),
+    jobs: int = typer.Option(0, "--jobs", "-j", min=0,
+                             help="processes to build the fingers in (0: one per CPU)"),
 ) -> None:
     """Solve the design; write STL parts, 3MF plates, slicer profiles and a manifest per finger."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
@@ -134,7 +136,7 @@ def build_cli(
             def progress(what: str, done: int, total: int) -> None:
                 bar.update(task, description=what, completed=done, total=total)
 
-            result = build(design, out_dir, progress, report=report)
+            result = build(design, out_dir, progress, report=report, jobs=jobs)
         for solution in result.solutions:
             _line(out, f"{solution.finger.name}: {solution.finger.n_joints} joints, tendon force "
                        f"{solution.printed.max_force_n:.3g} N, fingertip RMS error "

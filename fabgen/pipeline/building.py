@@ -14,6 +14,7 @@ into place, so a failed build leaves the previous output as it was.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import repeat
 from pathlib import Path
 
 
@@ -30,6 +31,7 @@ from ..validation import validate_files
 from ..validation.files import open_build
 
 
+from .parallel import mapper, worker_count
 from .planning import _solved, check_tolerance, solve_weighed
 from .writing import _recover, _recover_tree, _write_file, _write_tree
 
@@ -68,62 +70,77 @@ class BuildResult:
 
 
 def build(design_path: str | Path, out_dir: str | Path = "out",
-          progress: Progress = no_progress, report: bool | None = None) -> BuildResult:
+          progress: Progress = no_progress, report: bool | None = None, jobs: int = 1) -> BuildResult:
     """``fabgen build``: every file of every finger under ``out_dir/<design name>/``.
 
     ``report``: draw each finger's report (matplotlib, about 0.6 s); ``None``
     draws it for fingers with a fingertip target, where comparing paths is the
-    point. Nothing is written unless every stage of every finger succeeds. A swap
-    that a killed build left in ``out_dir`` is finished first (:func:`_write_tree`).
+    point. ``jobs``: processes to build the fingers in (0: one per CPU;
+    :mod:`.parallel`), the same files whatever it is. Nothing is written unless
+    every stage of every finger succeeds. A swap that a killed build left in
+    ``out_dir`` is finished first (:func:`_write_tree`).
     """
     if Path(out_dir).is_dir():
         _recover(Path(out_dir))
-    return build_design(load_design(design_path), out_dir, progress, report)
+    return build_design(load_design(design_path), out_dir, progress, report, jobs)
 
 
 def build_design(design: Design, out_dir: str | Path = "out", progress: Progress = no_progress,
-                 report: bool | None = None) -> BuildResult:
+                 report: bool | None = None, jobs: int = 1) -> BuildResult:
     """:func:`build` of a design already loaded (a sweep's, with its overrides)."""
-    files, solutions, manifests = design_files(design, progress, report)
+    files, solutions, manifests = design_files(design, progress, report, jobs)
     target = Path(out_dir) / design.name
     _write_tree(target, files)
     return BuildResult(out_dir=target, files=tuple(target / r for r in sorted(files)),
                        solutions=tuple(solutions), manifests=manifests)
 
 
+def finger_output(design: Design, finger, report: bool | None, progress: Progress = no_progress
+                  ) -> tuple[FingerSolution, FingerManifest, dict[str, bytes]]:
+    """One finger's solution, manifest and files (relative to the design's folder), unchecked."""
+    progress(f"{finger.name}: solving", 0, 1)
+    solution = _solved(design, finger)
+    check_tolerance(solution)
+    with_report = report if report is not None else isinstance(finger.target, FingertipTrajectory)
+    progress(f"{finger.name}: tolerances", 0, 1)
+    tolerance = tolerance_record(design, solution, analyse_finger(design, solution))
+    made = finger_files(design, solution, progress, tolerance)
+    files = {f"{finger.name}/{relative}": data for relative, data in made.files.items()}
+    progress(f"{finger.name}: assembly sheet", 0, 1)
+    files[f"{finger.name}/assembly.html"] = assembly_sheet(made.manifest, made.meshes)
+    if with_report:
+        progress(f"{finger.name}: report", 0, 1)
+        drawn = report_files(made.manifest)  # as `fabgen report` redraws it
+        files.update({f"{finger.name}/report/{name}": data for name, data in drawn.items()})
+        files[f"{finger.name}/assembly.glb"] = assembly_scene(made.manifest, made.meshes)
+    return solution, made.manifest, files
+
+
 def design_files(design: Design, progress: Progress = no_progress,
-                 report: bool | None = None
+                 report: bool | None = None, jobs: int = 1
                  ) -> tuple[dict[str, bytes], tuple[FingerSolution, ...], tuple[FingerManifest, ...]]:
     """Every file of a loaded design by relative path, checked; the fingers' solutions and manifests.
 
-    Per finger its parts, plates, profiles, manifest, MuJoCo file
-    ``<finger>/<finger>.xml`` and (see :func:`build`) report; the hand
-    ``<design>.xml`` holds every finger. Raises :class:`ChecksFailed` when a
+    Per finger (:func:`finger_output`, in ``jobs`` processes: :mod:`.parallel`) its parts,
+    plates, profiles, manifest, MuJoCo file ``<finger>/<finger>.xml`` and (see :func:`build`)
+    report; the hand ``<design>.xml`` holds every finger. Raises :class:`ChecksFailed` when a
     check fails. Writes nothing (:func:`build` does).
     """
     files: dict[str, bytes] = {}
     solutions, manifests = [], []
-    for finger in design.fingers:
-        progress(f"{finger.name}: solving", 0, 1)
-        solution = _solved(design, finger)
-        check_tolerance(solution)
-        solutions.append(solution)
-        with_report = report if report is not None else isinstance(finger.target, FingertipTrajectory)
-        progress(f"{finger.name}: tolerances", 0, 1)
-        tolerance = tolerance_record(design, solution, analyse_finger(design, solution))
-        made = finger_files(design, solution, progress, tolerance)
-        manifests.append(made.manifest)
-        files.update({f"{finger.name}/{relative}": data for relative, data in made.files.items()})
-        progress(f"{finger.name}: assembly sheet", 0, 1)
-        files[f"{finger.name}/assembly.html"] = assembly_sheet(made.manifest, made.meshes)
-        if with_report:
-            progress(f"{finger.name}: report", 0, 1)
-            drawn = report_files(made.manifest)  # as `fabgen report` redraws it
-            files.update({f"{finger.name}/report/{name}": data for name, data in drawn.items()})
-            files[f"{finger.name}/assembly.glb"] = assembly_scene(made.manifest, made.meshes)
-    files.update(simulation_files(design, manifests))
-    progress("checking parts", 0, 1)
-    checked = validate_files(files, progress)
+    fingers = design.fingers
+    workers = worker_count(jobs, len(fingers))
+    alone = progress if workers == 1 else no_progress  # a worker cannot call back
+    with mapper(workers) as run:
+        made = run(finger_output, repeat(design), fingers, repeat(report), repeat(alone))
+        for done, (solution, manifest, finger_files_) in enumerate(made):
+            progress(f"{solution.finger.name}: made", done + 1, len(fingers))
+            solutions.append(solution)
+            manifests.append(manifest)
+            files.update(finger_files_)
+        files.update(simulation_files(design, manifests))
+        progress("checking parts", 0, 1)
+        checked = validate_files(files, progress if workers == 1 else None, map_fingers=run)
     if not checked.passed:
         first = checked.failures[0]
         raise ChecksFailed(

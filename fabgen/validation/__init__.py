@@ -92,20 +92,26 @@ def finger_prefixes(files: Mapping[str, bytes]) -> tuple[str, ...]:
 
 def validate_files(files: Mapping[str, bytes],
                    progress: Callable[[str, int, int], None] | None = None, *,
-                   listing: Iterable[str] | None = None, strict: bool = False) -> ValidationReport:
+                   listing: Iterable[str] | None = None, strict: bool = False,
+                   map_fingers: Callable = map) -> ValidationReport:
     """Run every check on a build's files (paths relative to the design's output folder).
 
     ``listing``: every file found in the folder (read or not); one that no
     manifest lists and fabgen does not write (:mod:`.files`) is a warning, or
-    with ``strict`` a failed ``files.unlisted`` check.
+    with ``strict`` a failed ``files.unlisted`` check. ``map_fingers``: an ordered
+    ``map`` the fingers are checked with (the build's worker processes), each given
+    its own folder's files and the design's top-level ones.
     """
     prefixes = finger_prefixes(files)
     if not prefixes:
         raise ValidationInputError("no manifest.json found: not a fabgen build output")
     manifests = {p: read_manifest(files[f"{p}manifest.json"], f"{p}manifest.json") for p in prefixes}
+    own = [{name: data for name, data in files.items() if name.startswith(p) or "/" not in name}
+           for p in prefixes] if len(prefixes) > 1 else [files]
     results: list[CheckResult] = []
-    for prefix in prefixes:
-        results += _finger_results(prefix, manifests[prefix], files, progress)
+    for prefix, rows in zip(prefixes, map_fingers(_finger_results, prefixes, [manifests[p] for p in prefixes],
+                                                  own, [progress] * len(prefixes))):
+        results += rows + _hand_results(prefix, manifests[prefix], files)
     return _with_unlisted(results, listing or (), manifests, strict)
 
 
@@ -119,6 +125,7 @@ def validate_folder(folder, progress: Callable[[str, int, int], None] | None = N
     manifests = {}
     for finger in build.fingers():
         results += _finger_results(finger.prefix, finger.manifest, finger.files, progress)
+        results += _hand_results(finger.prefix, finger.manifest, finger.files)
         manifests[finger.prefix] = finger.manifest
     return _with_unlisted(results, build.listing, manifests, strict)
 
@@ -142,7 +149,8 @@ def _with_unlisted(results: list[CheckResult], listing: Iterable[str], manifests
 
 def _finger_results(prefix: str, manifest, files: Mapping[str, bytes],
                     progress: Callable[[str, int, int], None] | None) -> list[CheckResult]:
-    """Every check of one finger: its parts, its joints and its plates."""
+    """Every check of one finger: its parts, its joints, its plates and its MuJoCo file (the
+    hand's: :func:`_hand_results`); ``files``, its folder's and the design's top-level ones."""
     from ..geometry.shapes import LinkShape, channel_sides
     from ..manifest import coupon_parts
 
@@ -192,9 +200,13 @@ def _finger_results(prefix: str, manifest, files: Mapping[str, bytes],
     results += plate_rows
     results += [_result(finger, f"{finger}.xml", row)
                 for row in finger_simulation_checks(prefix, manifest, files)]
-    results += [_result(finger, f"{manifest.design.name}.xml", row)
-                for row in hand_simulation_checks(prefix, manifest, files)]
     return results
+
+
+def _hand_results(prefix: str, manifest, files: Mapping[str, bytes]) -> list[CheckResult]:
+    """The hand's MuJoCo file as it holds this finger (it reads every finger's meshes)."""
+    return [_result(manifest.finger, f"{manifest.design.name}.xml", row)
+            for row in hand_simulation_checks(prefix, manifest, files)]
 
 
 __all__ = ["CONTACT_VOLUME_MM3", "DIMENSION_TOLERANCE_FRAC", "FIT_TOLERANCE_MM", "READ_LIMITS",

@@ -1,0 +1,114 @@
+"""A design's fingers built in worker processes (``fabgen build --jobs``): the same files, the same
+errors, the caller's warning filters (:mod:`fabgen.pipeline.parallel`)."""
+
+from __future__ import annotations
+
+import pickle
+import subprocess
+import sys
+import types
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fabgen.errors import DesignError, SolveError
+from fabgen.pipeline import build
+from fabgen.pipeline.parallel import available_cpus, mapper, worker_count
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _joints(path: Path, ratios) -> Path:
+    """A joint trajectory a constant stiffness makes (linear tendon model), stiffness ``ratios``."""
+    force = np.linspace(0.0, 1.0, 11)
+    q = force[:, None] * 6.0 / np.asarray(ratios, dtype=float)[None, :]
+    q *= 1.0 / q[-1].sum()
+    path.write_text("".join(",".join(f"{v:.9g}" for v in (f, *row)) + "\n" for f, row in zip(force, q)))
+    return path
+
+
+def _design(folder: Path, name: str, fingers: list[tuple[str, list[float]]]) -> Path:
+    rows = []
+    for finger, ratios in fingers:
+        csv = _joints(folder / f"{finger}.csv", ratios)
+        rows.append(f"  - {{name: {finger}, modules: {len(ratios)}, tendon_model: linear, "
+                    f"target: {{joint_trajectory: {csv.name}}}}}")
+    path = folder / f"{name}.yaml"
+    path.write_text(f"fabgen: 1\nname: {name}\nfingers:\n" + "\n".join(rows) + "\n")
+    return path
+
+
+def _tree(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_the_worker_count_is_the_jobs_asked_or_the_cpus_and_never_more_than_the_fingers():
+    assert worker_count(1, 5) == 1 and worker_count(3, 5) == 3 and worker_count(8, 2) == 2
+    assert worker_count(0, 64) == min(available_cpus(), 64) >= 1 and worker_count(0, 1) == 1
+    for bad in (-1, 1.5, True, "2"):
+        with pytest.raises(ValueError, match="jobs must be a whole number"):
+            worker_count(bad, 3)
+
+
+def test_field_errors_and_read_only_mappings_cross_a_process_boundary_whole():
+    for error in (DesignError("fingers[1].modules", "must be at least 2"),
+                  SolveError("", "ratios outside the material", joint=3)):
+        back = pickle.loads(pickle.dumps(error))
+        assert type(back) is type(error) and str(back) == str(error)
+        assert (back.field, back.reason, back.joint) == (error.field, error.reason, error.joint)
+    proxy = types.MappingProxyType({"prusaslicer": types.MappingProxyType({"fill_density": "20%"})})
+    back = pickle.loads(pickle.dumps(proxy))
+    assert isinstance(back, types.MappingProxyType) and back == proxy
+    assert isinstance(back["prusaslicer"], types.MappingProxyType)
+
+
+def _filters_seen(_):
+    return [(action, category.__name__) for action, message, category, module, _ in warnings.filters
+            if message is None and module is None]
+
+
+def test_workers_start_with_the_callers_warning_filters():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.simplefilter("error", DeprecationWarning)
+        with mapper(2) as run:
+            seen = list(run(_filters_seen, range(2)))
+    for filters in seen:  # the caller's, in its order (imports in the worker may add theirs)
+        mine = [f for f in filters if f in (("error", "DeprecationWarning"), ("ignore", "RuntimeWarning"))]
+        assert mine[:2] == [("error", "DeprecationWarning"), ("ignore", "RuntimeWarning")]
+
+
+def test_fingers_built_in_two_processes_give_the_same_bytes_as_one_after_another(tmp_path):
+    design = _design(tmp_path, "pair", [("a", [1.0, 2.0, 3.0]), ("b", [1.0, 1.5, 2.0, 3.0])])
+    alone = build(design, tmp_path / "one", jobs=1)
+    side_by_side = build(design, tmp_path / "two", jobs=2)
+    files = _tree(alone.out_dir)
+    assert {"a/manifest.json", "b/manifest.json", "pair.xml"} <= set(files)
+    assert _tree(side_by_side.out_dir) == files
+    assert [s.finger.name for s in side_by_side.solutions] == ["a", "b"]
+    assert side_by_side.manifests == alone.manifests
+    for one, two in zip(alone.solutions, side_by_side.solutions):
+        assert np.array_equal(one.infill.infill_pct, two.infill.infill_pct)
+
+
+def test_a_finger_that_fails_in_a_worker_fails_the_build_as_it_does_in_process(tmp_path):
+    design = _design(tmp_path, "bad", [("a", [1.0, 2.0, 3.0]), ("b", [1.0, 100.0, 1.0])])
+    messages = []
+    for jobs in (1, 2):
+        with pytest.raises(SolveError) as caught:
+            build(design, tmp_path / f"out-{jobs}", jobs=jobs)
+        messages.append(str(caught.value))
+        assert not (tmp_path / f"out-{jobs}" / "bad").exists()  # nothing half-written
+    assert messages[0] == messages[1] and messages[0].startswith("fingers[1]: stiffness ratios span")
+
+
+def test_the_command_builds_with_jobs_and_refuses_a_negative_count(tmp_path):
+    design = _design(tmp_path, "pair", [("a", [1.0, 2.0, 3.0]), ("b", [2.0, 1.0, 3.0])])
+    command = [sys.executable, "-m", "fabgen", "build", str(design), "-o", str(tmp_path / "out"), "-q"]
+    done = subprocess.run(command + ["--jobs", "2"], capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    assert "wrote" in done.stdout and (tmp_path / "out" / "pair" / "b" / "manifest.json").is_file()
+    refused = subprocess.run(command + ["--jobs", "-1"], capture_output=True, text=True, cwd=ROOT)
+    assert refused.returncode == 2 and "--jobs" in refused.stderr
