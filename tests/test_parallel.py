@@ -1,8 +1,9 @@
-"""A design's fingers built in worker processes (``fabgen build --jobs``): the same files, the same
-errors, the caller's warning filters (:mod:`fabgen.pipeline.parallel`)."""
+"""A design's fingers and their checks shared between processes (``fabgen build --jobs``): the same
+files and check rows, the same errors, the caller's warning filters (:mod:`fabgen.pipeline.parallel`)."""
 
 from __future__ import annotations
 
+import os
 import pickle
 import subprocess
 import sys
@@ -15,7 +16,7 @@ import pytest
 
 from fabgen.errors import DesignError, SolveError
 from fabgen.pipeline import build
-from fabgen.pipeline.parallel import available_cpus, mapper, worker_count
+from fabgen.pipeline.parallel import Workers, available_cpus, worker_count, workers
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -73,11 +74,46 @@ def test_workers_start_with_the_callers_warning_filters():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         warnings.simplefilter("error", DeprecationWarning)
-        with mapper(2) as run:
-            seen = list(run(_filters_seen, range(2)))
-    for filters in seen:  # the caller's, in its order (imports in the worker may add theirs)
-        mine = [f for f in filters if f in (("error", "DeprecationWarning"), ("ignore", "RuntimeWarning"))]
-        assert mine[:2] == [("error", "DeprecationWarning"), ("ignore", "RuntimeWarning")]
+        with workers(2) as pool:
+            seen = pool.map(_filters_seen, [(0,), (1,)])
+    mine = [f for f in seen[1] if f in (("error", "DeprecationWarning"), ("ignore", "RuntimeWarning"))]
+    assert mine[:2] == [("error", "DeprecationWarning"), ("ignore", "RuntimeWarning")]  # the worker's
+
+
+def _where(value, tag="sent"):
+    if value < 0:
+        raise ValueError(f"task {-value}")
+    return value, tag, os.getpid()
+
+
+def test_the_caller_takes_every_other_task_with_its_own_arguments_and_results_keep_their_order():
+    with workers(2) as pool:
+        out = pool.map(_where, [(i,) for i in range(5)], [(i, "here") for i in range(5)])
+    assert [value for value, _, _ in out] == list(range(5))
+    assert [tag for _, tag, _ in out] == ["here", "sent", "here", "sent", "here"]
+    assert {pid for _, tag, pid in out if tag == "here"} == {os.getpid()}
+    assert len({pid for _, tag, pid in out if tag == "sent"} - {os.getpid()}) == 1
+    with pytest.raises(ValueError, match="task 2"):  # the caller's own error
+        Workers(1).map(_where, [(1,), (-2,), (-3,)])
+
+
+@pytest.mark.parametrize("failing, first", [((-1, -2), "task 1"), ((2, -3), "task 3"), ((-4, 3), "task 4")])
+def test_the_first_error_in_task_order_is_raised_whichever_process_ran_it(failing, first):
+    tasks = [(0,), (failing[0],), (failing[1],), (5,)]  # the worker runs tasks 1 and 3
+    with pytest.raises(ValueError, match=first):
+        with workers(2) as pool:
+            pool.map(_where, tasks)
+
+
+def test_a_fingers_checks_in_two_halves_give_the_rows_of_one_process(tmp_path):
+    from fabgen.validation import in_order, validate_files
+
+    design = _design(tmp_path, "pair", [("a", [1.0, 2.0, 3.0]), ("b", [1.0, 1.5, 2.0, 3.0])])
+    files = _tree(build(design, tmp_path / "out", jobs=1).out_dir)
+    alone = validate_files(files, run=in_order)
+    with workers(2) as pool:
+        halves = validate_files(files, run=pool.map)
+    assert halves.results == alone.results and len(alone.results) > 100 and halves.passed
 
 
 def test_fingers_built_in_two_processes_give_the_same_bytes_as_one_after_another(tmp_path):

@@ -14,7 +14,6 @@ into place, so a failed build leaves the previous output as it was.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from itertools import repeat
 from pathlib import Path
 
 
@@ -27,11 +26,11 @@ from ..manifest import FingerManifest, ToleranceRecord
 from ..simulation import simulation_files
 from ..solution import FingerSolution
 from ..tolerance import ToleranceResult, analyse_finger, tolerance_record
-from ..validation import validate_files
+from ..validation import in_order, validate_files
 from ..validation.files import open_build
 
 
-from .parallel import mapper, worker_count
+from .parallel import worker_count, workers
 from .planning import _solved, check_tolerance, solve_weighed
 from .writing import _recover, _recover_tree, _write_file, _write_tree
 
@@ -121,7 +120,8 @@ def design_files(design: Design, progress: Progress = no_progress,
                  ) -> tuple[dict[str, bytes], tuple[FingerSolution, ...], tuple[FingerManifest, ...]]:
     """Every file of a loaded design by relative path, checked; the fingers' solutions and manifests.
 
-    Per finger (:func:`finger_output`, in ``jobs`` processes: :mod:`.parallel`) its parts,
+    Per finger (:func:`finger_output`; ``jobs`` processes share the fingers and then their
+    checks: :mod:`.parallel`) its parts,
     plates, profiles, manifest, MuJoCo file ``<finger>/<finger>.xml`` and (see :func:`build`)
     report; the hand ``<design>.xml`` holds every finger. Raises :class:`ChecksFailed` when a
     check fails. Writes nothing (:func:`build` does).
@@ -129,18 +129,17 @@ def design_files(design: Design, progress: Progress = no_progress,
     files: dict[str, bytes] = {}
     solutions, manifests = [], []
     fingers = design.fingers
-    workers = worker_count(jobs, len(fingers))
-    alone = progress if workers == 1 else no_progress  # a worker cannot call back
-    with mapper(workers) as run:
-        made = run(finger_output, repeat(design), fingers, repeat(report), repeat(alone))
-        for done, (solution, manifest, finger_files_) in enumerate(made):
-            progress(f"{solution.finger.name}: made", done + 1, len(fingers))
+    count = worker_count(jobs, max(len(fingers), 2))  # a finger's checks are two tasks
+    with workers(count) as pool:
+        tasks = [(design, finger, report) for finger in fingers]
+        made = pool.map(finger_output, [t + (no_progress,) for t in tasks], [t + (progress,) for t in tasks])
+        for solution, manifest, finger_files_ in made:
             solutions.append(solution)
             manifests.append(manifest)
             files.update(finger_files_)
         files.update(simulation_files(design, manifests))
         progress("checking parts", 0, 1)
-        checked = validate_files(files, progress if workers == 1 else None, map_fingers=run)
+        checked = validate_files(files, progress, run=pool.map if count > 1 else in_order)
     if not checked.passed:
         first = checked.failures[0]
         raise ChecksFailed(

@@ -1,20 +1,23 @@
-"""A design's fingers built side by side in worker processes (``fabgen build --jobs``).
+"""A design's fingers, and each finger's checks, shared between processes (``fabgen build --jobs``).
 
-A hand's fingers are independent until its MuJoCo file joins them, and so are
-their checks: each finger's files, then each finger's checks, are mapped over
-the workers in finger order, so the output is the same bytes as one finger
-after another. Processes, not threads: two threads of manifold3d booleans took
-0.365 s against 0.368 s one after the other (measured), most of the rest is
-Python under the GIL. Spawned, not forked: manifold3d links oneTBB statically,
-and forking a process whose TBB threads have started is unsafe. A spawned worker
-pays about 0.3 s of imports, so a design of one finger is built in the calling
-process.
+The calling process takes part: of ``count`` processes, ``count - 1`` are
+spawned as soon as the build starts (their imports, about 0.3 s, overlap the
+solve), and the tasks are dealt in turn, the caller taking the first, the
+``count + 1``-th, and so on. A hand's fingers are independent until its MuJoCo
+file joins them, and a finger's checks fall in two halves (its parts; its
+joints, plates and MuJoCo file: :func:`fabgen.validation.validate_files`), so a
+one-finger design uses a second process too. Results are taken in task order,
+so the output is the same bytes as one process gives. Processes, not threads:
+two threads of manifold3d booleans took 0.365 s against 0.368 s one after the
+other (measured), and the rest is Python under the GIL. Spawned, not forked:
+manifold3d links oneTBB statically, and forking a process whose TBB threads have
+started is unsafe.
 
 The workers start with the caller's warning filters (the CLI ignores numpy's
-``RuntimeWarning``); an error a worker raises is raised in the caller, the first
-in finger order (:class:`fabgen.errors.FieldError` pickles by its fields). The
-records' read-only mappings (``types.MappingProxyType``, which pickle refuses)
-travel as the dicts they wrap.
+``RuntimeWarning``); the first error in task order is raised in the caller
+(:class:`fabgen.errors.FieldError` pickles by its fields). The records'
+read-only mappings (``types.MappingProxyType``, which pickle refuses) travel as
+the dicts they wrap.
 """
 
 from __future__ import annotations
@@ -43,8 +46,8 @@ def available_cpus() -> int:
 
 
 def worker_count(jobs: int, tasks: int) -> int:
-    """Processes for ``tasks`` fingers: ``jobs``, or with 0 every CPU, never more than the
-    fingers; 1 means the calling process alone."""
+    """Processes for ``tasks`` tasks: ``jobs``, or with 0 every CPU, never more than the tasks;
+    1 means the calling process alone."""
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 0:
         raise ValueError(f"jobs must be a whole number >= 0 (0: one per CPU), got {jobs!r}")
     return max(1, min(jobs or available_cpus(), tasks))
@@ -54,19 +57,62 @@ def _start(filters: list) -> None:
     warnings.filters[:] = filters
 
 
-@contextmanager
-def mapper(workers: int) -> Iterator[Callable]:
-    """An ordered ``map(function, *iterables)``: the built-in one for one worker, else over
-    ``workers`` spawned processes (a result is taken as it comes, the first error raised)."""
-    if workers <= 1:
-        yield map
-        return
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+def _warm() -> None:
+    """What a build's tasks import, imported while the caller solves."""
+    import importlib
 
-    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_start, initargs=(list(warnings.filters),))
+    for name in ("fabgen.pipeline.building", "fabgen.validation"):
+        importlib.import_module(name)
+
+
+class Workers:
+    """The calling process and ``count - 1`` spawned ones (see the module docstring)."""
+
+    def __init__(self, count: int) -> None:
+        self.count, self.pool = max(1, count), None
+        if self.count > 1:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            self.pool = ProcessPoolExecutor(self.count - 1, initializer=_start,
+                                            mp_context=multiprocessing.get_context("spawn"),
+                                            initargs=(list(warnings.filters),))
+            self.pool.submit(_warm)
+
+    def map(self, function: Callable, tasks: list[tuple], here: list[tuple] | None = None) -> list:
+        """``function(*task)`` of every task, in order; the caller runs its own share with the
+        arguments of ``here`` (e.g. a progress callback, which a worker cannot be sent)."""
+        here = tasks if here is None else here
+        if self.pool is None:
+            return [function(*task) for task in here]
+        mine = range(0, len(tasks), self.count)
+        sent = {i: self.pool.submit(function, *task) for i, task in enumerate(tasks) if i % self.count}
+        done = {}
+        try:
+            for i in mine:
+                done[i] = function(*here[i])
+        except BaseException:
+            failed = i
+            for j, future in sent.items():
+                if j > failed:
+                    future.cancel()
+            for j in sorted(j for j in sent if j < failed):
+                sent[j].result()  # an error before the caller's is the first in order
+            raise
+        return [done[i] if i in done else sent[i].result() for i in range(len(tasks))]
+
+    def close(self, wait: bool = True) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(wait=wait, cancel_futures=True)
+
+
+@contextmanager
+def workers(count: int) -> Iterator[Workers]:
+    """:class:`Workers` of ``count`` processes, shut down on leaving (at once after an error)."""
+    pool = Workers(count)
     try:
-        yield pool.map
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        yield pool
+    except BaseException:
+        pool.close(wait=False)
+        raise
+    pool.close()

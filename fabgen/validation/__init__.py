@@ -90,17 +90,24 @@ def finger_prefixes(files: Mapping[str, bytes]) -> tuple[str, ...]:
                         if name == "manifest.json" or name.endswith("/manifest.json")))
 
 
+def in_order(function: Callable, tasks: list[tuple], here: list[tuple] | None = None) -> list:
+    """Every task in this process, in order (what :func:`validate_files` runs by default)."""
+    return [function(*task) for task in (tasks if here is None else here)]
+
+
 def validate_files(files: Mapping[str, bytes],
                    progress: Callable[[str, int, int], None] | None = None, *,
                    listing: Iterable[str] | None = None, strict: bool = False,
-                   map_fingers: Callable = map) -> ValidationReport:
+                   run: Callable = in_order) -> ValidationReport:
     """Run every check on a build's files (paths relative to the design's output folder).
 
     ``listing``: every file found in the folder (read or not); one that no
     manifest lists and fabgen does not write (:mod:`.files`) is a warning, or
-    with ``strict`` a failed ``files.unlisted`` check. ``map_fingers``: an ordered
-    ``map`` the fingers are checked with (the build's worker processes), each given
-    its own folder's files and the design's top-level ones.
+    with ``strict`` a failed ``files.unlisted`` check. ``run(function, tasks, here)``
+    runs the checks' tasks, two per finger (its parts; the rest), each given its
+    folder's files and the design's top-level ones, and returns their rows in order
+    (the build's processes: :class:`fabgen.pipeline.parallel.Workers`; ``here``,
+    the same tasks with the progress callback, for the calling process).
     """
     prefixes = finger_prefixes(files)
     if not prefixes:
@@ -108,10 +115,14 @@ def validate_files(files: Mapping[str, bytes],
     manifests = {p: read_manifest(files[f"{p}manifest.json"], f"{p}manifest.json") for p in prefixes}
     own = [{name: data for name, data in files.items() if name.startswith(p) or "/" not in name}
            for p in prefixes] if len(prefixes) > 1 else [files]
+    halves = ("both",) if run is in_order else HALVES  # in one process, each finger loaded once
+    tasks = [(half, p, manifests[p], folder) for p, folder in zip(prefixes, own) for half in halves]
+    rows = run(_finger_half, [task + (None,) for task in tasks], [task + (progress,) for task in tasks])
     results: list[CheckResult] = []
-    for prefix, rows in zip(prefixes, map_fingers(_finger_results, prefixes, [manifests[p] for p in prefixes],
-                                                  own, [progress] * len(prefixes))):
-        results += rows + _hand_results(prefix, manifests[prefix], files)
+    for i, prefix in enumerate(prefixes):
+        mine = rows[i * len(halves):(i + 1) * len(halves)]
+        results += [row for part in reversed(mine) for row in part]  # its parts' rows first
+        results += _hand_results(prefix, manifests[prefix], files)
     return _with_unlisted(results, listing or (), manifests, strict)
 
 
@@ -147,31 +158,39 @@ def _with_unlisted(results: list[CheckResult], listing: Iterable[str], manifests
     return ValidationReport(tuple(results), tuple(warnings))
 
 
+#: the two halves of a finger's checks: its joints, plates and MuJoCo file; its parts. The plates
+#: go first, while the heap is small: a 4 MiB model parses into a few hundred thousand objects, and
+#: after the mesh checks (manifold3d's threads and arenas) that would pass 300 MB. Their rows are
+#: reported the other way round (:func:`_finger_results`).
+HALVES = ("rest", "parts")
+
+
 def _finger_results(prefix: str, manifest, files: Mapping[str, bytes],
                     progress: Callable[[str, int, int], None] | None) -> list[CheckResult]:
-    """Every check of one finger: its parts, its joints, its plates and its MuJoCo file (the
-    hand's: :func:`_hand_results`); ``files``, its folder's and the design's top-level ones."""
-    from ..geometry.shapes import LinkShape, channel_sides
-    from ..manifest import coupon_parts
-
+    """Every check of one finger but the hand's (:func:`_hand_results`): both halves."""
     parts = load_finger(prefix, files, manifest)
-    finger, sides, n = manifest.finger, manifest.sides, manifest.modules
-    links = [parts[p.stem] for p in manifest.link_parts]
-    flexures = [parts[p.stem] for p in manifest.flexure_parts]
-    # the plates first, while the heap is small: a 4 MiB model parses into a few hundred thousand
-    # objects, and after the mesh checks (manifold3d's threads and arenas) that would pass 300 MB
-    infill = {j.plate.object: j.infill_pct for j in manifest.joints}
-    plate_rows = []
-    for plate in manifest.plates:
-        path = f"{prefix}{plate.file}"
-        if path not in files:
-            raise ValidationInputError(f"{path}: listed in the manifest but missing")
-        try:
-            rows = list(plate_checks(plate, files[path], parts, infill, manifest.printer))
-        except FabgenError as error:
-            rows = [("plate.objects", False, str(error), "a readable 3MF package", {})]
-        plate_rows += [_result(finger, plate.file, row) for row in rows]
-    total = len(parts) + n
+    rest = _other_results(prefix, manifest, files, parts, progress)
+    return _part_results(manifest, parts, progress) + rest
+
+
+def _finger_half(half: str, prefix: str, manifest, files: Mapping[str, bytes],
+                 progress: Callable[[str, int, int], None] | None) -> list[CheckResult]:
+    """One half of a finger's checks (:data:`HALVES`), or ``"both"``; ``files``, its folder's
+    and the design's top-level ones."""
+    if half == "both":
+        return _finger_results(prefix, manifest, files, progress)
+    parts = load_finger(prefix, files, manifest)
+    if half == "parts":
+        return _part_results(manifest, parts, progress)
+    return _other_results(prefix, manifest, files, parts, progress)
+
+
+def _part_results(manifest, parts, progress) -> list[CheckResult]:
+    """Every part's checks: mesh, dimensions, walls, tendon path, assembly features."""
+    from ..geometry.shapes import LinkShape, channel_sides
+
+    finger, sides = manifest.finger, manifest.sides
+    total = len(parts) + manifest.modules
     results = []
     for done, part in enumerate(parts.values()):
         if progress:
@@ -184,10 +203,32 @@ def _finger_results(prefix: str, manifest, files: Mapping[str, bytes],
             rows += list(tendon_checks(part, manifest.tendon.diameter_mm, entry, exit_))
         rows += list(part_checks(part, manifest))
         results += [_result(finger, part.stem, row) for row in rows]
+    return results
+
+
+def _other_results(prefix: str, manifest, files: Mapping[str, bytes], parts, progress) -> list[CheckResult]:
+    """Every joint's checks, the fit coupon's, every plate's and the finger's MuJoCo file's."""
+    from ..manifest import coupon_parts
+
+    finger, sides, n = manifest.finger, manifest.sides, manifest.modules
+    links = [parts[p.stem] for p in manifest.link_parts]
+    flexures = [parts[p.stem] for p in manifest.flexure_parts]
+    infill = {j.plate.object: j.infill_pct for j in manifest.joints}
+    plate_rows = []
+    for plate in manifest.plates:
+        path = f"{prefix}{plate.file}"
+        if path not in files:
+            raise ValidationInputError(f"{path}: listed in the manifest but missing")
+        try:
+            rows = list(plate_checks(plate, files[path], parts, infill, manifest.printer))
+        except FabgenError as error:
+            rows = [("plate.objects", False, str(error), "a readable 3MF package", {})]
+        plate_rows += [_result(finger, plate.file, row) for row in rows]
+    results = []
     angles = np.array(manifest.prediction.joint_angles_rad)
     for i in range(n):
         if progress:
-            progress(f"{finger}: joint {i + 1}", len(parts) + i, total)
+            progress(f"{finger}: joint {i + 1}", len(parts) + i, len(parts) + n)
         item, pair = f"joint-{i + 1:02d}", (links[i], links[i + 1])
         results.append(_result(finger, item, fit_check(flexures[i], pair)))
         if pair[0].shape.pins is not None:
