@@ -148,3 +148,16 @@ def test_the_command_builds_with_jobs_and_refuses_a_negative_count(tmp_path):
     assert "wrote" in done.stdout and (tmp_path / "out" / "pair" / "b" / "manifest.json").is_file()
     refused = subprocess.run(command + ["--jobs", "-1"], capture_output=True, text=True, cwd=ROOT)
     assert refused.returncode == 2 and "--jobs" in refused.stderr
+
+
+def _dies(value, caller):
+    if value == 1 and os.getpid() != caller:
+        os._exit(3)  # a worker killed mid-task
+    return value, os.getpid()
+
+
+def test_a_task_whose_worker_dies_is_done_by_the_caller():
+    with workers(2) as pool:
+        out = pool.map(_dies, [(i, os.getpid()) for i in range(4)])
+    assert [value for value, _ in out] == [0, 1, 2, 3]
+    assert out[1][1] == os.getpid() and out[3][1] == os.getpid()  # the pool broke: redone here

@@ -82,14 +82,22 @@ class Workers:
     def map(self, function: Callable, tasks: list[tuple], here: list[tuple] | None = None) -> list:
         """``function(*task)`` of every task, in order; the caller runs its own share with the
         arguments of ``here`` (e.g. a progress callback, which a worker cannot be sent)."""
+        from concurrent.futures.process import BrokenProcessPool
+
         here = tasks if here is None else here
         if self.pool is None:
             return [function(*task) for task in here]
-        mine = range(0, len(tasks), self.count)
         sent = {i: self.pool.submit(function, *task) for i, task in enumerate(tasks) if i % self.count}
+
+        def result(i: int):
+            try:
+                return sent[i].result()
+            except BrokenProcessPool:  # a worker died (killed, out of memory): do its task here
+                return function(*here[i])
+
         done = {}
         try:
-            for i in mine:
+            for i in range(0, len(tasks), self.count):
                 done[i] = function(*here[i])
         except BaseException:
             failed = i
@@ -97,9 +105,9 @@ class Workers:
                 if j > failed:
                     future.cancel()
             for j in sorted(j for j in sent if j < failed):
-                sent[j].result()  # an error before the caller's is the first in order
+                result(j)  # an error before the caller's is the first in order
             raise
-        return [done[i] if i in done else sent[i].result() for i in range(len(tasks))]
+        return [done[i] if i in done else result(i) for i in range(len(tasks))]
 
     def close(self, wait: bool = True) -> None:
         if self.pool is not None:
