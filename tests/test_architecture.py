@@ -1,4 +1,4 @@
-"""Imports flow one way: cli -> pipeline -> stages -> design | mechanics | materials | geometry | export -> units, errors."""
+"""Imports flow one way: cli -> pipeline -> stages -> design | mechanics | materials | geometry | export -> units, errors, enums, tasks."""
 
 import ast
 from pathlib import Path
@@ -10,9 +10,10 @@ from conftest import ROOT
 PACKAGE = ROOT / "fabgen"
 
 # what each part of the package may import from fabgen (anything below it in the chain)
-LEAVES = {"units", "errors", "enums"}
+LEAVES = {"units", "errors", "enums", "tasks"}
 ALLOWED = {
     "units": set(),
+    "tasks": set(),
     "errors": set(),
     "enums": set(),
     "materials": LEAVES | {"materials"},

@@ -106,7 +106,8 @@ def test_the_first_error_in_task_order_is_raised_whichever_process_ran_it(failin
 
 
 def test_a_fingers_checks_in_two_halves_give_the_rows_of_one_process(tmp_path):
-    from fabgen.validation import in_order, validate_files
+    from fabgen.tasks import in_order
+    from fabgen.validation import validate_files
 
     design = _design(tmp_path, "pair", [("a", [1.0, 2.0, 3.0]), ("b", [1.0, 1.5, 2.0, 3.0])])
     files = _tree(build(design, tmp_path / "out", jobs=1).out_dir)
@@ -161,3 +162,20 @@ def test_a_task_whose_worker_dies_is_done_by_the_caller():
         out = pool.map(_dies, [(i, os.getpid()) for i in range(4)])
     assert [value for value, _ in out] == [0, 1, 2, 3]
     assert out[1][1] == os.getpid() and out[3][1] == os.getpid()  # the pool broke: redone here
+
+
+def test_tasks_are_dealt_by_cost_to_the_least_loaded_process_and_in_turn_when_equal():
+    pool = Workers(1)  # dealing needs no processes
+    pool.count = 2
+    assert pool.deal([1.0] * 5) == [0, 1, 0, 1, 0]
+    assert pool.deal([300.0, 170.0, 130.0]) == [0, 1, 1]  # the multi plate alone, TPU and ABS together
+    pool.count = 3
+    assert pool.deal([5.0, 1.0, 1.0, 4.0, 2.0]) == [0, 2, 2, 1, 2]
+
+
+def test_one_finger_shares_its_parts_plates_and_checks_and_gives_the_same_bytes(tmp_path):
+    from conftest import SIXTH
+
+    alone = _tree(build(SIXTH, tmp_path / "one", jobs=1).out_dir)
+    shared = _tree(build(SIXTH, tmp_path / "two", jobs=2).out_dir)
+    assert shared == alone and any(name.endswith("-multi.3mf") for name in alone)

@@ -25,6 +25,7 @@ from ..enums import PartRole
 from ..errors import ExportError
 from ..manifest import FingerManifest, ToleranceRecord, manifest_json, read_manifest
 from ..solution import FingerSolution
+from ..tasks import in_order
 
 from .plan import (COUPON_POCKET, COUPON_TAB, PartPlan, Progress, build_part, no_progress,
                    plan_finger_parts, plan_parts, weigher)
@@ -41,17 +42,26 @@ class FingerFiles:
     meshes: dict[str, tuple[np.ndarray, np.ndarray]]  # each part's (vertices, faces) in its own frame
 
 
+def _built(plan: PartPlan, done: int, total: int, progress: Progress):
+    progress(f"{plan.name}", done, total)
+    return build_part(plan)
+
+
 def finger_files(design: Design, solution: FingerSolution, progress: Progress = no_progress,
-                 tolerance: ToleranceRecord | None = None) -> FingerFiles:
-    """All files of one finger but its report (the pipeline draws that from ``.manifest``)."""
+                 tolerance: ToleranceRecord | None = None, run=in_order) -> FingerFiles:
+    """All files of one finger but its report (the pipeline draws that from ``.manifest``).
+
+    ``run`` runs the independent tasks, each part's mesh and each kind of plate
+    (:mod:`fabgen.tasks`)."""
     from ..export.jsondoc import export_json
 
     name = solution.finger.name
     plans = plan_parts(solution, design)
-    parts = {}
-    for done, plan in enumerate(plans):
-        progress(f"{name}: {plan.name}", done, len(plans))
-        parts[plan.name] = (plan, build_part(plan))
+    tasks = [(plan, done, len(plans)) for done, plan in enumerate(plans)]
+    built = run(_built, [t + (no_progress,) for t in tasks],
+                [(plan, done, total, lambda what, d, t: progress(f"{name}: {what}", d, t))
+                 for plan, done, total in tasks])
+    parts = {plan.name: (plan, part) for plan, part in zip(plans, built)}
     progress(f"{name}: plates and profiles", len(plans), len(plans))
     infill = {plan.name: float(solution.infill.infill_pct[plan.index - 1])
               for plan, _ in parts.values() if plan.role is PartRole.FLEXURE}
@@ -59,7 +69,7 @@ def finger_files(design: Design, solution: FingerSolution, progress: Progress = 
     if layers is None:
         raise ExportError(f"{name}: the design has no whole-layer height for its flexures (load it with load_design)")
     printed = print_files(name, parts, infill, layer_height_mm=layers.layer_height_mm, nozzle_mm=printer.nozzle_mm,
-                          bed_mm=printer.bed_mm)
+                          bed_mm=printer.bed_mm, run=run)
     files = dict(printed.files)
     files["manifest.json"] = export_json(manifest_json(
         finger_manifest(design, solution, parts, printed, tolerance)))

@@ -14,6 +14,7 @@ from ..enums import PartRole, Slicer
 from ..manifest import PlateModifier, PlateObject, PlateRecord, frozen
 from ..masses import orientation_of as lies
 from ..masses import print_transform
+from ..tasks import in_order
 
 from .plan import PartPlan
 
@@ -70,11 +71,10 @@ def _plate_records(plates, stem: str, material: str, orientation: str, bed_mm) -
 
 def _plates(finger_name: str, parts: dict, infill_by_part: dict[str, float], layer_height_mm: float,
             nozzle_mm: float, bed_mm: tuple[float, float],
-            abs_infill_by_part: Mapping[str, float], thumbnails: bool = True
+            abs_infill_by_part: Mapping[str, float], thumbnails: bool = True, run=in_order
             ) -> tuple[dict[str, bytes], list[PlateRecord]]:
     """The TPU, ABS and multi-material plates (each numbered when the bed needs more than one), both layouts."""
-    from ..export.print_plates import (PlatePart, abs_plates, multi_material_plates, plate_files, tpu_plates,
-                                      wipe_tower_position_mm)
+    from ..export.print_plates import PlatePart, abs_plates, multi_material_plates, tpu_plates, wipe_tower_position_mm
     from ..export.slicer_profile import plate_print_config
 
     everything = []
@@ -100,13 +100,22 @@ def _plates(finger_name: str, parts: dict, infill_by_part: dict[str, float], lay
     }
     files: dict[str, bytes] = {}
     records: list[PlateRecord] = []
-    for kind, material, orientation in PLATES:
-        plates, config = laid[kind]
+    tasks = [(laid[kind][0], f"{finger_name}-{kind}", laid[kind][1], bed_mm, thumbnails) for kind, _, _ in PLATES]
+    costs = [sum(len(item.faces) for plate in plates for item in plate) for plates, *_ in tasks]
+    for (kind, material, orientation), made in zip(PLATES, run(_plate_files, tasks, costs=costs)):
+        plates = laid[kind][0]
         if {p.lies for p in everything if material in ("TPU+ABS", p.material)} - {orientation}:
             orientation = "mixed"  # a crossing link on its side
-        files |= plate_files(plates, f"{finger_name}-{kind}", config, bed_mm=bed_mm, thumbnail=thumbnails)
+        files |= made
         records += _plate_records(plates, f"{finger_name}-{kind}", material, orientation, bed_mm)
     return files, records
+
+
+def _plate_files(plates, stem: str, config, bed_mm: tuple[float, float], thumbnails: bool) -> dict[str, bytes]:
+    """One kind's plates (a task: :mod:`fabgen.tasks`)."""
+    from ..export.print_plates import plate_files
+
+    return plate_files(plates, stem, config, bed_mm=bed_mm, thumbnail=thumbnails)
 
 
 def _profiles(infill_by_part: dict[str, float], layer_height_mm: float, nozzle_mm: float,
@@ -132,7 +141,8 @@ def _profiles(infill_by_part: dict[str, float], layer_height_mm: float, nozzle_m
 
 def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float], *, layer_height_mm: float,
                 nozzle_mm: float, bed_mm: tuple[float, float],
-                abs_infill_by_part: Mapping[str, float] | None = None, thumbnails: bool = True) -> PrintFiles:
+                abs_infill_by_part: Mapping[str, float] | None = None, thumbnails: bool = True,
+                run=in_order) -> PrintFiles:
     """STLs in print orientation, the TPU, ABS and multi-material 3MF plates and the slicer profiles of a finger.
 
     ``layer_height_mm`` splits the flexures into whole layers (the design's
@@ -140,7 +150,8 @@ def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
     design's printer. ``abs_infill_by_part``: ABS parts that print at their
     own infill (the calibration coupons' levers, solid so that their stated
     mass holds). ``thumbnails=False`` leaves the plates' pictures out (the layout
-    check before any mesh, whose files are not kept).
+    check before any mesh, whose files are not kept). ``run`` runs each kind of
+    plate (:mod:`fabgen.tasks`).
     """
     from ..export.slicer_profile import flexure_print_settings
     from ..export.stl import export_stl
@@ -153,7 +164,7 @@ def print_files(finger_name: str, parts: dict, infill_by_part: dict[str, float],
         files[f"parts/{name}.stl"] = export_stl(part, transform)
     bed = (float(bed_mm[0]), float(bed_mm[1]))
     plate_bytes, plates = _plates(finger_name, parts, infill_by_part, layer_height_mm, nozzle_mm, bed,
-                                  abs_infill_by_part or {}, thumbnails)
+                                  abs_infill_by_part or {}, thumbnails, run)
     files |= plate_bytes
     files |= _profiles(infill_by_part, layer_height_mm, nozzle_mm, bed)
     return PrintFiles(

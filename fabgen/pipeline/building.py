@@ -26,7 +26,8 @@ from ..manifest import FingerManifest, ToleranceRecord
 from ..simulation import simulation_files
 from ..solution import FingerSolution
 from ..tolerance import ToleranceResult, analyse_finger, tolerance_record
-from ..validation import in_order, validate_files
+from ..tasks import in_order
+from ..validation import validate_files
 from ..validation.files import open_build
 
 
@@ -94,16 +95,17 @@ def build_design(design: Design, out_dir: str | Path = "out", progress: Progress
                        solutions=tuple(solutions), manifests=manifests)
 
 
-def finger_output(design: Design, finger, report: bool | None, progress: Progress = no_progress
-                  ) -> tuple[FingerSolution, FingerManifest, dict[str, bytes]]:
-    """One finger's solution, manifest and files (relative to the design's folder), unchecked."""
+def finger_output(design: Design, finger, report: bool | None, progress: Progress = no_progress,
+                  run=in_order) -> tuple[FingerSolution, FingerManifest, dict[str, bytes]]:
+    """One finger's solution, manifest and files (relative to the design's folder), unchecked;
+    ``run`` runs its parts and plates (:mod:`fabgen.tasks`)."""
     progress(f"{finger.name}: solving", 0, 1)
     solution = _solved(design, finger)
     check_tolerance(solution)
     with_report = report if report is not None else isinstance(finger.target, FingertipTrajectory)
     progress(f"{finger.name}: tolerances", 0, 1)
     tolerance = tolerance_record(design, solution, analyse_finger(design, solution))
-    made = finger_files(design, solution, progress, tolerance)
+    made = finger_files(design, solution, progress, tolerance, run)
     files = {f"{finger.name}/{relative}": data for relative, data in made.files.items()}
     progress(f"{finger.name}: assembly sheet", 0, 1)
     files[f"{finger.name}/assembly.html"] = assembly_sheet(made.manifest, made.meshes)
@@ -132,7 +134,10 @@ def design_files(design: Design, progress: Progress = no_progress,
     count = worker_count(jobs, max(len(fingers), 2))  # a finger's checks are two tasks
     with workers(count) as pool:
         tasks = [(design, finger, report) for finger in fingers]
-        made = pool.map(finger_output, [t + (no_progress,) for t in tasks], [t + (progress,) for t in tasks])
+        # one finger shares its parts and plates; several share the fingers
+        inner = pool.map if count > 1 and len(fingers) == 1 else in_order
+        made = pool.map(finger_output, [t + (no_progress,) for t in tasks],
+                        [t + (progress, inner) for t in tasks])
         for solution, manifest, finger_files_ in made:
             solutions.append(solution)
             manifests.append(manifest)

@@ -2,8 +2,8 @@
 
 The calling process takes part: of ``count`` processes, ``count - 1`` are
 spawned as soon as the build starts (their imports, about 0.3 s, overlap the
-solve), and the tasks are dealt in turn, the caller taking the first, the
-``count + 1``-th, and so on. A hand's fingers are independent until its MuJoCo
+solve), and the tasks are dealt by their stated costs, or in turn, the caller
+taking the first (:meth:`Workers.deal`). A hand's fingers are independent until its MuJoCo
 file joins them, and a finger's checks fall in two halves (its parts; its
 joints, plates and MuJoCo file: :func:`fabgen.validation.validate_files`), so a
 one-finger design uses a second process too. Results are taken in task order,
@@ -27,7 +27,7 @@ import os
 import types
 import warnings
 from contextlib import contextmanager
-from typing import Callable, Iterator
+from typing import Callable, Iterator, Sequence
 
 
 def _mapping_proxy(items: dict) -> types.MappingProxyType:
@@ -79,15 +79,27 @@ class Workers:
                                             initargs=(list(warnings.filters),))
             self.pool.submit(_warm)
 
-    def map(self, function: Callable, tasks: list[tuple], here: list[tuple] | None = None) -> list:
-        """``function(*task)`` of every task, in order; the caller runs its own share with the
-        arguments of ``here`` (e.g. a progress callback, which a worker cannot be sent)."""
+    def deal(self, costs: Sequence[float]) -> list[int]:
+        """Each task's process (0: the caller): the costliest first, each to the least loaded
+        (the lower number on a tie), so equal costs are dealt in turn."""
+        loads, owner = [0.0] * self.count, [0] * len(costs)
+        for i in sorted(range(len(costs)), key=lambda i: -costs[i]):
+            owner[i] = min(range(self.count), key=lambda p: loads[p])
+            loads[owner[i]] += costs[i]
+        return owner
+
+    def map(self, function: Callable, tasks: Sequence[tuple], here: Sequence[tuple] | None = None,
+            costs: Sequence[float] | None = None) -> list:
+        """``function(*task)`` of every task, in order (a runner of :mod:`fabgen.tasks`); the
+        caller runs its share with the arguments of ``here`` (e.g. a progress callback, which a
+        worker cannot be sent); ``costs`` deal the tasks (:meth:`deal`)."""
         from concurrent.futures.process import BrokenProcessPool
 
         here = tasks if here is None else here
         if self.pool is None:
             return [function(*task) for task in here]
-        sent = {i: self.pool.submit(function, *task) for i, task in enumerate(tasks) if i % self.count}
+        owner = self.deal([1.0] * len(tasks) if costs is None else costs)
+        sent = {i: self.pool.submit(function, *task) for i, task in enumerate(tasks) if owner[i]}
 
         def result(i: int):
             try:
@@ -97,7 +109,7 @@ class Workers:
 
         done = {}
         try:
-            for i in range(0, len(tasks), self.count):
+            for i in (i for i in range(len(tasks)) if not owner[i]):
                 done[i] = function(*here[i])
         except BaseException:
             failed = i

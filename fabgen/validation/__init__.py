@@ -27,6 +27,7 @@ from typing import Callable, Iterable, Mapping
 import numpy as np
 
 from ..errors import FabgenError, ValidationInputError
+from ..tasks import in_order
 from .assembly import coupon_checks, part_checks, pin_fit_check
 from ..manifest import read_manifest
 from .files import READ_LIMITS, known_files, open_build, unlisted, written_beside
@@ -88,11 +89,6 @@ def finger_prefixes(files: Mapping[str, bytes]) -> tuple[str, ...]:
     """Folders (with trailing '/') that hold a manifest.json, or '' for the top."""
     return tuple(sorted(name[: -len("manifest.json")] for name in files
                         if name == "manifest.json" or name.endswith("/manifest.json")))
-
-
-def in_order(function: Callable, tasks: list[tuple], here: list[tuple] | None = None) -> list:
-    """Every task in this process, in order (what :func:`validate_files` runs by default)."""
-    return [function(*task) for task in (tasks if here is None else here)]
 
 
 def validate_files(files: Mapping[str, bytes],
