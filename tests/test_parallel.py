@@ -179,3 +179,19 @@ def test_one_finger_shares_its_parts_plates_and_checks_and_gives_the_same_bytes(
     alone = _tree(build(SIXTH, tmp_path / "one", jobs=1).out_dir)
     shared = _tree(build(SIXTH, tmp_path / "two", jobs=2).out_dir)
     assert shared == alone and any(name.endswith("-multi.3mf") for name in alone)
+
+
+def test_a_fingers_report_drawn_on_the_worker_beside_its_checks_gives_the_same_bytes(tmp_path):
+    curl = ROOT / "templates" / "fingertip-curl.yaml"
+    alone = _tree(build(curl, tmp_path / "one", jobs=1).out_dir)
+    shared = _tree(build(curl, tmp_path / "two", jobs=2).out_dir)
+    assert shared == alone
+    assert any("/report/" in name for name in alone) and any(name.endswith(".glb") for name in alone)
+
+
+def test_a_submitted_task_runs_on_the_worker_or_in_the_caller_when_there_is_none_or_it_died():
+    assert Workers(1).submit(_where, 3).result() == (3, "sent", os.getpid())
+    with workers(2) as pool:
+        value, _, pid = pool.submit(_where, 4).result()
+        assert value == 4 and pid != os.getpid()
+        assert pool.submit(_dies, 1, os.getpid()).result() == (1, os.getpid())

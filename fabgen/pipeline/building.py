@@ -96,9 +96,10 @@ def build_design(design: Design, out_dir: str | Path = "out", progress: Progress
 
 
 def finger_output(design: Design, finger, report: bool | None, progress: Progress = no_progress,
-                  run=in_order) -> tuple[FingerSolution, FingerManifest, dict[str, bytes]]:
-    """One finger's solution, manifest and files (relative to the design's folder), unchecked;
-    ``run`` runs its parts and plates (:mod:`fabgen.tasks`)."""
+                  run=in_order, defer: bool = False) -> tuple:
+    """One finger's solution, manifest, files (relative to the design's folder, unchecked) and,
+    with ``defer``, its report's inputs for :func:`finger_report` instead of its report (None
+    when it has none); ``run`` runs its parts and plates (:mod:`fabgen.tasks`)."""
     progress(f"{finger.name}: solving", 0, 1)
     solution = _solved(design, finger)
     check_tolerance(solution)
@@ -109,12 +110,31 @@ def finger_output(design: Design, finger, report: bool | None, progress: Progres
     files = {f"{finger.name}/{relative}": data for relative, data in made.files.items()}
     progress(f"{finger.name}: assembly sheet", 0, 1)
     files[f"{finger.name}/assembly.html"] = assembly_sheet(made.manifest, made.meshes)
-    if with_report:
+    deferred = (made.manifest, made.meshes) if with_report else None
+    if deferred and not defer:
         progress(f"{finger.name}: report", 0, 1)
-        drawn = report_files(made.manifest)  # as `fabgen report` redraws it
-        files.update({f"{finger.name}/report/{name}": data for name, data in drawn.items()})
-        files[f"{finger.name}/assembly.glb"] = assembly_scene(made.manifest, made.meshes)
-    return solution, made.manifest, files
+        files.update(finger_report(*deferred))
+        deferred = None
+    return solution, made.manifest, files, deferred
+
+
+def finger_report(manifest: FingerManifest, meshes) -> dict[str, bytes]:
+    """A finger's report (:func:`finger_drawings`) and its GLB scene."""
+    return finger_drawings(manifest) | finger_scene(manifest, meshes)
+
+
+def finger_drawings(manifest: FingerManifest) -> dict[str, bytes]:
+    """A finger's report, drawn from its manifest as `fabgen report` redraws it."""
+    return {f"{manifest.finger}/report/{name}": data for name, data in report_files(manifest).items()}
+
+
+def finger_scene(manifest: FingerManifest, meshes) -> dict[str, bytes]:
+    return {f"{manifest.finger}/assembly.glb": assembly_scene(manifest, meshes)}
+
+
+#: what drawing a report imports (matplotlib: about 0.6 s), imported by a worker while the caller solves
+DRAWING_MODULES = ("fabgen.drawing", "fabgen.export.report", "matplotlib.figure",
+                   "matplotlib.backends.backend_agg", "matplotlib.backends.backend_svg")
 
 
 def design_files(design: Design, progress: Progress = no_progress,
@@ -122,29 +142,37 @@ def design_files(design: Design, progress: Progress = no_progress,
                  ) -> tuple[dict[str, bytes], tuple[FingerSolution, ...], tuple[FingerManifest, ...]]:
     """Every file of a loaded design by relative path, checked; the fingers' solutions and manifests.
 
-    Per finger (:func:`finger_output`; ``jobs`` processes share the fingers and then their
-    checks: :mod:`.parallel`) its parts,
-    plates, profiles, manifest, MuJoCo file ``<finger>/<finger>.xml`` and (see :func:`build`)
-    report; the hand ``<design>.xml`` holds every finger. Raises :class:`ChecksFailed` when a
-    check fails. Writes nothing (:func:`build` does).
+    Per finger (:func:`finger_output`) its parts, plates, profiles, manifest, MuJoCo file
+    ``<finger>/<finger>.xml`` and (see :func:`build`) report; the hand ``<design>.xml`` holds
+    every finger. ``jobs`` processes (:mod:`.parallel`) share the fingers and then their checks;
+    a design of one finger shares its parts and plates, and then draws its report beside its
+    checks. Raises :class:`ChecksFailed` when a check fails. Writes nothing (:func:`build` does).
     """
     files: dict[str, bytes] = {}
     solutions, manifests = [], []
     fingers = design.fingers
     count = worker_count(jobs, max(len(fingers), 2))  # a finger's checks are two tasks
-    with workers(count) as pool:
+    drawn = len(fingers) == 1 and (report if report is not None
+                                   else isinstance(fingers[0].target, FingertipTrajectory))
+    with workers(count, DRAWING_MODULES if drawn else ()) as pool:
+        alone = count > 1 and len(fingers) == 1
         tasks = [(design, finger, report) for finger in fingers]
-        # one finger shares its parts and plates; several share the fingers
-        inner = pool.map if count > 1 and len(fingers) == 1 else in_order
         made = pool.map(finger_output, [t + (no_progress,) for t in tasks],
-                        [t + (progress, inner) for t in tasks])
-        for solution, manifest, finger_files_ in made:
+                        [t + (progress, pool.map if alone else in_order, alone) for t in tasks])
+        pending = []
+        for solution, manifest, finger_files_, deferred in made:
             solutions.append(solution)
             manifests.append(manifest)
             files.update(finger_files_)
+            if deferred:  # the report drawn on the worker; the scene and the checks here
+                progress(f"{solution.finger.name}: report", 0, 1)
+                pending.append(pool.submit(finger_drawings, deferred[0]))
+                files.update(finger_scene(*deferred))
         files.update(simulation_files(design, manifests))
         progress("checking parts", 0, 1)
-        checked = validate_files(files, progress, run=pool.map if count > 1 else in_order)
+        checked = validate_files(files, progress, run=pool.map if count > 1 and not pending else in_order)
+        for drawing in pending:
+            files.update(drawing.result())
     if not checked.passed:
         first = checked.failures[0]
         raise ChecksFailed(

@@ -57,18 +57,19 @@ def _start(filters: list) -> None:
     warnings.filters[:] = filters
 
 
-def _warm() -> None:
+def _warm(modules: tuple[str, ...]) -> None:
     """What a build's tasks import, imported while the caller solves."""
     import importlib
 
-    for name in ("fabgen.pipeline.building", "fabgen.validation"):
+    for name in ("fabgen.pipeline.building", "fabgen.validation") + modules:
         importlib.import_module(name)
 
 
 class Workers:
-    """The calling process and ``count - 1`` spawned ones (see the module docstring)."""
+    """The calling process and ``count - 1`` spawned ones (see the module docstring), which
+    import the modules named in ``warm`` as they start."""
 
-    def __init__(self, count: int) -> None:
+    def __init__(self, count: int, warm: tuple[str, ...] = ()) -> None:
         self.count, self.pool = max(1, count), None
         if self.count > 1:
             import multiprocessing
@@ -77,7 +78,7 @@ class Workers:
             self.pool = ProcessPoolExecutor(self.count - 1, initializer=_start,
                                             mp_context=multiprocessing.get_context("spawn"),
                                             initargs=(list(warnings.filters),))
-            self.pool.submit(_warm)
+            self.pool.submit(_warm, tuple(warm))
 
     def deal(self, costs: Sequence[float]) -> list[int]:
         """Each task's process (0: the caller): the costliest first, each to the least loaded
@@ -121,15 +122,37 @@ class Workers:
             raise
         return [done[i] if i in done else result(i) for i in range(len(tasks))]
 
+    def submit(self, function: Callable, *args) -> "_Pending":
+        """``function(*args)`` started on a worker (at once in the caller without one); its
+        handle's ``result()`` gives it, or does it in the caller if the worker died."""
+        return _Pending(function, args, self.pool.submit(function, *args) if self.pool else None)
+
     def close(self, wait: bool = True) -> None:
         if self.pool is not None:
             self.pool.shutdown(wait=wait, cancel_futures=True)
 
 
+class _Pending:
+    def __init__(self, function: Callable, args: tuple, future) -> None:
+        self.function, self.args, self.future = function, args, future
+        self.value = function(*args) if future is None else None
+
+    def result(self):
+        from concurrent.futures.process import BrokenProcessPool
+
+        if self.future is None:
+            return self.value
+        try:
+            return self.future.result()
+        except BrokenProcessPool:
+            return self.function(*self.args)
+
+
 @contextmanager
-def workers(count: int) -> Iterator[Workers]:
-    """:class:`Workers` of ``count`` processes, shut down on leaving (at once after an error)."""
-    pool = Workers(count)
+def workers(count: int, warm: tuple[str, ...] = ()) -> Iterator[Workers]:
+    """:class:`Workers` of ``count`` processes (which import ``warm`` as they start), shut down
+    on leaving (at once after an error)."""
+    pool = Workers(count, warm)
     try:
         yield pool
     except BaseException:
