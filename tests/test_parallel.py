@@ -195,3 +195,11 @@ def test_a_submitted_task_runs_on_the_worker_or_in_the_caller_when_there_is_none
         value, _, pid = pool.submit(_where, 4).result()
         assert value == 4 and pid != os.getpid()
         assert pool.submit(_dies, 1, os.getpid()).result() == (1, os.getpid())
+
+
+def test_after_a_worker_died_every_later_task_is_done_by_the_caller():
+    with workers(2) as pool:
+        pool.map(_dies, [(i, os.getpid()) for i in range(2)])  # breaks the pool
+        later = pool.map(_where, [(i,) for i in range(3)])
+        drawn = pool.submit(_where, 7).result()
+    assert [pid for _, _, pid in later] == [os.getpid()] * 3 and drawn[0] == 7 and drawn[2] == os.getpid()

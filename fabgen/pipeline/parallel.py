@@ -100,7 +100,7 @@ class Workers:
         if self.pool is None:
             return [function(*task) for task in here]
         owner = self.deal([1.0] * len(tasks) if costs is None else costs)
-        sent = {i: self.pool.submit(function, *task) for i, task in enumerate(tasks) if owner[i]}
+        sent = {i: self._send(function, task) for i, task in enumerate(tasks) if owner[i]}
 
         def result(i: int):
             try:
@@ -125,7 +125,20 @@ class Workers:
     def submit(self, function: Callable, *args) -> "_Pending":
         """``function(*args)`` started on a worker (at once in the caller without one); its
         handle's ``result()`` gives it, or does it in the caller if the worker died."""
-        return _Pending(function, args, self.pool.submit(function, *args) if self.pool else None)
+        return _Pending(function, args, self._send(function, args) if self.pool else None)
+
+    def _send(self, function: Callable, args: tuple):
+        """A future of ``function(*args)`` on the pool; once the pool is broken (a worker died
+        earlier), one that raises ``BrokenProcessPool`` so that the caller does the task."""
+        from concurrent.futures import Future
+        from concurrent.futures.process import BrokenProcessPool
+
+        try:
+            return self.pool.submit(function, *args)
+        except BrokenProcessPool as error:
+            broken: Future = Future()
+            broken.set_exception(error)
+            return broken
 
     def close(self, wait: bool = True) -> None:
         if self.pool is not None:
@@ -133,6 +146,8 @@ class Workers:
 
 
 class _Pending:
+    """A submitted task: its future, or its value when it ran in the caller."""
+
     def __init__(self, function: Callable, args: tuple, future) -> None:
         self.function, self.args, self.future = function, args, future
         self.value = function(*args) if future is None else None
