@@ -145,11 +145,9 @@ def _rules_key(fill: PrintFill) -> tuple:
             r["bottom_layers"], r["solid_below_area_mm2"], r["solid_margin_mm"])
 
 
-def weigh_part(shape, role: PartRole, fill: PrintFill, plain=None) -> PartWeight:
-    """A part's estimated weight (a flexure's three pieces at 100 % tabs); ``plain``, the regions
-    of its label-less shape when they are known (:func:`finger_weights`)."""
-    if plain is None:
-        plain = _plain_regions(((_plain(shape), role, _rules_key(fill)),))[0]
+def weigh_part(shape, role: PartRole, fill: PrintFill, plain) -> PartWeight:
+    """A part's estimated weight (a flexure's three pieces at 100 % tabs) from ``plain``, the
+    regions of its label-less shape (:func:`_plain_regions`)."""
     regions = _regions(shape, role, plain)
     if role is not PartRole.FLEXURE:
         whole = deposited(regions.volume_mm3, regions.moment_mm4, fill)

@@ -42,8 +42,8 @@ class FingerFiles:
     meshes: dict[str, tuple[np.ndarray, np.ndarray]]  # each part's (vertices, faces) in its own frame
 
 
-def _built(plan: PartPlan, done: int, total: int, progress: Progress):
-    progress(f"{plan.name}", done, total)
+def _built(plan: PartPlan, label: str, done: int, total: int, progress: Progress):
+    progress(label, done, total)
     return build_part(plan)
 
 
@@ -57,10 +57,8 @@ def finger_files(design: Design, solution: FingerSolution, progress: Progress = 
 
     name = solution.finger.name
     plans = plan_parts(solution, design)
-    tasks = [(plan, done, len(plans)) for done, plan in enumerate(plans)]
-    built = run(_built, [t + (no_progress,) for t in tasks],
-                [(plan, done, total, lambda what, d, t: progress(f"{name}: {what}", d, t))
-                 for plan, done, total in tasks])
+    tasks = [(plan, f"{name}: {plan.name}", done, len(plans)) for done, plan in enumerate(plans)]
+    built = run(_built, [t + (no_progress,) for t in tasks], [t + (progress,) for t in tasks])
     parts = {plan.name: (plan, part) for plan, part in zip(plans, built)}
     progress(f"{name}: plates and profiles", len(plans), len(plans))
     infill = {plan.name: float(solution.infill.infill_pct[plan.index - 1])

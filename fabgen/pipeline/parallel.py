@@ -94,33 +94,25 @@ class Workers:
         """``function(*task)`` of every task, in order (a runner of :mod:`fabgen.tasks`); the
         caller runs its share with the arguments of ``here`` (e.g. a progress callback, which a
         worker cannot be sent); ``costs`` deal the tasks (:meth:`deal`)."""
-        from concurrent.futures.process import BrokenProcessPool
-
         here = tasks if here is None else here
         if self.pool is None:
             return [function(*task) for task in here]
         owner = self.deal([1.0] * len(tasks) if costs is None else costs)
-        sent = {i: self._send(function, task) for i, task in enumerate(tasks) if owner[i]}
-
-        def result(i: int):
-            try:
-                return sent[i].result()
-            except BrokenProcessPool:  # a worker died (killed, out of memory): do its task here
-                return function(*here[i])
-
+        sent = {i: _Pending(function, here[i], self._send(function, task))
+                for i, task in enumerate(tasks) if owner[i]}
         done = {}
         try:
             for i in (i for i in range(len(tasks)) if not owner[i]):
                 done[i] = function(*here[i])
         except BaseException:
             failed = i
-            for j, future in sent.items():
+            for j, pending in sent.items():
                 if j > failed:
-                    future.cancel()
+                    pending.future.cancel()
             for j in sorted(j for j in sent if j < failed):
-                result(j)  # an error before the caller's is the first in order
+                sent[j].result()  # an error before the caller's is the first in order
             raise
-        return [done[i] if i in done else result(i) for i in range(len(tasks))]
+        return [done[i] if i in done else sent[i].result() for i in range(len(tasks))]
 
     def submit(self, function: Callable, *args) -> "_Pending":
         """``function(*args)`` started on a worker (at once in the caller without one); its
@@ -146,7 +138,8 @@ class Workers:
 
 
 class _Pending:
-    """A submitted task: its future, or its value when it ran in the caller."""
+    """A submitted task: its future, or its value when it ran in the caller; a task whose worker
+    died (killed, out of memory) is done in the caller when its result is asked for."""
 
     def __init__(self, function: Callable, args: tuple, future) -> None:
         self.function, self.args, self.future = function, args, future
